@@ -1,0 +1,17 @@
+"""The batched XPBD cloth solver: the only package that touches compiled kernels."""
+
+from clothlab.sim.colliders import Box, Capsule, Collider, Sphere
+from clothlab.sim.config import SimConfig
+from clothlab.sim.grippers import GripperSpec
+from clothlab.sim.simulator import DIVERGENCE_REASONS, ClothSim
+
+__all__ = [
+    "DIVERGENCE_REASONS",
+    "Box",
+    "Capsule",
+    "ClothSim",
+    "Collider",
+    "GripperSpec",
+    "SimConfig",
+    "Sphere",
+]

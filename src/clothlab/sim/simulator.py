@@ -1,0 +1,494 @@
+"""``ClothSim``: a batch of independent cloths on tables, with grippers and colliders."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from clothlab.cloth.mesh import ClothMesh, build_mesh
+from clothlab.cloth.spec import ClothSpec, Material
+from clothlab.sim import kernels as K
+from clothlab.sim.colliders import Collider, pack_colliders
+from clothlab.sim.config import SimConfig
+from clothlab.sim.grippers import GripperSpec, grasp_particles
+from clothlab.sim.topology import build_topology
+from clothlab.sim.validation import as_env_ids, as_gripper_mask, check_array
+
+DIVERGENCE_REASONS = {
+    K.OK: "",
+    K.NOT_FINITE: "non-finite positions or velocities",
+    K.TOO_FAST: "a particle exceeded max_speed",
+    K.OVERSTRETCHED: "an edge exceeded max_strain",
+}
+
+
+class ClothSim:
+    """``num_envs`` independent copies of one cloth mesh, stepped together in one kernel call.
+
+    State is flat struct-of-arrays, batched over environments: positions and velocities have
+    shape (num_envs, num_particles, 3). Environments may differ in material and size (domain
+    randomization) but share the mesh topology.
+
+    Args:
+        cloth: Cloth spec, or a mesh built from one.
+        num_envs: Number of independent environments.
+        config: Solver settings.
+        grippers: Number of default grippers, or one :class:`GripperSpec` per gripper.
+        colliders: Rigid colliders present in every environment.
+        materials: One material for all environments, one per environment, or ``None`` for the
+            cloth spec's material.
+        scales: Size factor of the cloth per environment (or one for all) [-].
+        table_height: Height of the table plane [m].
+    """
+
+    def __init__(
+        self,
+        cloth: ClothSpec | ClothMesh,
+        num_envs: int = 1,
+        *,
+        config: SimConfig | None = None,
+        grippers: int | Sequence[GripperSpec] = 2,
+        colliders: Sequence[Collider] = (),
+        materials: Material | Sequence[Material] | None = None,
+        scales: float | Sequence[float] | None = None,
+        table_height: float = 0.0,
+    ) -> None:
+        if int(num_envs) != num_envs or num_envs < 1:
+            raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
+        self.mesh = cloth if isinstance(cloth, ClothMesh) else build_mesh(cloth)
+        self.config = config or SimConfig()
+        self.num_envs = int(num_envs)
+        if isinstance(grippers, int):
+            if grippers < 0:
+                raise ValueError(f"grippers must be >= 0, got {grippers}")
+            grippers = [GripperSpec()] * grippers
+        self.gripper_specs = tuple(grippers)
+        self.colliders = tuple(colliders)
+        self._topology = build_topology(self.mesh)
+        self._materials = self._per_env_materials(materials)
+        self._scales = self._per_env_scales(scales)
+        self._allocate()
+        self.set_table(height=table_height)
+        self.reset()
+
+    # ----------------------------------------------------------------------------- setup
+    def _per_env_materials(self, materials) -> list[Material]:
+        if materials is None:
+            return [self.mesh.spec.material] * self.num_envs
+        if isinstance(materials, Material):
+            return [materials] * self.num_envs
+        materials = list(materials)
+        if len(materials) != self.num_envs or not all(isinstance(m, Material) for m in materials):
+            raise ValueError(f"materials must be a Material or {self.num_envs} Materials")
+        return materials
+
+    def _per_env_scales(self, scales) -> np.ndarray:
+        values = np.ones(self.num_envs) if scales is None else np.asarray(scales, dtype=float)
+        values = np.broadcast_to(values, (self.num_envs,)).copy() if values.ndim == 0 else values
+        if (
+            values.shape != (self.num_envs,)
+            or not np.all(np.isfinite(values))
+            or np.any(values <= 0)
+        ):
+            raise ValueError(f"scales must be one positive number or {self.num_envs} of them")
+        return values
+
+    def _allocate(self) -> None:
+        e, p, mesh, topo = self.num_envs, self.mesh.num_particles, self.mesh, self._topology
+        g, c = len(self.gripper_specs), len(topo.pairs)
+        mass_fraction = mesh.masses / mesh.masses.sum()
+        self._inv_mass = np.empty((e, p))
+        self._params = np.zeros((e, K.NUM_PARAMS))
+        for k, (material, scale) in enumerate(zip(self._materials, self._scales, strict=True)):
+            total = material.total_mass or material.areal_density * mesh.area * scale**2
+            self._inv_mass[k] = 1.0 / (total * mass_fraction)
+            row = self._params[k]
+            row[K.STRETCH_COMPLIANCE] = material.stretch_compliance
+            row[K.SHEAR_COMPLIANCE] = material.shear_compliance
+            row[K.BEND_COMPLIANCE] = material.bend_compliance
+            row[K.DAMPING] = material.damping
+            row[K.FRICTION] = material.friction
+            row[K.SELF_FRICTION] = material.self_friction
+            row[K.DRAG] = material.drag
+            row[K.TANGENTIAL_DRAG] = material.tangential_drag
+            row[K.CONTACT_OFFSET] = 0.5 * material.thickness
+            distance = max(
+                material.thickness,
+                self.config.self_collision_factor * mesh.mean_edge_length * scale,
+            )
+            row[K.COLLISION_DISTANCE] = distance
+            row[K.EXCLUSION_DISTANCE] = self.config.exclusion_factor * distance
+        self._rest_uv = mesh.rest_positions[None] * self._scales[:, None, None]
+        self._rest_length = topo.rest_lengths[None] * self._scales[:, None]
+        self._x = np.zeros((e, p, 3))
+        self._v = np.zeros((e, p, 3))
+        self._attached_to = np.full((e, p), -1, dtype=np.int32)
+        self._attach_offset = np.zeros((e, p, 3))
+        self._tether_anchors = np.full((e, g), -1, dtype=np.int64)
+        self._tether_lengths = np.zeros((e, g, p))
+        self._geodesic_cache: dict[int, np.ndarray] = {}
+        self._grip0 = np.zeros((e, g, 3))
+        self._grip1 = np.zeros((e, g, 3))
+        types, shapes, positions, rotations, frictions = pack_colliders(self.colliders)
+        self._col_types, self._col_friction = types, frictions
+        self._col_shapes = np.repeat(shapes[None], e, axis=0)
+        self._col_pos0 = np.repeat(positions[None], e, axis=0)
+        self._col_pos1 = self._col_pos0.copy()
+        self._col_rot = np.repeat(rotations[None], e, axis=0)
+        self._status = np.zeros(e, dtype=np.int32)
+        self._diagnostics = np.zeros((e, K.NUM_DIAGNOSTICS))
+        self._settings = _settings_vector(self.config)
+        max_pairs = self.config.max_pairs_per_particle * p
+        self._scratch = K.empty_scratch(e, p, c, max_pairs)
+        self._grasped = np.zeros((e, g), dtype=np.int64)
+        self.frame = 0
+
+    # ----------------------------------------------------------------------------- state
+    @property
+    def num_particles(self) -> int:
+        return self.mesh.num_particles
+
+    @property
+    def num_grippers(self) -> int:
+        return len(self.gripper_specs)
+
+    @property
+    def positions(self) -> np.ndarray:
+        """Particle positions [m], shape (num_envs, num_particles, 3) (a copy)."""
+        return self._x.copy()
+
+    @property
+    def velocities(self) -> np.ndarray:
+        """Particle velocities [m/s], shape (num_envs, num_particles, 3) (a copy)."""
+        return self._v.copy()
+
+    @property
+    def scales(self) -> np.ndarray:
+        """Size factor per environment, shape (num_envs,)."""
+        return self._scales.copy()
+
+    @property
+    def rest_positions(self) -> np.ndarray:
+        """Flat rest positions per environment [m], shape (num_envs, num_particles, 2)."""
+        return self._rest_uv.copy()
+
+    @property
+    def flat_areas(self) -> np.ndarray:
+        """Area of the flat cloth per environment [m^2], shape (num_envs,)."""
+        return self.mesh.area * self._scales**2
+
+    @property
+    def table_heights(self) -> np.ndarray:
+        """Table height per environment [m], shape (num_envs,)."""
+        return self._params[:, K.TABLE_HEIGHT].copy()
+
+    @property
+    def thickness(self) -> np.ndarray:
+        """Cloth thickness per environment [m], shape (num_envs,)."""
+        return 2.0 * self._params[:, K.CONTACT_OFFSET]
+
+    @property
+    def diverged(self) -> np.ndarray:
+        """Whether each environment diverged and is frozen until reset, shape (num_envs,)."""
+        return self._status != K.OK
+
+    @property
+    def divergence_reasons(self) -> list[str]:
+        """Why each environment diverged ('' where it did not)."""
+        return [DIVERGENCE_REASONS[int(s)] for s in self._status]
+
+    @property
+    def peak_strain(self) -> np.ndarray:
+        """Largest edge strain at the end of the last frame, shape (num_envs,) [-]."""
+        return self._diagnostics[:, K.MAX_STRAIN].copy()
+
+    @property
+    def dropped_collision_pairs(self) -> np.ndarray:
+        """Self-collision pairs beyond the list capacity since reset (0 is healthy)."""
+        return self._scratch["counters"][:, K.PAIRS_DROPPED].copy()
+
+    def flat_positions(
+        self,
+        height: float | None = None,
+        yaw: float | np.ndarray = 0.0,
+        center: Sequence[float] | np.ndarray = (0.0, 0.0),
+    ) -> np.ndarray:
+        """The flat rest shape lying on the table, front side up.
+
+        Args:
+            height: Height of the particles [m]; default: resting on the table.
+            yaw: Rotation about z per environment or for all [rad].
+            center: Where the cloth centroid goes, shape (2,) or (num_envs, 2) [m].
+
+        Returns:
+            Positions [m], shape (num_envs, num_particles, 3).
+        """
+        yaw = np.broadcast_to(np.asarray(yaw, dtype=float), (self.num_envs,))
+        center = np.broadcast_to(np.asarray(center, dtype=float), (self.num_envs, 2))
+        cos, sin = np.cos(yaw)[:, None], np.sin(yaw)[:, None]
+        u, v = self._rest_uv[..., 0], self._rest_uv[..., 1]
+        out = np.empty((self.num_envs, self.num_particles, 3))
+        out[..., 0] = cos * u - sin * v + center[:, :1]
+        out[..., 1] = sin * u + cos * v + center[:, 1:]
+        if height is None:
+            out[..., 2] = (self._params[:, K.TABLE_HEIGHT] + self._params[:, K.CONTACT_OFFSET])[
+                :, None
+            ]
+        else:
+            out[..., 2] = height
+        return out
+
+    def reset(
+        self,
+        positions: np.ndarray | None = None,
+        velocities: np.ndarray | None = None,
+        env_ids: Sequence[int] | np.ndarray | None = None,
+    ) -> None:
+        """Sets the state of some environments, opens their grippers and clears divergence.
+
+        Args:
+            positions: New positions [m], shape (len(env_ids), num_particles, 3); default: flat
+                on the table.
+            velocities: New velocities [m/s], same shape; default: zero.
+            env_ids: Environments to reset; default: all.
+        """
+        ids = as_env_ids(env_ids, self.num_envs)
+        shape = (len(ids), self.num_particles, 3)
+        if positions is None:
+            positions = self.flat_positions()[ids]
+        positions = check_array("positions", positions, shape)
+        velocities = (
+            np.zeros(shape) if velocities is None else check_array("velocities", velocities, shape)
+        )
+        self._x[ids] = positions
+        self._v[ids] = velocities
+        self._attached_to[ids] = -1
+        self._grasped[ids] = 0
+        self._tether_anchors[ids] = -1
+        self._status[ids] = K.OK
+        self._diagnostics[ids] = 0.0
+        counters = self._scratch["counters"]
+        counters[ids, K.NEEDS_REBUILD] = 1
+        counters[ids, K.PAIRS_DROPPED] = 0
+        # grippers wait above the cloth centroid
+        centroid = positions.mean(axis=1)
+        self._grip0[ids] = centroid[:, None, :] + np.array([0.0, 0.0, 0.3])
+        self._grip1[ids] = self._grip0[ids]
+
+    def set_table(
+        self,
+        height: float | np.ndarray | None = None,
+        belt_velocity: Sequence[float] | np.ndarray | None = None,
+    ) -> None:
+        """Sets the table height [m] and the surface velocity of a conveyor belt [m/s].
+
+        Args:
+            height: Scalar or shape (num_envs,).
+            belt_velocity: In-plane surface velocity, shape (2,) or (num_envs, 2); zero is a
+                table.
+        """
+        if height is not None:
+            h = check_array(
+                "height",
+                np.broadcast_to(np.asarray(height, float), (self.num_envs,)),
+                (self.num_envs,),
+            )
+            self._params[:, K.TABLE_HEIGHT] = h
+        if belt_velocity is not None:
+            belt = np.broadcast_to(np.asarray(belt_velocity, float), (self.num_envs, 2))
+            belt = check_array("belt_velocity", belt, (self.num_envs, 2))
+            self._params[:, K.BELT_VX] = belt[:, 0]
+            self._params[:, K.BELT_VY] = belt[:, 1]
+
+    # ----------------------------------------------------------------------------- grippers
+    @property
+    def gripper_positions(self) -> np.ndarray:
+        """Fingertip positions [m], shape (num_envs, num_grippers, 3) (a copy)."""
+        return self._grip0.copy()
+
+    @property
+    def grasped_counts(self) -> np.ndarray:
+        """Particles held by each gripper, shape (num_envs, num_grippers); 0 = empty grasp."""
+        return self._grasped.copy()
+
+    @property
+    def attachments(self) -> np.ndarray:
+        """Gripper holding each particle or -1, shape (num_envs, num_particles) (a copy)."""
+        return self._attached_to.copy()
+
+    def set_gripper_targets(self, targets: np.ndarray) -> None:
+        """Fingertip positions [m] that the next :meth:`step` call reaches at its end, moving
+        linearly, shape (num_envs, num_grippers, 3)."""
+        self._grip1[:] = check_array("targets", targets, self._grip1.shape)
+
+    def teleport_grippers(self, positions: np.ndarray) -> None:
+        """Places open grippers instantly [m], shape (num_envs, num_grippers, 3).
+
+        Raises:
+            ValueError: If a gripper that holds cloth would be teleported.
+        """
+        positions = check_array("positions", positions, self._grip0.shape)
+        moved = np.any(positions != self._grip0, axis=2) & (self._grasped > 0)
+        if np.any(moved):
+            raise ValueError("cannot teleport a gripper that holds cloth; move it with step()")
+        self._grip0[:] = positions
+        self._grip1[:] = positions
+
+    def close_grippers(
+        self, grippers: np.ndarray | Sequence[int] | int | None = None
+    ) -> np.ndarray:
+        """Closes grippers where they are, grasping the particles within reach.
+
+        Args:
+            grippers: Gripper index for all environments, a list of indices, or a boolean mask
+                of shape (num_envs, num_grippers); default: all grippers.
+
+        Returns:
+            Particles grasped by each gripper, shape (num_envs, num_grippers); a gripper that
+            closed on nothing reports 0.
+        """
+        mask = as_gripper_mask(grippers, self.num_envs, self.num_grippers)
+        for e, g in zip(*np.nonzero(mask), strict=True):
+            if self._grasped[e, g] > 0 or self._status[e] != K.OK:
+                continue
+            spec = self.gripper_specs[g]
+            count, seed = grasp_particles(
+                self._x[e],
+                self._rest_uv[e],
+                self._attached_to[e],
+                self._attach_offset[e],
+                self._grip0[e, g],
+                int(g),
+                spec.radius,
+                spec.top_layer_only,
+                spec.layer_reach * spec.radius * max(1.0, float(self._scales[e])),
+            )
+            self._grasped[e, g] = count
+            if count > 0:
+                self._tether_anchors[e, g] = seed
+                self._tether_lengths[e, g] = self._geodesic(seed) * self._scales[e]
+        return self._grasped.copy()
+
+    def _geodesic(self, source: int) -> np.ndarray:
+        if source not in self._geodesic_cache:
+            self._geodesic_cache[source] = self.mesh.geodesic_distances(source)
+        return self._geodesic_cache[source]
+
+    def open_grippers(self, grippers: np.ndarray | Sequence[int] | int | None = None) -> None:
+        """Releases what the selected grippers hold (same selection as :meth:`close_grippers`)."""
+        mask = as_gripper_mask(grippers, self.num_envs, self.num_grippers)
+        for e, g in zip(*np.nonzero(mask), strict=True):
+            self._attached_to[e][self._attached_to[e] == g] = -1
+            self._grasped[e, g] = 0
+            self._tether_anchors[e, g] = -1
+
+    # ----------------------------------------------------------------------------- colliders
+    def set_collider_targets(
+        self, positions: np.ndarray, rotations: np.ndarray | None = None
+    ) -> None:
+        """Collider centres [m], shape (num_envs, num_colliders, 3), reached at the end of the
+        next :meth:`step`; rotations (num_envs, num_colliders, 3, 3) apply at once."""
+        self._col_pos1[:] = check_array("positions", positions, self._col_pos1.shape)
+        if rotations is not None:
+            self._col_rot[:] = check_array("rotations", rotations, self._col_rot.shape)
+
+    # ----------------------------------------------------------------------------- stepping
+    def step(self, frames: int = 1) -> None:
+        """Advances all environments by ``frames`` frames of ``config.frame_dt`` seconds.
+
+        Grippers and colliders move linearly to their targets over the call. Environments
+        that diverge are rolled back to their last good frame and frozen; see
+        :attr:`diverged`.
+        """
+        if int(frames) != frames or frames < 1:
+            raise ValueError(f"frames must be a positive integer, got {frames!r}")
+        s = self._scratch
+        kernel = K.simulate_batch if self.num_envs > 1 else K.simulate_batch_serial
+        kernel(
+            int(frames),
+            self._x,
+            self._v,
+            self._inv_mass,
+            self._rest_uv,
+            self._rest_length,
+            s["lam"],
+            self._topology.pairs,
+            self._topology.kinds,
+            self._topology.num_edges,
+            self.mesh.triangles,
+            self._attached_to,
+            self._attach_offset,
+            self._tether_anchors,
+            self._tether_lengths,
+            self._grip0,
+            self._grip1,
+            self._col_types,
+            self._col_shapes,
+            self._col_pos0,
+            self._col_pos1,
+            self._col_rot,
+            self._col_friction,
+            self._params,
+            self._settings,
+            s["pairs"],
+            s["counters"],
+            s["x_ref"],
+            s["cell_start"],
+            s["cell_items"],
+            s["cell_coords"],
+            s["w"],
+            s["inv_denominator"],
+            s["x_prev"],
+            s["dv"],
+            s["x_backup"],
+            s["v_backup"],
+            self._status,
+            self._diagnostics,
+        )
+        self._grip0[:] = self._grip1
+        self._col_pos0[:] = self._col_pos1
+        self.frame += int(frames)
+
+    # ----------------------------------------------------------------------------- queries
+    def edge_strain(self) -> np.ndarray:
+        """Largest stretch/shear edge strain now, per environment, shape (num_envs,) [-]."""
+        kinds = self._topology.kinds
+        pairs = self._topology.pairs[kinds != K.BEND]
+        rest = self._rest_length[:, kinds != K.BEND]
+        lengths = np.linalg.norm(self._x[:, pairs[:, 0]] - self._x[:, pairs[:, 1]], axis=2)
+        return ((lengths - rest) / rest).max(axis=1)
+
+    def surface_height(self, points_xy: np.ndarray, radius: float) -> np.ndarray:
+        """Height of the top of the cloth (or table) under query points [m].
+
+        Args:
+            points_xy: Query points [m], shape (num_envs, Q, 2).
+            radius: Horizontal search radius [m].
+
+        Returns:
+            Heights [m], shape (num_envs, Q): the highest cloth surface within ``radius``, or
+            the table where there is no cloth.
+        """
+        points_xy = check_array("points_xy", points_xy, (self.num_envs, None, 2))
+        d_sq = np.sum((self._x[:, None, :, :2] - points_xy[:, :, None, :]) ** 2, axis=3)
+        top = np.where(d_sq < radius**2, self._x[:, None, :, 2], -np.inf).max(axis=2)
+        offset = self._params[:, K.CONTACT_OFFSET]
+        table = self._params[:, K.TABLE_HEIGHT]
+        return np.maximum(top + offset[:, None], table[:, None])
+
+
+def _settings_vector(config: SimConfig) -> np.ndarray:
+    settings = np.zeros(K.NUM_SETTINGS)
+    settings[K.FRAME_DT] = config.frame_dt
+    settings[K.NUM_SUBSTEPS] = config.substeps
+    settings[K.NUM_ITERATIONS] = config.iterations
+    settings[K.AERO_INTERVAL] = config.aero_interval
+    settings[[K.GRAVITY_X, K.GRAVITY_Y, K.GRAVITY_Z]] = config.gravity
+    settings[K.AIR_DENSITY] = config.air_density
+    settings[K.SELF_COLLISION] = float(config.self_collision)
+    settings[K.SKIN] = config.skin_factor
+    settings[K.STRAIN_LIMITING] = float(config.strain_limiting)
+    settings[K.MAX_SPEED_LIMIT] = config.max_speed
+    settings[K.MAX_STRAIN_LIMIT] = config.max_strain
+    return settings
