@@ -50,7 +50,7 @@ class Material:
     total_mass: float | None = None
     stretch_compliance: float = 1e-9
     shear_compliance: float = 1e-6
-    bend_compliance: float = 2e-2
+    bend_compliance: float = 5.0
     damping: float = 0.2
     friction: float = 0.5
     self_friction: float = 0.4
@@ -85,7 +85,7 @@ class MaterialRanges:
     """
 
     areal_density: tuple[float, float] | None = (0.25, 0.6)
-    bend_compliance: tuple[float, float] | None = (5e-3, 1e-1)
+    bend_compliance: tuple[float, float] | None = (1.0, 20.0)
     damping: tuple[float, float] | None = (0.05, 0.5)
     friction: tuple[float, float] | None = (0.3, 0.8)
     self_friction: tuple[float, float] | None = (0.2, 0.6)

@@ -16,8 +16,11 @@ class SimConfig:
             better than few substeps with many iterations (Macklin et al., "Small Steps in
             Physics Simulation", 2019).
         iterations: Constraint iterations per substep (above 1, XPBD multipliers are kept).
-        strain_limiting: Sweeps over the mesh edges that end each substep, after the contacts,
-            so that contact and friction corrections do not leave edges stretched.
+        strain_limiting: Most strain-limiting sweeps per substep. After the contacts, edges
+            stretched beyond ``1 + strain_tolerance`` are shortened to that limit, sweep after
+            sweep until no edge exceeds twice the tolerance. Most substeps need one sweep;
+            impacts and whipping edges need more, so the cost follows the difficulty.
+        strain_tolerance: Edge strain the limiter allows [-].
         aero_interval: Aerodynamic drag is evaluated every this many substeps, with a
             correspondingly longer time step; air forces change slowly, the triangle loop is
             as costly as a constraint sweep.
@@ -41,7 +44,8 @@ class SimConfig:
     frame_dt: float = 1.0 / 60.0
     substeps: int = 10
     iterations: int = 1
-    strain_limiting: int = 3
+    strain_limiting: int = 16
+    strain_tolerance: float = 0.005
     aero_interval: int = 5
     gravity: tuple[float, float, float] = (0.0, 0.0, -9.81)
     air_density: float = 1.2
@@ -66,6 +70,8 @@ class SimConfig:
             raise ValueError(f"aero_interval must be an integer >= 1, got {self.aero_interval}")
         if len(self.gravity) != 3 or not all(math.isfinite(g) for g in self.gravity):
             raise ValueError(f"gravity must be three finite numbers, got {self.gravity}")
+        if not (math.isfinite(self.strain_tolerance) and 0 <= self.strain_tolerance < 0.5):
+            raise ValueError(f"strain_tolerance must lie in [0, 0.5), got {self.strain_tolerance}")
         for name in ("air_density", "self_collision_factor", "exclusion_factor", "skin_factor"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):

@@ -42,7 +42,8 @@ NUM_DIAGNOSTICS = 2
 FRAME_DT, NUM_SUBSTEPS, NUM_ITERATIONS, AERO_INTERVAL = 0, 1, 2, 3
 GRAVITY_X, GRAVITY_Y, GRAVITY_Z, AIR_DENSITY = 4, 5, 6, 7
 SELF_COLLISION, SKIN, STRAIN_LIMITING, MAX_SPEED_LIMIT, MAX_STRAIN_LIMIT = 8, 9, 10, 11, 12
-NUM_SETTINGS = 13
+STRAIN_TOLERANCE = 13
+NUM_SETTINGS = 14
 
 # Constraint kinds (rows of the compliance columns above).
 STRETCH, SHEAR, BEND = 0, 1, 2
@@ -126,6 +127,35 @@ def _project_distances(x, w, constraints, rest_length, inv_denominator, stop, re
         x[j, 0] -= w[j] * s * dx
         x[j, 1] -= w[j] * s * dy
         x[j, 2] -= w[j] * s * dz
+
+
+@nb.njit(cache=True, fastmath=FASTMATH)
+def _limit_strain(x, w, constraints, rest_length, stop, reverse, tolerance):
+    """Shortens edges ``[0, stop)`` stretched beyond ``(1 + tolerance)`` times their rest length
+    back to that limit (unilateral strain limiting, Provot 1995); compressed edges are left to
+    bending and contact. Returns the largest strain found before correction."""
+    worst = 0.0
+    limit_factor = 1.0 + tolerance
+    for step in range(stop):
+        c = stop - 1 - step if reverse else step
+        i, j = constraints[c, 0], constraints[c, 1]
+        w_sum = w[i] + w[j]
+        if w_sum == 0.0:
+            continue
+        dx, dy, dz = x[i, 0] - x[j, 0], x[i, 1] - x[j, 1], x[i, 2] - x[j, 2]
+        length = math.sqrt(dx * dx + dy * dy + dz * dz)
+        limit = rest_length[c] * limit_factor
+        if length <= limit:
+            continue
+        worst = max(worst, length / rest_length[c] - 1.0)
+        s = (limit / length - 1.0) / w_sum
+        x[i, 0] += w[i] * s * dx
+        x[i, 1] += w[i] * s * dy
+        x[i, 2] += w[i] * s * dz
+        x[j, 0] -= w[j] * s * dx
+        x[j, 1] -= w[j] * s * dy
+        x[j, 2] -= w[j] * s * dz
+    return worst
 
 
 @nb.njit(cache=True, fastmath=FASTMATH)
@@ -277,6 +307,7 @@ def simulate_env(
     aero_interval = int(settings[AERO_INTERVAL])
     self_collision = settings[SELF_COLLISION] != 0.0
     strain_limiting_sweeps = int(settings[STRAIN_LIMITING])
+    strain_tolerance = settings[STRAIN_TOLERANCE]
     skin = settings[SKIN]
     gravity_x, gravity_y, gravity_z = settings[GRAVITY_X], settings[GRAVITY_Y], settings[GRAVITY_Z]
     num_particles = x.shape[0]
@@ -392,15 +423,17 @@ def simulate_env(
             _project_tethers(x, w, tether_anchors, tether_lengths)
             project_table(x, x_prev, w, support_height, 0.0, 0.0, 0.0)
             for sweep in range(strain_limiting_sweeps):
-                _project_distances(
+                worst = _limit_strain(
                     x,
                     w,
                     constraints,
                     rest_length,
-                    inv_denominator,
                     num_edges,
                     (sweep % 2 == 0) != reverse,
+                    strain_tolerance,
                 )
+                if worst <= 2.0 * strain_tolerance:
+                    break
             inv_dt = 1.0 / dt
             # Verlet-list validity: relative displacement of any two particles since the list
             # was built is at most twice the largest deviation from any common shift.

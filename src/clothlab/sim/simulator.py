@@ -489,6 +489,7 @@ def _settings_vector(config: SimConfig) -> np.ndarray:
     settings[K.SELF_COLLISION] = float(config.self_collision)
     settings[K.SKIN] = config.skin_factor
     settings[K.STRAIN_LIMITING] = float(config.strain_limiting)
+    settings[K.STRAIN_TOLERANCE] = config.strain_tolerance
     settings[K.MAX_SPEED_LIMIT] = config.max_speed
     settings[K.MAX_STRAIN_LIMIT] = config.max_strain
     return settings

@@ -1,0 +1,22 @@
+"""Cloth metrics that work on simulated and real images alike."""
+
+from clothlab.metrics.area import coverage, coverage_from_reference, iou, projected_area
+from clothlab.metrics.io import load_depth, load_mask, save_depth, save_mask
+from clothlab.metrics.shape import corner_visibility, mask_corners, rectangularity
+from clothlab.metrics.surface import layer_statistics, wrinkliness
+
+__all__ = [
+    "corner_visibility",
+    "coverage",
+    "coverage_from_reference",
+    "iou",
+    "layer_statistics",
+    "load_depth",
+    "load_mask",
+    "mask_corners",
+    "projected_area",
+    "rectangularity",
+    "save_depth",
+    "save_mask",
+    "wrinkliness",
+]

@@ -1,0 +1,80 @@
+"""Coverage and IoU from top-down cloth masks, simulated or real.
+
+A mask is a boolean image (..., H, W); a leading batch dimension is allowed everywhere here.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from clothlab.render.camera import Camera
+
+
+def _as_mask(mask) -> np.ndarray:
+    mask = np.asarray(mask)
+    if mask.ndim < 2:
+        raise ValueError(f"mask must be an image (..., H, W), got shape {mask.shape}")
+    return mask.astype(bool)
+
+
+def projected_area(
+    mask, camera: Camera | None = None, depth=None, pixel_area: float | None = None
+) -> np.ndarray:
+    """Area covered by the cloth as seen by the camera [m^2], shape (...).
+
+    Exactly one way to size a pixel is needed: ``pixel_area`` [m^2] for a known scale, or a
+    ``camera`` (orthographic: constant pixel area; pinhole: also ``depth`` [m], because a pixel
+    covers ``depth^2 / (fx fy)`` on a surface facing the camera).
+    """
+    mask = _as_mask(mask)
+    if pixel_area is not None:
+        if not pixel_area > 0:
+            raise ValueError(f"pixel_area must be positive, got {pixel_area}")
+        return mask.sum(axis=(-2, -1)) * float(pixel_area)
+    if camera is None:
+        raise ValueError("give pixel_area or a camera to convert pixels to square metres")
+    if camera.projection == "orthographic":
+        return mask.sum(axis=(-2, -1)) * camera.pixel_area(1.0)
+    if depth is None:
+        raise ValueError("a pinhole camera needs the depth image to size its pixels")
+    depth = np.asarray(depth, dtype=float)
+    if depth.shape != mask.shape:
+        raise ValueError(f"depth shape {depth.shape} must match mask shape {mask.shape}")
+    return np.where(mask, camera.pixel_area(depth), 0.0).sum(axis=(-2, -1))
+
+
+def coverage(
+    mask, flat_area, camera: Camera | None = None, depth=None, pixel_area: float | None = None
+) -> np.ndarray:
+    """Area seen from above divided by the area of the flat cloth [-], shape (...).
+
+    Args:
+        mask: Cloth mask, shape (..., H, W).
+        flat_area: Area of the flat cloth [m^2], scalar or shape (...).
+        camera, depth, pixel_area: How to size pixels; see :func:`projected_area`.
+    """
+    flat_area = np.asarray(flat_area, dtype=float)
+    if np.any(flat_area <= 0):
+        raise ValueError("flat_area must be positive")
+    return projected_area(mask, camera, depth, pixel_area) / flat_area
+
+
+def coverage_from_reference(mask, flat_mask) -> np.ndarray:
+    """Coverage as the pixel count over that of an image of the flat cloth [-] (the way seed
+    ``002_6fc9697f4ebe333d.txt`` defines it), shape (...)."""
+    mask, flat_mask = _as_mask(mask), _as_mask(flat_mask)
+    flat_pixels = flat_mask.sum(axis=(-2, -1))
+    if np.any(flat_pixels == 0):
+        raise ValueError("flat_mask is empty")
+    return mask.sum(axis=(-2, -1)) / flat_pixels
+
+
+def iou(mask, goal_mask) -> np.ndarray:
+    """Intersection over union of a mask with a goal mask [-], shape (...); 1 if both are
+    empty."""
+    mask, goal_mask = _as_mask(mask), _as_mask(goal_mask)
+    if mask.shape[-2:] != goal_mask.shape[-2:]:
+        raise ValueError(f"mask {mask.shape} and goal_mask {goal_mask.shape} differ in size")
+    intersection = (mask & goal_mask).sum(axis=(-2, -1))
+    union = (mask | goal_mask).sum(axis=(-2, -1))
+    return np.where(union > 0, intersection / np.maximum(union, 1), 1.0)
