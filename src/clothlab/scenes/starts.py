@@ -20,6 +20,7 @@ import numpy as np
 
 from clothlab import __version__
 from clothlab.cloth.spec import ClothSpec
+from clothlab.progress import progress_bar
 from clothlab.scenes.generators import START_KINDS, StartConfig, generate_batch
 from clothlab.sim import SimConfig
 
@@ -95,7 +96,7 @@ def generate_starts(
     sim_config = sim_config or SimConfig()
     positions, held = [], []
     chunks = [np.arange(s, min(s + batch_size, count)) for s in range(0, count, batch_size)]
-    with _progress(progress, f"generating {count} {kind} starts", count) as advance:
+    with progress_bar(progress, f"generating {count} {kind} starts", count) as advance:
         for indices in chunks:
             states = generate_batch(cloth, kind, indices, seed, config, sim_config)
             positions.append(states.positions)
@@ -171,24 +172,3 @@ def _jsonable(value):
     if isinstance(value, float | int | str | bool) or value is None:
         return value
     return str(value)
-
-
-class _progress:
-    """A rich progress bar, or nothing."""
-
-    def __init__(self, enabled: bool, description: str, total: int) -> None:
-        self.enabled, self.description, self.total = enabled, description, total
-
-    def __enter__(self):
-        if not self.enabled:
-            return lambda n: None
-        from rich.progress import Progress
-
-        self._bar = Progress(transient=True)
-        self._bar.start()
-        task = self._bar.add_task(self.description, total=self.total)
-        return lambda n: self._bar.advance(task, n)
-
-    def __exit__(self, *exc) -> None:
-        if self.enabled:
-            self._bar.stop()

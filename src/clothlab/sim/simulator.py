@@ -336,13 +336,18 @@ class ClothSim:
         self._grip1[:] = positions
 
     def close_grippers(
-        self, grippers: np.ndarray | Sequence[int] | int | None = None
+        self,
+        grippers: np.ndarray | Sequence[int] | int | None = None,
+        *,
+        top_layer_only: bool | None = None,
     ) -> np.ndarray:
         """Closes grippers where they are, grasping the particles within reach.
 
         Args:
             grippers: Gripper index for all environments, a list of indices, or a boolean mask
                 of shape (num_envs, num_grippers); default: all grippers.
+            top_layer_only: Overrides the grippers' :class:`GripperSpec` for this grasp:
+                ``False`` pinches everything in reach (a whole folded stack).
 
         Returns:
             Particles grasped by each gripper, shape (num_envs, num_grippers); a gripper that
@@ -361,7 +366,7 @@ class ClothSim:
                 self._grip0[e, g],
                 int(g),
                 spec.radius,
-                spec.top_layer_only,
+                spec.top_layer_only if top_layer_only is None else bool(top_layer_only),
                 spec.layer_reach * spec.radius * max(1.0, float(self._scales[e])),
             )
             self._grasped[e, g] = count
