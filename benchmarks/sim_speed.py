@@ -16,7 +16,7 @@ import json
 import platform
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import tyro
@@ -42,7 +42,6 @@ class Args:
     """Also run MuJoCo 4.0.1 (needs the mujoco extra)."""
     out: str | None = None
     """Also write all results as a JSON list to this file."""
-    extra: dict = field(default_factory=dict)
 
 
 def run_clothlab(grid: int, num_envs: int, seconds: float) -> dict:
@@ -106,7 +105,7 @@ def run_mujoco(grid: int, seconds: float) -> dict:
 def main(args: Args) -> list[dict]:
     import numba
 
-    machine = f"{platform.machine()}, {numba.config.NUMBA_NUM_THREADS} threads, {platform.processor() or platform.system()}"
+    machine = f"{platform.machine()} {platform.system()}, {numba.config.NUMBA_NUM_THREADS} threads"
     results: list[dict] = []
 
     def emit(row: dict) -> None:

@@ -289,10 +289,11 @@ def simulate_env(
     """Advances one environment by ``num_frames`` frames; arguments are that environment's rows.
 
     Each substep: aerodynamic drag (every ``AERO_INTERVAL`` substeps), prediction, contacts
-    with friction, one constraint sweep with self-collision, then a strain-limiting sweep over
-    the edges (the first ``num_edges`` constraints) so that contact corrections do not leave
-    the cloth stretched. Sweeps alternate direction between substeps so that corrections
-    travel across the cloth both ways.
+    with friction, one constraint sweep with self-collision, long-range attachments to the
+    grippers, adaptive strain-limiting sweeps over the edges (the first ``num_edges``
+    constraints; alternating direction so corrections travel both ways), and a final
+    frictionless contact projection. The sweep order within a substep is fixed: alternating
+    it between substeps makes a resting cloth oscillate with period two.
 
     Grippers and colliders move linearly from ``grip0``/``col_pos0`` to ``grip1``/``col_pos1``
     over the call. A frame that produces non-finite values, a particle faster than
@@ -322,6 +323,7 @@ def simulate_env(
         w[i] = 0.0 if attached_to[i] >= 0 else inv_mass[i]
     _prepare_denominators(w, constraints, kinds, params, dt, inv_denominator)
     shift_x, shift_y, shift_z = 0.0, 0.0, 0.0
+    no_friction = np.zeros_like(col_friction)
     for frame in range(num_frames):
         x_backup[:] = x
         v_backup[:] = v
@@ -329,7 +331,6 @@ def simulate_env(
             step_index = frame * num_substeps + sub
             alpha = (step_index + 1) / total_substeps
             alpha_prev = step_index / total_substeps
-            reverse = step_index % 2 == 1
             if use_drag and sub % aero_interval == 0:
                 _apply_drag(
                     x,
@@ -410,18 +411,17 @@ def simulate_env(
                         lam,
                         params,
                         dt,
-                        (step_index + iteration) % 2 == 1,
+                        iteration % 2 == 1,
                     )
                 else:
                     _project_distances(
-                        x, w, constraints, rest_length, inv_denominator, num_constraints, reverse
+                        x, w, constraints, rest_length, inv_denominator, num_constraints, False
                     )
                 if self_collision:
                     project_self_collisions(
                         x, x_prev, w, pairs, counters[NUM_PAIRS], distance, params[SELF_FRICTION]
                     )
             _project_tethers(x, w, tether_anchors, tether_lengths)
-            project_table(x, x_prev, w, support_height, 0.0, 0.0, 0.0)
             for sweep in range(strain_limiting_sweeps):
                 worst = _limit_strain(
                     x,
@@ -429,11 +429,29 @@ def simulate_env(
                     constraints,
                     rest_length,
                     num_edges,
-                    (sweep % 2 == 0) != reverse,
+                    sweep % 2 == 0,
                     strain_tolerance,
                 )
                 if worst <= 2.0 * strain_tolerance:
                     break
+            # Constraint sweeps may have pushed particles back into supports: the last word
+            # goes to non-penetration (without friction, which acted once above).
+            project_table(x, x_prev, w, support_height, 0.0, 0.0, 0.0)
+            if col_types.shape[0] > 0:
+                project_colliders(
+                    x,
+                    x_prev,
+                    w,
+                    params[CONTACT_OFFSET],
+                    col_types,
+                    col_shapes,
+                    col_pos0,
+                    col_pos1,
+                    col_rot,
+                    no_friction,
+                    alpha,
+                    alpha_prev,
+                )
             inv_dt = 1.0 / dt
             # Verlet-list validity: relative displacement of any two particles since the list
             # was built is at most twice the largest deviation from any common shift.

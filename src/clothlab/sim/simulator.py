@@ -13,7 +13,7 @@ from clothlab.sim.colliders import Collider, pack_colliders
 from clothlab.sim.config import SimConfig
 from clothlab.sim.grippers import GripperSpec, grasp_particles
 from clothlab.sim.topology import build_topology
-from clothlab.sim.validation import as_env_ids, as_gripper_mask, check_array
+from clothlab.sim.validation import as_env_ids, as_gripper_mask, broadcast_array, check_array
 
 DIVERGENCE_REASONS = {
     K.OK: "",
@@ -289,15 +289,9 @@ class ClothSim:
                 table.
         """
         if height is not None:
-            h = check_array(
-                "height",
-                np.broadcast_to(np.asarray(height, float), (self.num_envs,)),
-                (self.num_envs,),
-            )
-            self._params[:, K.TABLE_HEIGHT] = h
+            self._params[:, K.TABLE_HEIGHT] = broadcast_array("height", height, (self.num_envs,))
         if belt_velocity is not None:
-            belt = np.broadcast_to(np.asarray(belt_velocity, float), (self.num_envs, 2))
-            belt = check_array("belt_velocity", belt, (self.num_envs, 2))
+            belt = broadcast_array("belt_velocity", belt_velocity, (self.num_envs, 2))
             self._params[:, K.BELT_VX] = belt[:, 0]
             self._params[:, K.BELT_VY] = belt[:, 1]
 

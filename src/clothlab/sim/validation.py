@@ -27,6 +27,17 @@ def check_array(name: str, value, shape: tuple[int | None, ...]) -> np.ndarray:
     return array
 
 
+def broadcast_array(name: str, value, shape: tuple[int, ...]) -> np.ndarray:
+    """Like :func:`check_array`, but a value that broadcasts to ``shape`` is accepted."""
+    try:
+        array = np.broadcast_to(np.asarray(value, dtype=np.float64), shape)
+    except (TypeError, ValueError) as error:
+        raise ValueError(
+            f"{name} must broadcast to shape {shape}, got {np.shape(value)}"
+        ) from error
+    return check_array(name, array, shape).copy()
+
+
 def as_env_ids(env_ids: Sequence[int] | np.ndarray | None, num_envs: int) -> np.ndarray:
     """Environment indices as an int array, all environments for ``None``."""
     if env_ids is None:
