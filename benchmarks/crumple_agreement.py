@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass
 
+import numpy as np
 import tyro
 
 from clothlab.cloth import Material, build_mesh, square
@@ -27,7 +28,7 @@ from clothlab.sim import ClothSim
 class Args:
     """Compare final coverage of crumpled drops between the engines."""
 
-    starts: int = 4
+    starts: int = 8
     """Number of different starts."""
     seed: int = 0
     """Seed of the start set."""
@@ -72,6 +73,17 @@ def compare(args: Args) -> list[dict]:
     return rows
 
 
+def summarize(rows: list[dict]) -> dict:
+    ours = np.array([row["coverage_clothlab"] for row in rows])
+    theirs = np.array([row["coverage_mujoco"] for row in rows])
+    return {
+        "mean_clothlab": round(float(ours.mean()), 4),
+        "mean_mujoco": round(float(theirs.mean()), 4),
+        "mean_abs_difference": round(float(np.abs(ours - theirs).mean()), 4),
+        "within_0.1": int(np.sum(np.abs(ours - theirs) <= 0.1)),
+    }
+
+
 if __name__ == "__main__":
     args = tyro.cli(Args)
     rows = compare(args)
@@ -82,3 +94,11 @@ if __name__ == "__main__":
             else f"start {row['start']}: clothlab {row['coverage_clothlab']:.3f}  "
             f"mujoco {row['coverage_mujoco']:.3f}  |diff| {row['difference']:.3f}"
         )
+    summary = summarize(rows)
+    print(
+        json.dumps(summary)
+        if args.json
+        else f"mean coverage: clothlab {summary['mean_clothlab']:.3f}, mujoco "
+        f"{summary['mean_mujoco']:.3f}; mean |diff| {summary['mean_abs_difference']:.3f}; "
+        f"{summary['within_0.1']} of {len(rows)} starts within 0.1"
+    )

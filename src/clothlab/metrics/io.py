@@ -13,7 +13,7 @@ def _read(path) -> np.ndarray:
     if not path.is_file():
         raise FileNotFoundError(f"no image at {path}")
     try:
-        return np.asarray(iio.imread(path))
+        return np.asarray(iio.imread(path, plugin="pillow"))
     except Exception as error:  # imageio raises several types for unreadable files
         raise ValueError(f"cannot read {path} as an image: {error}") from error
 

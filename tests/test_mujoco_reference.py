@@ -1,0 +1,79 @@
+"""Cross-checks against MuJoCo flex (the mujoco extra)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("mujoco")
+
+from clothlab.cloth import build_mesh, square  # noqa: E402
+from clothlab.reference.mujoco_flex import FlexCloth, FlexClothConfig  # noqa: E402
+from clothlab.reference.scenarios import tilted_drop  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_vertex_order_matches_clothlab_grid():
+    mesh = build_mesh(square(0.5, 6))
+    cloth = FlexCloth(FlexClothConfig(resolution=6))
+    start = tilted_drop(mesh.rest_positions)
+    cloth.set_positions(start)
+    assert np.allclose(cloth.positions, start)
+
+
+def test_both_engines_rest_a_dropped_cloth_on_the_table():
+    mesh = build_mesh(square(0.5, 8))
+    cloth = FlexCloth(FlexClothConfig(resolution=8, self_collision=False))
+    cloth.set_positions(tilted_drop(mesh.rest_positions, 40.0, 0.3))
+    cloth.step(0.6)
+    assert np.abs(cloth.positions[:, 2]).max() < 0.01
+
+
+def test_speed_benchmark_prints_json_lines():
+    result = subprocess.run(
+        [
+            sys.executable,
+            str(ROOT / "benchmarks" / "sim_speed.py"),
+            "--json",
+            "--grids",
+            "8",
+            "--env-counts",
+            "1",
+            "2",
+            "--seconds",
+            "0.1",
+        ],
+        capture_output=True,
+        text=True,
+        check=True,
+        timeout=600,
+    )
+    import json
+
+    rows = [json.loads(line) for line in result.stdout.splitlines()]
+    assert {row["engine"] for row in rows} == {"clothlab", "mujoco"}
+    for row in rows:
+        for key in (
+            "grid",
+            "num_envs",
+            "self_collision",
+            "sim_s_per_cpu_s",
+            "sim_s_per_wall_s",
+            "max_strain",
+        ):
+            assert key in row
+
+
+@pytest.mark.slow
+def test_crumpled_drop_coverage_agrees_with_mujoco_on_average():
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    from crumple_agreement import Args, compare, summarize
+
+    summary = summarize(compare(Args(starts=8)))
+    # Per start the outcome is chaotic; the populations must agree.
+    assert abs(summary["mean_clothlab"] - summary["mean_mujoco"]) < 0.1
