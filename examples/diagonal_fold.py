@@ -1,6 +1,6 @@
 """Fold eight towels along their diagonal at once and measure their coverage.
 
-    python examples/diagonal_fold.py
+python examples/diagonal_fold.py
 """
 
 from clothlab.cloth import make_cloth

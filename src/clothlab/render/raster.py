@@ -197,3 +197,38 @@ def rasterize_batch(
             mask[e],
             layers[e],
         )
+
+
+@nb.njit(cache=True)
+def rasterize_batch_serial(
+    camera_points,
+    pixels,
+    triangles,
+    front_colors,
+    back_colors,
+    background,
+    plane_depth,
+    perspective,
+    ambient,
+    rgb,
+    depth,
+    mask,
+    layers,
+):
+    """:func:`rasterize_batch` on the calling thread (for one environment)."""
+    for e in range(camera_points.shape[0]):
+        rasterize_env(
+            camera_points[e],
+            pixels[e],
+            triangles,
+            front_colors[e],
+            back_colors[e],
+            background[e],
+            plane_depth[e],
+            perspective,
+            ambient,
+            rgb[e],
+            depth[e],
+            mask[e],
+            layers[e],
+        )

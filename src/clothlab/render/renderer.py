@@ -10,7 +10,7 @@ import numpy as np
 
 from clothlab.cloth.mesh import ClothMesh
 from clothlab.render.camera import Camera
-from clothlab.render.raster import rasterize_batch
+from clothlab.render.raster import rasterize_batch, rasterize_batch_serial
 
 Texture = Literal["none", "stripes", "checker"]
 
@@ -180,7 +180,8 @@ class Renderer:
             mask=np.empty((num_envs, h, w), dtype=bool),
             layers=np.empty((num_envs, h, w), dtype=np.uint8),
         )
-        rasterize_batch(
+        kernel = rasterize_batch if num_envs > 1 else rasterize_batch_serial
+        kernel(
             np.ascontiguousarray(camera_points),
             np.ascontiguousarray(pixels),
             self.mesh.triangles,

@@ -17,6 +17,9 @@ from clothlab.cloth.spec import ClothSpec
 from clothlab.primitives import follow, lift_and_place, minimum_jerk
 from clothlab.sim import ClothSim, GripperSpec, SimConfig
 
+# Bump whenever a generator changes what it produces: cached start sets are keyed by it.
+GENERATOR_VERSION = 3
+
 StartKind = Literal["flat", "crumpled", "wrapped", "folded", "hanging"]
 START_KINDS: tuple[str, ...] = ("flat", "crumpled", "wrapped", "folded", "hanging")
 
@@ -32,7 +35,9 @@ class StartConfig:
         wrapped_overshoot: Range of how far past the centre a fold carries its edge point, as a
             multiple of the distance to the centre.
         folded_folds: Number of neat folds across a line through the centre for "folded".
-        crumple_height: Range of heights from which a cloth held at one point is dropped [m].
+        crumple_height: Range of heights to which a cloth is lifted by one point, in units of
+            the cloth's largest rest extent (so it hangs free); the held point then swings
+            sideways by up to ``crumple_drift`` [m] and lets go, and the cloth falls onto itself.
         hang_height: Height of the held point of a hanging cloth [m].
         settle_seconds: Time given to each state to come to rest [s].
     """
@@ -41,7 +46,8 @@ class StartConfig:
     wrapped_folds: int = 3
     wrapped_overshoot: tuple[float, float] = (1.0, 1.6)
     folded_folds: int = 1
-    crumple_height: tuple[float, float] = (0.25, 0.45)
+    crumple_height: tuple[float, float] = (0.9, 1.3)
+    crumple_drift: float = 0.08
     hang_height: float = 0.8
     settle_seconds: float = 1.0
 
@@ -169,15 +175,22 @@ def _lift(sim, rngs, heights: np.ndarray, seconds: float) -> np.ndarray:
     _grasp_at(sim, picks)
     start = sim.gripper_positions[:, 0]
     end = start.copy()
+    end[:, :2] = sim.positions[..., :2].mean(axis=1)  # hang the cloth over where it lay
     end[:, 2] = heights
     follow(sim, minimum_jerk(start, end, _frames(sim, seconds))[:, :, None, :])
     return picks
 
 
 def _crumpled(sim, rngs, config, held):
-    heights = np.array([rng.uniform(*config.crumple_height) for rng in rngs])
+    rest = sim.rest_positions
+    extent = (rest.max(axis=1) - rest.min(axis=1)).max(axis=1)
+    heights = extent * np.array([rng.uniform(*config.crumple_height) for rng in rngs])
     _lift(sim, rngs, heights, 1.0)
-    sim.step(_frames(sim, 0.5))
+    # Swing the held point sideways, then let go: the cloth falls onto itself.
+    start = sim.gripper_positions[:, 0]
+    end = start.copy()
+    end[:, :2] += np.array([rng.uniform(-1.0, 1.0, 2) for rng in rngs]) * config.crumple_drift
+    follow(sim, minimum_jerk(start, end, _frames(sim, 0.4))[:, :, None, :])
     sim.open_grippers()
     sim.step(_frames(sim, config.settle_seconds + 0.5))
     return held

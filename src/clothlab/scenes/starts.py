@@ -21,7 +21,12 @@ import numpy as np
 from clothlab import __version__
 from clothlab.cloth.spec import ClothSpec
 from clothlab.progress import progress_bar
-from clothlab.scenes.generators import START_KINDS, StartConfig, generate_batch
+from clothlab.scenes.generators import (
+    GENERATOR_VERSION,
+    START_KINDS,
+    StartConfig,
+    generate_batch,
+)
 from clothlab.sim import SimConfig
 
 FORMAT_VERSION = 1
@@ -57,6 +62,7 @@ def start_identity(
     return {
         "format": FORMAT_VERSION,
         "clothlab": __version__,
+        "generator_version": GENERATOR_VERSION,
         "cloth": _jsonable(dataclasses.asdict(cloth)),
         "kind": kind,
         "seed": int(seed),
