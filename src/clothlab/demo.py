@@ -109,7 +109,9 @@ def run_demo(config: DemoConfig) -> dict:
         )
 
     total = 75 + 2 * (90 + 45)
-    with progress_bar(config.progress, "simulating the demo", total) as bar:
+    with progress_bar(
+        config.progress, "simulating (the first run also compiles the kernels)", total
+    ) as bar:
         record = _Recorder(sim, renderer, max(1, 60 // config.fps), bar)
         record.wait(75)
         measure("dropped")
