@@ -8,10 +8,12 @@ import numpy as np
 
 from clothlab.cloth.mesh import ClothMesh, build_mesh
 from clothlab.cloth.spec import ClothSpec, Material
-from clothlab.sim import kernels as K
+from clothlab.sim import batch
+from clothlab.sim import layout as K
 from clothlab.sim.colliders import Collider, pack_colliders
 from clothlab.sim.config import SimConfig
 from clothlab.sim.grippers import GripperSpec, grasp_particles
+from clothlab.sim.packing import pack_materials, settings_vector
 from clothlab.sim.topology import build_topology
 from clothlab.sim.validation import as_env_ids, as_gripper_mask, broadcast_array, check_array
 
@@ -97,28 +99,9 @@ class ClothSim:
     def _allocate(self) -> None:
         e, p, mesh, topo = self.num_envs, self.mesh.num_particles, self.mesh, self._topology
         g, c = len(self.gripper_specs), len(topo.pairs)
-        mass_fraction = mesh.masses / mesh.masses.sum()
-        self._inv_mass = np.empty((e, p))
-        self._params = np.zeros((e, K.NUM_PARAMS))
-        for k, (material, scale) in enumerate(zip(self._materials, self._scales, strict=True)):
-            total = material.total_mass or material.areal_density * mesh.area * scale**2
-            self._inv_mass[k] = 1.0 / (total * mass_fraction)
-            row = self._params[k]
-            row[K.STRETCH_COMPLIANCE] = material.stretch_compliance
-            row[K.SHEAR_COMPLIANCE] = material.shear_compliance
-            row[K.BEND_COMPLIANCE] = material.bend_compliance
-            row[K.DAMPING] = material.damping
-            row[K.FRICTION] = material.friction
-            row[K.SELF_FRICTION] = material.self_friction
-            row[K.DRAG] = material.drag
-            row[K.TANGENTIAL_DRAG] = material.tangential_drag
-            row[K.CONTACT_OFFSET] = 0.5 * material.thickness
-            distance = max(
-                material.thickness,
-                self.config.self_collision_factor * mesh.mean_edge_length * scale,
-            )
-            row[K.COLLISION_DISTANCE] = distance
-            row[K.EXCLUSION_DISTANCE] = self.config.exclusion_factor * distance
+        self._inv_mass, self._params = pack_materials(
+            mesh, self._materials, self._scales, self.config
+        )
         self._rest_uv = mesh.rest_positions[None] * self._scales[:, None, None]
         self._rest_length = topo.rest_lengths[None] * self._scales[:, None]
         self._x = np.zeros((e, p, 3))
@@ -138,9 +121,9 @@ class ClothSim:
         self._col_rot = np.repeat(rotations[None], e, axis=0)
         self._status = np.zeros(e, dtype=np.int32)
         self._diagnostics = np.zeros((e, K.NUM_DIAGNOSTICS))
-        self._settings = _settings_vector(self.config)
+        self._settings = settings_vector(self.config)
         max_pairs = self.config.max_pairs_per_particle * p
-        self._scratch = K.empty_scratch(e, p, c, max_pairs)
+        self._scratch = batch.empty_scratch(e, p, c, max_pairs)
         self._grasped = np.zeros((e, g), dtype=np.int64)
         self.frame = 0
 
@@ -403,7 +386,7 @@ class ClothSim:
         if int(frames) != frames or frames < 1:
             raise ValueError(f"frames must be a positive integer, got {frames!r}")
         s = self._scratch
-        kernel = K.simulate_batch if self.num_envs > 1 else K.simulate_batch_serial
+        kernel = batch.simulate_batch if self.num_envs > 1 else batch.simulate_batch_serial
         kernel(
             int(frames),
             self._x,
@@ -475,20 +458,3 @@ class ClothSim:
         offset = self._params[:, K.CONTACT_OFFSET]
         table = self._params[:, K.TABLE_HEIGHT]
         return np.maximum(top + offset[:, None], table[:, None])
-
-
-def _settings_vector(config: SimConfig) -> np.ndarray:
-    settings = np.zeros(K.NUM_SETTINGS)
-    settings[K.FRAME_DT] = config.frame_dt
-    settings[K.NUM_SUBSTEPS] = config.substeps
-    settings[K.NUM_ITERATIONS] = config.iterations
-    settings[K.AERO_INTERVAL] = config.aero_interval
-    settings[[K.GRAVITY_X, K.GRAVITY_Y, K.GRAVITY_Z]] = config.gravity
-    settings[K.AIR_DENSITY] = config.air_density
-    settings[K.SELF_COLLISION] = float(config.self_collision)
-    settings[K.SKIN] = config.skin_factor
-    settings[K.STRAIN_LIMITING] = float(config.strain_limiting)
-    settings[K.STRAIN_TOLERANCE] = config.strain_tolerance
-    settings[K.MAX_SPEED_LIMIT] = config.max_speed
-    settings[K.MAX_STRAIN_LIMIT] = config.max_strain
-    return settings

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from clothlab.cloth.mesh import ClothMesh
-from clothlab.sim.kernels import BEND, SHEAR, STRETCH
+from clothlab.sim.layout import BEND, SHEAR, STRETCH
 
 
 @dataclass(frozen=True, eq=False)

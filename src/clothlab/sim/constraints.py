@@ -1,0 +1,132 @@
+"""Distance constraints, strain limiting and long-range attachments (compiled)."""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+
+from clothlab.sim.collision import FASTMATH
+
+
+@nb.njit(cache=True, fastmath=FASTMATH)
+def prepare_denominators(w, constraints, kinds, params, dt, inv_denominator):
+    """``1 / (w_i + w_j + compliance / dt^2)`` per constraint; 0 where both ends are fixed."""
+    inv_dt_sq = 1.0 / (dt * dt)
+    for c in range(constraints.shape[0]):
+        denominator = w[constraints[c, 0]] + w[constraints[c, 1]]
+        inv_denominator[c] = 0.0
+        if denominator > 0.0:
+            inv_denominator[c] = 1.0 / (denominator + params[kinds[c]] * inv_dt_sq)
+
+
+@nb.njit(cache=True, fastmath=FASTMATH)
+def project_distances(x, w, constraints, rest_length, inv_denominator, stop, reverse):
+    """One Gauss-Seidel sweep over constraints ``[0, stop)``, forwards or backwards.
+
+    With one iteration per substep the XPBD multiplier starts at zero, so the update is
+    ``dlambda = -C / (w_i + w_j + alpha / dt^2)`` and no multipliers need storing.
+    """
+    for step in range(stop):
+        c = stop - 1 - step if reverse else step
+        i, j = constraints[c, 0], constraints[c, 1]
+        dx, dy, dz = x[i, 0] - x[j, 0], x[i, 1] - x[j, 1], x[i, 2] - x[j, 2]
+        length_sq = dx * dx + dy * dy + dz * dz
+        if length_sq < 1e-24:
+            continue
+        # dlambda / length, with one division: (rest / length - 1) / (w_sum + alpha~)
+        s = (rest_length[c] / math.sqrt(length_sq) - 1.0) * inv_denominator[c]
+        x[i, 0] += w[i] * s * dx
+        x[i, 1] += w[i] * s * dy
+        x[i, 2] += w[i] * s * dz
+        x[j, 0] -= w[j] * s * dx
+        x[j, 1] -= w[j] * s * dy
+        x[j, 2] -= w[j] * s * dz
+
+
+@nb.njit(cache=True, fastmath=FASTMATH)
+def limit_strain(x, w, constraints, rest_length, stop, reverse, tolerance):
+    """Shortens edges ``[0, stop)`` stretched beyond ``(1 + tolerance)`` times their rest length
+    back to that limit (unilateral strain limiting, Provot 1995); compressed edges are left to
+    bending and contact. Returns the largest strain found before correction."""
+    worst = 0.0
+    limit_factor = 1.0 + tolerance
+    for step in range(stop):
+        c = stop - 1 - step if reverse else step
+        i, j = constraints[c, 0], constraints[c, 1]
+        w_sum = w[i] + w[j]
+        if w_sum == 0.0:
+            continue
+        dx, dy, dz = x[i, 0] - x[j, 0], x[i, 1] - x[j, 1], x[i, 2] - x[j, 2]
+        length = math.sqrt(dx * dx + dy * dy + dz * dz)
+        limit = rest_length[c] * limit_factor
+        if length <= limit:
+            continue
+        worst = max(worst, length / rest_length[c] - 1.0)
+        s = (limit / length - 1.0) / w_sum
+        x[i, 0] += w[i] * s * dx
+        x[i, 1] += w[i] * s * dy
+        x[i, 2] += w[i] * s * dz
+        x[j, 0] -= w[j] * s * dx
+        x[j, 1] -= w[j] * s * dy
+        x[j, 2] -= w[j] * s * dz
+    return worst
+
+
+@nb.njit(cache=True, fastmath=FASTMATH)
+def project_distances_xpbd(x, w, constraints, kinds, rest_length, lam, params, dt, reverse):
+    """A sweep that accumulates XPBD multipliers ``lam``, for several iterations per substep."""
+    inv_dt_sq = 1.0 / (dt * dt)
+    count = constraints.shape[0]
+    for step in range(count):
+        c = count - 1 - step if reverse else step
+        i, j = constraints[c, 0], constraints[c, 1]
+        w_sum = w[i] + w[j]
+        if w_sum == 0.0:
+            continue
+        dx, dy, dz = x[i, 0] - x[j, 0], x[i, 1] - x[j, 1], x[i, 2] - x[j, 2]
+        length = math.sqrt(dx * dx + dy * dy + dz * dz)
+        if length < 1e-12:
+            continue
+        alpha = params[kinds[c]] * inv_dt_sq
+        d_lambda = (rest_length[c] - length - alpha * lam[c]) / (w_sum + alpha)
+        lam[c] += d_lambda
+        s = d_lambda / length
+        x[i, 0] += w[i] * s * dx
+        x[i, 1] += w[i] * s * dy
+        x[i, 2] += w[i] * s * dz
+        x[j, 0] -= w[j] * s * dx
+        x[j, 1] -= w[j] * s * dy
+        x[j, 2] -= w[j] * s * dz
+
+
+@nb.njit(cache=True, fastmath=FASTMATH)
+def project_tethers(x, w, anchors, lengths):
+    """Long-range attachments (Kim et al., "Long Range Attachments", SCA 2012).
+
+    A free particle may be no farther from a grasped anchor particle than its geodesic rest
+    distance. This unilateral constraint carries the weight of a hanging cloth in one step,
+    which a local Gauss-Seidel sweep would need as many iterations as the cloth has rows for.
+
+    Args:
+        x: Positions [m], shape (P, 3), modified in place.
+        w: Effective inverse masses, shape (P,).
+        anchors: Anchor particle per gripper or -1, shape (G,).
+        lengths: Maximum distance of each particle from each anchor [m], shape (G, P).
+    """
+    for g in range(anchors.shape[0]):
+        a = anchors[g]
+        if a < 0:
+            continue
+        for i in range(x.shape[0]):
+            if w[i] == 0.0:
+                continue
+            dx, dy, dz = x[i, 0] - x[a, 0], x[i, 1] - x[a, 1], x[i, 2] - x[a, 2]
+            distance_sq = dx * dx + dy * dy + dz * dz
+            limit = lengths[g, i]
+            if distance_sq <= limit * limit:
+                continue
+            s = limit / math.sqrt(distance_sq) - 1.0
+            x[i, 0] += s * dx
+            x[i, 1] += s * dy
+            x[i, 2] += s * dz

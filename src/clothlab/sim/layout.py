@@ -1,0 +1,35 @@
+"""Memory layout shared by the solver kernels and ``ClothSim``: column indices and codes.
+
+Per-environment scalars live in one ``params`` row and solver settings in one ``settings``
+vector, so that kernel signatures stay the same when parameters are added, and a GPU backend
+can take the same arrays.
+"""
+
+# Columns of the per-environment parameter table, shape (num_envs, NUM_PARAMS).
+STRETCH_COMPLIANCE, SHEAR_COMPLIANCE, BEND_COMPLIANCE = 0, 1, 2
+DAMPING, FRICTION, SELF_FRICTION = 3, 4, 5
+DRAG, TANGENTIAL_DRAG = 6, 7
+CONTACT_OFFSET, TABLE_HEIGHT, BELT_VX, BELT_VY = 8, 9, 10, 11
+COLLISION_DISTANCE, EXCLUSION_DISTANCE = 12, 13
+NUM_PARAMS = 14
+
+# Columns of the per-environment integer bookkeeping, shape (num_envs, NUM_COUNTERS).
+NUM_PAIRS, PAIRS_DROPPED, NEEDS_REBUILD, REBUILDS = 0, 1, 2, 3
+NUM_COUNTERS = 4
+
+# Divergence codes in ``status``.
+OK, NOT_FINITE, TOO_FAST, OVERSTRETCHED = 0, 1, 2, 3
+
+# Columns of the per-environment diagnostics, shape (num_envs, NUM_DIAGNOSTICS).
+MAX_STRAIN, MAX_SPEED = 0, 1
+NUM_DIAGNOSTICS = 2
+
+# Entries of the solver settings vector shared by all environments, shape (NUM_SETTINGS,).
+FRAME_DT, NUM_SUBSTEPS, NUM_ITERATIONS, AERO_INTERVAL = 0, 1, 2, 3
+GRAVITY_X, GRAVITY_Y, GRAVITY_Z, AIR_DENSITY = 4, 5, 6, 7
+SELF_COLLISION, SKIN, STRAIN_LIMITING, MAX_SPEED_LIMIT, MAX_STRAIN_LIMIT = 8, 9, 10, 11, 12
+STRAIN_TOLERANCE = 13
+NUM_SETTINGS = 14
+
+# Constraint kinds (rows of the compliance columns above).
+STRETCH, SHEAR, BEND = 0, 1, 2

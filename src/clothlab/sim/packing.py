@@ -1,0 +1,69 @@
+"""Turning specs and configs into the kernels' parameter rows (see :mod:`clothlab.sim.layout`)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from clothlab.cloth.mesh import ClothMesh
+from clothlab.cloth.spec import Material
+from clothlab.sim import layout as K
+from clothlab.sim.config import SimConfig
+
+
+def pack_materials(
+    mesh: ClothMesh, materials: Sequence[Material], scales: np.ndarray, config: SimConfig
+) -> tuple[np.ndarray, np.ndarray]:
+    """Inverse masses and parameter rows of each environment.
+
+    Args:
+        mesh: The shared rest mesh.
+        materials: One material per environment.
+        scales: Size factor per environment, shape (num_envs,).
+        config: Solver settings (self-collision distances).
+
+    Returns:
+        ``(inv_mass, params)`` with shapes (num_envs, num_particles) [1/kg] and
+        (num_envs, NUM_PARAMS).
+    """
+    mass_fraction = mesh.masses / mesh.masses.sum()
+    inv_mass = np.empty((len(materials), mesh.num_particles))
+    params = np.zeros((len(materials), K.NUM_PARAMS))
+    for k, (material, scale) in enumerate(zip(materials, scales, strict=True)):
+        total = material.total_mass or material.areal_density * mesh.area * scale**2
+        inv_mass[k] = 1.0 / (total * mass_fraction)
+        row = params[k]
+        row[K.STRETCH_COMPLIANCE] = material.stretch_compliance
+        row[K.SHEAR_COMPLIANCE] = material.shear_compliance
+        row[K.BEND_COMPLIANCE] = material.bend_compliance
+        row[K.DAMPING] = material.damping
+        row[K.FRICTION] = material.friction
+        row[K.SELF_FRICTION] = material.self_friction
+        row[K.DRAG] = material.drag
+        row[K.TANGENTIAL_DRAG] = material.tangential_drag
+        row[K.CONTACT_OFFSET] = 0.5 * material.thickness
+        distance = max(
+            material.thickness, config.self_collision_factor * mesh.mean_edge_length * scale
+        )
+        row[K.COLLISION_DISTANCE] = distance
+        row[K.EXCLUSION_DISTANCE] = config.exclusion_factor * distance
+    return inv_mass, params
+
+
+def settings_vector(config: SimConfig) -> np.ndarray:
+    """The solver settings vector, shape (NUM_SETTINGS,)."""
+    settings = np.zeros(K.NUM_SETTINGS)
+    settings[K.FRAME_DT] = config.frame_dt
+    settings[K.NUM_SUBSTEPS] = config.substeps
+    settings[K.NUM_ITERATIONS] = config.iterations
+    settings[K.AERO_INTERVAL] = config.aero_interval
+    settings[[K.GRAVITY_X, K.GRAVITY_Y, K.GRAVITY_Z]] = config.gravity
+    settings[K.AIR_DENSITY] = config.air_density
+    settings[K.SELF_COLLISION] = float(config.self_collision)
+    settings[K.SKIN] = config.skin_factor
+    settings[K.STRAIN_LIMITING] = float(config.strain_limiting)
+    settings[K.STRAIN_TOLERANCE] = config.strain_tolerance
+    settings[K.MAX_SPEED_LIMIT] = config.max_speed
+    settings[K.MAX_STRAIN_LIMIT] = config.max_strain
+    return settings
