@@ -189,3 +189,27 @@ def test_domain_randomized_sizes_scale_the_rest_shape(towel):
     assert sim.flat_areas[1] == pytest.approx(2.25 * sim.flat_areas[0])
     sim.step(30)
     assert sim.edge_strain().max() < 0.01
+
+
+def test_cloth_hangs_over_a_box_table_edge_and_a_capsule_holds_it_up(towel):
+    from clothlab.sim import Box, Capsule
+
+    table = Box(half_extents=(0.5, 0.5, 0.05), position=(-0.4, 0.0, 0.25))  # top at z = 0.3
+    bar = Capsule(radius=0.02, half_length=0.3, position=(0.4, 0.0, 0.2))  # along x
+    sim = ClothSim(towel, grippers=0, colliders=[table, bar], table_height=-1.0)
+    start = sim.flat_positions(height=0.32)
+    sim.reset(start)
+    sim.step(90)
+    x = sim.positions[0]
+    on_table = start[0, :, 0] < -0.15
+    assert np.all(x[on_table, 2] > 0.29), "the part over the box rests on it"
+    overhang = start[0, :, 0] > 0.15
+    assert x[overhang, 2].max() < 0.25, "the overhang drapes down over the edge"
+    bar_sim = ClothSim(towel, grippers=0, colliders=[bar], table_height=-1.0)
+    bar_sim.reset(sim.flat_positions(height=0.3) + np.array([0.4, 0.0, 0.0]))
+    bar_sim.step(90)
+    y = bar_sim.positions[0]
+    along = np.abs(y[:, 0] - 0.4) < 0.25  # the capsule's axis is the world x axis
+    distance_to_axis = np.hypot(y[along, 1], y[along, 2] - 0.2)
+    assert distance_to_axis.min() >= bar.radius + 0.5 * bar_sim.thickness[0] - 1e-4
+    assert y[:, 2].max() < 0.25 and y[:, 2].max() > 0.2, "the cloth hangs over the bar"

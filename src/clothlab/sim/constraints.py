@@ -9,6 +9,17 @@ import numba as nb
 from clothlab.sim.collision import FASTMATH
 
 
+@nb.njit(cache=True, fastmath=FASTMATH, inline="always")
+def _move_apart(x, w, i, j, s, dx, dy, dz):
+    """Moves particles ``i`` and ``j`` by ``+-s * (dx, dy, dz)`` weighted by inverse mass."""
+    x[i, 0] += w[i] * s * dx
+    x[i, 1] += w[i] * s * dy
+    x[i, 2] += w[i] * s * dz
+    x[j, 0] -= w[j] * s * dx
+    x[j, 1] -= w[j] * s * dy
+    x[j, 2] -= w[j] * s * dz
+
+
 @nb.njit(cache=True, fastmath=FASTMATH)
 def prepare_denominators(w, constraints, kinds, params, dt, inv_denominator):
     """``1 / (w_i + w_j + compliance / dt^2)`` per constraint; 0 where both ends are fixed."""
@@ -36,12 +47,7 @@ def project_distances(x, w, constraints, rest_length, inv_denominator, stop, rev
             continue
         # dlambda / length, with one division: (rest / length - 1) / (w_sum + alpha~)
         s = (rest_length[c] / math.sqrt(length_sq) - 1.0) * inv_denominator[c]
-        x[i, 0] += w[i] * s * dx
-        x[i, 1] += w[i] * s * dy
-        x[i, 2] += w[i] * s * dz
-        x[j, 0] -= w[j] * s * dx
-        x[j, 1] -= w[j] * s * dy
-        x[j, 2] -= w[j] * s * dz
+        _move_apart(x, w, i, j, s, dx, dy, dz)
 
 
 @nb.njit(cache=True, fastmath=FASTMATH)
@@ -64,12 +70,7 @@ def limit_strain(x, w, constraints, rest_length, stop, reverse, tolerance):
             continue
         worst = max(worst, length / rest_length[c] - 1.0)
         s = (limit / length - 1.0) / w_sum
-        x[i, 0] += w[i] * s * dx
-        x[i, 1] += w[i] * s * dy
-        x[i, 2] += w[i] * s * dz
-        x[j, 0] -= w[j] * s * dx
-        x[j, 1] -= w[j] * s * dy
-        x[j, 2] -= w[j] * s * dz
+        _move_apart(x, w, i, j, s, dx, dy, dz)
     return worst
 
 
@@ -92,12 +93,7 @@ def project_distances_xpbd(x, w, constraints, kinds, rest_length, lam, params, d
         d_lambda = (rest_length[c] - length - alpha * lam[c]) / (w_sum + alpha)
         lam[c] += d_lambda
         s = d_lambda / length
-        x[i, 0] += w[i] * s * dx
-        x[i, 1] += w[i] * s * dy
-        x[i, 2] += w[i] * s * dz
-        x[j, 0] -= w[j] * s * dx
-        x[j, 1] -= w[j] * s * dy
-        x[j, 2] -= w[j] * s * dz
+        _move_apart(x, w, i, j, s, dx, dy, dz)
 
 
 @nb.njit(cache=True, fastmath=FASTMATH)
