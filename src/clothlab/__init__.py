@@ -1,7 +1,7 @@
 """clothlab: batched, CPU-first cloth simulation for robotic textile handling.
 
-``import clothlab`` stays light: it does not import torch, mujoco or the compiled kernels. The
-subpackages are imported on demand:
+``import clothlab`` stays light: it registers the ``clothlab/...`` Gymnasium environments but
+does not import torch, mujoco or the compiled kernels. The subpackages are imported on demand:
 
 - :mod:`clothlab.cloth`: cloth specs, materials, meshing
 - :mod:`clothlab.sim`: the batched XPBD solver, grippers, colliders
@@ -12,4 +12,8 @@ subpackages are imported on demand:
 
 __version__ = "0.1.0"
 
-__all__ = ["__version__"]
+from clothlab.tasks.registry import ENVS, make, make_vec, register_envs  # noqa: E402
+
+register_envs()
+
+__all__ = ["ENVS", "__version__", "make", "make_vec", "register_envs"]

@@ -1,0 +1,1 @@
+"""Benchmark suites that reproduce the seed documents' tables in simulation."""

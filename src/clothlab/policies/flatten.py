@@ -1,0 +1,112 @@
+"""Scripted flattening baselines of seed ``002_6fc9697f4ebe333d.txt`` (Table II).
+
+- ``random``: a random corner or edge pixel of the cloth, placed uniformly outside the cloth
+  inside the view (the seed's Random baseline, from the image alone);
+- ``kp``: keypoint template: a randomly chosen visible corner, identified by a (here perfect)
+  keypoint classifier, is moved to its place on a flat template centred in the view;
+- ``oracle``: an expert with privileged particle state that stands in for HUMAN teleoperation:
+  it aligns the flat shape to the cloth, picks the visible particle farthest from where it
+  belongs and puts it there.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from clothlab.metrics import mask_corners
+from clothlab.policies.base import Policy
+
+
+def _visible(
+    context, env: int, points: np.ndarray, depth: np.ndarray, tolerance: float = 0.006
+) -> tuple[np.ndarray, np.ndarray]:
+    """Pixels of ``points`` and whether each is on top (seen by the depth camera)."""
+    pixels, point_depth = context.camera.project(points)
+    u = np.clip(np.rint(pixels[:, 0]).astype(int), 0, context.camera.width - 1)
+    v = np.clip(np.rint(pixels[:, 1]).astype(int), 0, context.camera.height - 1)
+    inside = (
+        (pixels[:, 0] >= 0)
+        & (pixels[:, 0] <= context.camera.width - 1)
+        & (pixels[:, 1] >= 0)
+        & (pixels[:, 1] <= context.camera.height - 1)
+    )
+    seen = point_depth <= depth[v, u] + tolerance + context.thickness[env]
+    return pixels, inside & seen
+
+
+class RandomPolicy(Policy):
+    name = "random"
+
+    def act_one(self, env, observation):
+        mask = observation["mask"].astype(bool)
+        rng = self.rng(env)
+        size = mask.shape[0]
+        if not mask.any():
+            return rng.uniform(-1, 1, 4)
+        eroded = cv2.erode(mask.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
+        rows, cols = np.nonzero(mask & ~eroded)
+        candidates = np.concatenate([np.stack([cols, rows], axis=1), mask_corners(mask, 8)])
+        pick = candidates[rng.integers(len(candidates))]
+        margin = max(1, size // 20)
+        free_rows, free_cols = np.nonzero(~mask[margin:-margin, margin:-margin])
+        k = rng.integers(len(free_rows))
+        place = np.array([free_cols[k], free_rows[k]]) + margin
+        return np.concatenate(
+            [self.context.pixels_to_action(pick), self.context.pixels_to_action(place)]
+        )
+
+
+class KeypointPolicy(Policy):
+    name = "kp"
+    needs_state = True
+
+    def act_one(self, env, observation):
+        context = self.context
+        corners = observation["state"][context.corner_indices].astype(float)
+        pixels, visible = _visible(context, env, corners, observation["depth"])
+        rng = self.rng(env)
+        choices = np.nonzero(visible)[0]
+        k = int(rng.choice(choices)) if len(choices) else int(rng.integers(len(corners)))
+        template = context.rest_positions[env][context.corner_indices[k]]
+        target = np.array([template[0], template[1], context.table_heights[env]])
+        return np.concatenate(
+            [
+                context.pixels_to_action(pixels[k]),
+                context.pixels_to_action(context.world_to_pixels(target)),
+            ]
+        )
+
+
+def align_rest_shape(positions_xy: np.ndarray, rest: np.ndarray) -> np.ndarray:
+    """The flat rest shape rigidly moved (rotation + translation) to best match the current
+    positions in the plane (2-D Kabsch). Returns target positions [m], shape (P, 2)."""
+    current_mean, rest_mean = positions_xy.mean(axis=0), rest.mean(axis=0)
+    covariance = (rest - rest_mean).T @ (positions_xy - current_mean)
+    u, _, vt = np.linalg.svd(covariance)
+    rotation = (u @ vt).T
+    if np.linalg.det(rotation) < 0:  # no reflections: the cloth cannot be turned over in 2-D
+        vt[-1] *= -1
+        rotation = (u @ vt).T
+    return (rest - rest_mean) @ rotation.T + current_mean
+
+
+class OraclePolicy(Policy):
+    name = "oracle"
+    needs_state = True
+
+    def act_one(self, env, observation):
+        context = self.context
+        state = observation["state"].astype(float)
+        targets = context.keep_in_view(align_rest_shape(state[:, :2], context.rest_positions[env]))
+        pixels, visible = _visible(context, env, state, observation["depth"])
+        error = np.linalg.norm(state[:, :2] - targets, axis=1)
+        error = np.where(visible, error, -1.0)
+        best = int(np.argmax(error))
+        target = np.array([*targets[best], context.table_heights[env]])
+        return np.concatenate(
+            [
+                context.pixels_to_action(pixels[best]),
+                context.pixels_to_action(context.world_to_pixels(target)),
+            ]
+        )

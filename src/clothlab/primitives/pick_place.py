@@ -1,0 +1,198 @@
+"""Batched pick-and-place with one gripper per environment.
+
+The routine follows the TIAGo++ pick-and-place of seed ``001_b15a5bf560fb09e7.txt`` adapted to
+cloth on a table: move above the pick point (pre-pick height), descend until the fingertip
+reaches the cloth surface (a guarded move that reads the surface from the simulation every
+frame), close, lift, follow the place trajectory, descend at the place point, open, retreat.
+
+Every phase lasts a fixed number of frames, so an environment's outcome depends only on its own
+state and action, never on the other environments of the batch.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from clothlab.primitives.trajectory import minimum_jerk
+from clothlab.sim import ClothSim
+
+
+@dataclass(frozen=True)
+class PickPlaceConfig:
+    """Timing and geometry of the primitive.
+
+    Attributes:
+        pre_pick_height: Height of the approach above the cloth surface [m].
+        lift_height: Height of the carried point above the table while travelling [m].
+        place_height: Height above the surface at the place point where the gripper opens [m].
+        descent_speed: Speed of the guarded descent [m/s].
+        lift_seconds: Duration of the lift [s].
+        travel_seconds: Duration of the default straight-line travel [s].
+        lower_seconds: Duration of the descent at the place point [s].
+        settle_seconds: Time after opening, while the gripper retreats [s].
+    """
+
+    pre_pick_height: float = 0.06
+    lift_height: float = 0.10
+    place_height: float = 0.01
+    descent_speed: float = 0.5
+    lift_seconds: float = 0.25
+    travel_seconds: float = 0.8
+    lower_seconds: float = 0.25
+    settle_seconds: float = 0.5
+
+    def __post_init__(self) -> None:
+        for name in (
+            "pre_pick_height",
+            "lift_height",
+            "descent_speed",
+            "lift_seconds",
+            "travel_seconds",
+            "lower_seconds",
+            "settle_seconds",
+        ):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be positive, got {value!r}")
+        if not (math.isfinite(self.place_height) and self.place_height >= 0):
+            raise ValueError(f"place_height must be >= 0, got {self.place_height!r}")
+
+    def frames(self, frame_dt: float) -> dict[str, int]:
+        """Frames per phase at ``frame_dt`` [s]."""
+
+        def count(seconds: float) -> int:
+            return max(1, int(round(seconds / frame_dt)))
+
+        return {
+            "descend": count(self.pre_pick_height / self.descent_speed) + 3,
+            "lift": count(self.lift_seconds),
+            "travel": count(self.travel_seconds),
+            "lower": count(self.lower_seconds),
+            "settle": count(self.settle_seconds),
+        }
+
+
+@dataclass(frozen=True, eq=False)
+class PickPlaceResult:
+    """What one batched pick-and-place did.
+
+    Attributes:
+        grasped: Particles grasped per environment (0: the pick missed the cloth), shape (E,).
+        pick: Where the fingertip closed [m], shape (E, 3).
+        place: Where the fingertip opened [m], shape (E, 3).
+    """
+
+    grasped: np.ndarray
+    pick: np.ndarray
+    place: np.ndarray
+
+
+def straight_path(start: np.ndarray, end: np.ndarray, num_frames: int) -> np.ndarray:
+    """The default travel: a minimum-jerk straight line [m], shape (num_frames, E, 3)."""
+    return minimum_jerk(start, end, num_frames)
+
+
+def pick_and_place(
+    sim: ClothSim,
+    pick_xy: np.ndarray,
+    place_xy: np.ndarray,
+    config: PickPlaceConfig | None = None,
+    *,
+    active: np.ndarray | None = None,
+    path: np.ndarray | None = None,
+    gripper: int = 0,
+    on_frame=None,
+) -> PickPlaceResult:
+    """Runs one pick-and-place in every environment at once.
+
+    Args:
+        sim: The simulator; its gripper ``gripper`` does the work and must be open.
+        pick_xy: Pick points on the table plane [m], shape (E, 2).
+        place_xy: Place points [m], shape (E, 2).
+        config: Timing and geometry.
+        active: Environments that act, shape (E,); the others keep their gripper parked.
+        path: Optional travel waypoints from above the pick to above the place point [m],
+            shape (F, E, 3), e.g. a DMP rollout; default: a straight line at ``lift_height``.
+        gripper: Index of the gripper to use.
+        on_frame: Optional callback after every simulated frame (for recording).
+
+    Returns:
+        Grasp counts and the actual pick and place points.
+    """
+    config = config or PickPlaceConfig()
+    num_envs = sim.num_envs
+    pick_xy = _check_xy("pick_xy", pick_xy, num_envs)
+    place_xy = _check_xy("place_xy", place_xy, num_envs)
+    active = np.ones(num_envs, bool) if active is None else np.asarray(active, dtype=bool)
+    if active.shape != (num_envs,):
+        raise ValueError(f"active must have shape ({num_envs},), got {active.shape}")
+    if path is not None:
+        path = np.asarray(path, dtype=float)
+        if path.ndim != 3 or path.shape[1:] != (num_envs, 3) or not np.all(np.isfinite(path)):
+            raise ValueError(f"path must be finite with shape (F, {num_envs}, 3), got {path.shape}")
+    frames = config.frames(sim.config.frame_dt)
+    table = sim.table_heights
+    radius = sim.gripper_specs[gripper].radius
+
+    def move(targets: np.ndarray) -> None:
+        positions = sim.gripper_positions
+        positions[active, gripper] = targets[active]
+        sim.set_gripper_targets(positions)
+        sim.step(1)
+        if on_frame is not None:
+            on_frame()
+
+    # Approach: above the pick point, out of contact (free-space motion is not simulated).
+    surface = sim.surface_height(pick_xy[:, None, :], radius)[:, 0]
+    # The height of the stack at the place point, before the carried cloth hangs over it.
+    place_surface = sim.surface_height(place_xy[:, None, :], radius)[:, 0]
+    parked = sim.gripper_positions
+    approach = parked.copy()
+    approach[active, gripper, :2] = pick_xy[active]
+    approach[active, gripper, 2] = surface[active] + config.pre_pick_height
+    sim.teleport_grippers(approach)
+    # Guarded descent: never below the surface the simulation reports under the fingertip.
+    step = config.descent_speed * sim.config.frame_dt
+    for _ in range(frames["descend"]):
+        tip = sim.gripper_positions[:, gripper]
+        floor = sim.surface_height(tip[:, None, :2], radius)[:, 0]
+        tip[:, 2] = np.maximum(tip[:, 2] - step, floor)
+        move(tip)
+    mask = np.zeros((num_envs, sim.num_grippers), dtype=bool)
+    mask[active, gripper] = True
+    grasped = sim.close_grippers(mask)[:, gripper]
+    pick = sim.gripper_positions[:, gripper]
+    # Lift, travel, lower.
+    lifted = pick.copy()
+    lifted[:, 2] = table + config.lift_height
+    for target in minimum_jerk(pick, lifted, frames["lift"]):
+        move(target)
+    above_place = np.concatenate([place_xy, lifted[:, 2:]], axis=1)
+    travel = path if path is not None else straight_path(lifted, above_place, frames["travel"])
+    for target in travel:
+        move(target)
+    start = sim.gripper_positions[:, gripper]
+    down = np.concatenate([start[:, :2], (place_surface + config.place_height)[:, None]], axis=1)
+    for target in minimum_jerk(start, down, frames["lower"]):
+        move(target)
+    place = sim.gripper_positions[:, gripper]
+    sim.open_grippers(mask)
+    retreat = place + np.array([0.0, 0.0, config.pre_pick_height])
+    for target in minimum_jerk(place, retreat, frames["settle"]):
+        move(target)
+    parked_back = sim.gripper_positions
+    parked_back[active, gripper] = parked[active, gripper]
+    sim.teleport_grippers(parked_back)
+    return PickPlaceResult(np.where(active, grasped, 0), pick, place)
+
+
+def _check_xy(name: str, value, num_envs: int) -> np.ndarray:
+    array = np.asarray(value, dtype=float)
+    if array.shape != (num_envs, 2):
+        raise ValueError(f"{name} must have shape ({num_envs}, 2), got {array.shape}")
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f"{name} contains NaN or infinite values")
+    return array

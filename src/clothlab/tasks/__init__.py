@@ -1,0 +1,1 @@
+"""Tasks: one file per environment, registered with Gymnasium under ``clothlab/...`` ids."""

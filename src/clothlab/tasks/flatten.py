@@ -1,0 +1,216 @@
+"""Flattening by sequential pick-and-place (seed ``002_6fc9697f4ebe333d.txt``).
+
+Version history:
+    v0: pick-and-place in normalized top-down pixel coordinates, coverage-change reward.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+from gymnasium import spaces
+
+from clothlab.cloth import build_mesh, make_cloth
+from clothlab.metrics import coverage
+from clothlab.primitives import PickPlaceConfig, pick_and_place
+from clothlab.render import Camera, Renderer
+from clothlab.scenes import START_KINDS, load_starts
+from clothlab.sim import ClothSim, GripperSpec, SimConfig
+
+ObsMode = Literal["rgbd", "rgbd+state"]
+
+
+@dataclass(frozen=True)
+class FlattenConfig:
+    """Settings of ``clothlab/Flatten-v0``.
+
+    Attributes:
+        cloth: Registered cloth name (``clothlab.cloth.CLOTHS``).
+        init: Start kind: ``"wrapped"``, ``"crumpled"``, ``"folded"`` or ``"flat"``.
+        obs_mode: ``"rgbd"`` (rgb, depth, mask) or ``"rgbd+state"`` (plus particle positions).
+        image_size: Side of the square top-down images [px].
+        view_extent: Side of the table area the camera sees [m]; default 2x the cloth's size.
+        success_coverage: The episode terminates once coverage reaches this.
+        max_actions: The episode is truncated after this many actions.
+        start_pool: Number of cached starts; ``reset(seed=s)`` uses start ``s % start_pool``.
+        start_seed: Seed of the start set.
+        pick_place: Timing and geometry of the primitive.
+        sim: Solver settings.
+    """
+
+    cloth: str = "square-0.5"
+    init: str = "wrapped"
+    obs_mode: ObsMode = "rgbd"
+    image_size: int = 128
+    view_extent: float | None = None
+    success_coverage: float = 0.95
+    max_actions: int = 20
+    start_pool: int = 32
+    start_seed: int = 0
+    pick_place: PickPlaceConfig = field(default_factory=PickPlaceConfig)
+    sim: SimConfig = field(default_factory=SimConfig)
+
+    def __post_init__(self) -> None:
+        make_cloth(self.cloth)  # raises for unknown names
+        if self.init not in START_KINDS or self.init == "hanging":
+            raise ValueError(f"init must be flat, crumpled, wrapped or folded, got {self.init!r}")
+        if self.obs_mode not in ("rgbd", "rgbd+state"):
+            raise ValueError(f"obs_mode must be 'rgbd' or 'rgbd+state', got {self.obs_mode!r}")
+        if self.image_size < 16:
+            raise ValueError(f"image_size must be >= 16, got {self.image_size}")
+        if not 0 < self.success_coverage <= 1.5:
+            raise ValueError(f"success_coverage must lie in (0, 1.5], got {self.success_coverage}")
+        if self.max_actions < 1 or self.start_pool < 1:
+            raise ValueError("max_actions and start_pool must be >= 1")
+
+
+class FlattenTask:
+    """``num_envs`` flattening episodes on one batched simulator.
+
+    The single and vector Gymnasium environments both drive this class; all environments of a
+    step run their pick-and-place in the same solver calls.
+    """
+
+    def __init__(self, config: FlattenConfig, num_envs: int) -> None:
+        self.config = config
+        self.num_envs = int(num_envs)
+        spec = make_cloth(config.cloth)
+        self.mesh = build_mesh(spec)
+        self.sim = ClothSim(
+            self.mesh, self.num_envs, config=config.sim, grippers=[GripperSpec(radius=0.015)]
+        )
+        rest = self.mesh.rest_positions
+        size = float(np.max(rest.max(axis=0) - rest.min(axis=0)))
+        extent = config.view_extent or 2.0 * size
+        self.camera = Camera.top_down(resolution=config.image_size, extent=extent)
+        self.renderer = Renderer(self.camera, self.mesh)
+        self._starts = None
+        size_px = config.image_size
+        obs = {
+            "rgb": spaces.Box(0, 255, (size_px, size_px, 3), np.uint8),
+            "depth": spaces.Box(0.0, 10.0, (size_px, size_px), np.float32),
+            "mask": spaces.Box(0, 1, (size_px, size_px), np.uint8),
+        }
+        if config.obs_mode == "rgbd+state":
+            obs["state"] = spaces.Box(-10.0, 10.0, (self.mesh.num_particles, 3), np.float32)
+        self.observation_space = spaces.Dict(obs)
+        self.action_space = spaces.Box(-1.0, 1.0, (4,), np.float32)
+        self.actions_taken = np.zeros(self.num_envs, dtype=np.int64)
+        self.coverage = np.zeros(self.num_envs)
+        self.initial_coverage = np.zeros(self.num_envs)
+        self.start_index = np.zeros(self.num_envs, dtype=np.int64)
+        self._images = None
+
+    # ----------------------------------------------------------------------------- episodes
+    def starts(self):
+        """The cached start set (generated on first use)."""
+        if self._starts is None:
+            self._starts = load_starts(
+                make_cloth(self.config.cloth),
+                self.config.init,
+                self.config.start_pool,
+                self.config.start_seed,
+                sim_config=self.config.sim,
+            )
+        return self._starts
+
+    def reset(self, env_ids: np.ndarray, start_indices: np.ndarray) -> None:
+        """Puts environments ``env_ids`` at starts ``start_indices`` (mod the pool size)."""
+        env_ids = np.asarray(env_ids, dtype=np.int64)
+        indices = np.asarray(start_indices, dtype=np.int64) % self.config.start_pool
+        self.sim.reset(self.starts().positions[indices], env_ids=env_ids)
+        self.start_index[env_ids] = indices
+        self.actions_taken[env_ids] = 0
+        self._render()
+        self.coverage[env_ids] = self._coverage()[env_ids]
+        self.initial_coverage[env_ids] = self.coverage[env_ids]
+
+    def step(self, actions: np.ndarray, active: np.ndarray | None = None) -> dict[str, np.ndarray]:
+        """One pick-and-place per active environment.
+
+        Args:
+            actions: Normalized pixel coordinates ``(u_pick, v_pick, u_place, v_place)`` in
+                [-1, 1] (values outside are clipped), shape (num_envs, 4).
+            active: Environments that act; the others idle (their cloth keeps settling).
+
+        Returns:
+            Per-environment arrays: ``reward``, ``terminated``, ``truncated`` and info terms.
+        """
+        actions = np.asarray(actions, dtype=np.float64)
+        if actions.shape != (self.num_envs, 4):
+            raise ValueError(f"actions must have shape ({self.num_envs}, 4), got {actions.shape}")
+        if not np.all(np.isfinite(actions)):
+            raise ValueError("actions contain NaN or infinite values; expected numbers in [-1, 1]")
+        actions = np.clip(actions, -1.0, 1.0)
+        active = np.ones(self.num_envs, bool) if active is None else np.asarray(active, bool)
+        pick = self.action_to_table(actions[:, :2])
+        place = self.action_to_table(actions[:, 2:])
+        before = self.coverage.copy()
+        result = pick_and_place(self.sim, pick, place, self.config.pick_place, active=active)
+        self._render()
+        self.coverage = np.where(active, self._coverage(), self.coverage)
+        self.actions_taken += active
+        diverged = self.sim.diverged
+        reward = np.where(active & ~diverged, self.coverage - before, 0.0)
+        terminated = active & ((self.coverage >= self.config.success_coverage) | diverged)
+        truncated = active & ~terminated & (self.actions_taken >= self.config.max_actions)
+        return {
+            "reward": reward,
+            "terminated": terminated,
+            "truncated": truncated,
+            "reward/coverage_delta": reward,
+            "coverage": self.coverage.copy(),
+            "initial_coverage": self.initial_coverage.copy(),
+            "actions": self.actions_taken.copy(),
+            "grasp_success": result.grasped > 0,
+            "grasped_particles": result.grasped,
+            "diverged": diverged,
+        }
+
+    def policy_context(self):
+        """What scripted policies may know besides the observation."""
+        from clothlab.policies import SceneContext
+
+        return SceneContext(
+            self.camera,
+            self.sim.rest_positions,
+            self.mesh.corner_indices,
+            self.sim.table_heights,
+            self.sim.thickness,
+        )
+
+    # ----------------------------------------------------------------------------- views
+    def observation(self, env_ids: np.ndarray | None = None) -> dict[str, np.ndarray]:
+        """Batched observation of ``env_ids`` (default all)."""
+        ids = np.arange(self.num_envs) if env_ids is None else np.asarray(env_ids)
+        images = self._images
+        obs = {
+            "rgb": images.rgb[ids],
+            "depth": np.minimum(images.depth[ids], 10.0),
+            "mask": images.mask[ids].astype(np.uint8),
+        }
+        if self.config.obs_mode == "rgbd+state":
+            obs["state"] = np.clip(self.sim.positions[ids], -10.0, 10.0).astype(np.float32)
+        return obs
+
+    def action_to_table(self, normalized: np.ndarray) -> np.ndarray:
+        """Normalized pixel coordinates in [-1, 1] to points on the table [m], shape (E, 2)."""
+        pixels = (np.asarray(normalized) + 1.0) * 0.5 * (self.config.image_size - 1)
+        depth = self.camera.position[2] - self.sim.table_heights
+        return self.camera.deproject(pixels, depth)[:, :2]
+
+    def table_to_action(self, points: np.ndarray) -> np.ndarray:
+        """Points [m], shape (..., 2) or (..., 3), to normalized pixel coordinates."""
+        points = np.asarray(points, dtype=float)
+        if points.shape[-1] == 2:
+            points = np.concatenate([points, np.zeros(points.shape[:-1] + (1,))], axis=-1)
+        pixels, _ = self.camera.project(points)
+        return pixels / (self.config.image_size - 1) * 2.0 - 1.0
+
+    def _render(self) -> None:
+        self._images = self.renderer.render(self.sim.positions, self.sim.table_heights)
+
+    def _coverage(self) -> np.ndarray:
+        return coverage(self._images.mask, self.sim.flat_areas, camera=self.camera)

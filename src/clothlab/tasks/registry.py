@@ -1,0 +1,59 @@
+"""Registration of clothlab environments with Gymnasium, and ``make`` / ``make_vec``."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import gymnasium as gym
+
+
+@dataclass(frozen=True)
+class EnvEntry:
+    """A registered environment: its id, factory module and one-line description."""
+
+    env_id: str
+    entry_point: str
+    vector_entry_point: str
+    description: str
+
+
+ENVS: dict[str, EnvEntry] = {
+    "clothlab/Flatten-v0": EnvEntry(
+        "clothlab/Flatten-v0",
+        "clothlab.tasks.factories:make_flatten",
+        "clothlab.tasks.factories:make_flatten_vec",
+        "flatten a wrapped/crumpled cloth by top-down pick-and-place (seed 002)",
+    ),
+}
+
+
+def register_envs() -> None:
+    """Registers every entry of :data:`ENVS` (idempotent; imports nothing heavy)."""
+    for entry in ENVS.values():
+        if entry.env_id not in gym.registry:
+            gym.register(
+                entry.env_id,
+                entry_point=entry.entry_point,
+                vector_entry_point=entry.vector_entry_point,
+                disable_env_checker=False,
+            )
+
+
+def make(env_id: str, **kwargs) -> gym.Env:
+    """``gymnasium.make`` for a clothlab id, e.g. ``make("clothlab/Flatten-v0", init="crumpled")``."""
+    _check_id(env_id)
+    return gym.make(env_id, **kwargs)
+
+
+def make_vec(env_id: str, num_envs: int, **kwargs) -> gym.vector.VectorEnv:
+    """A vector environment that steps all ``num_envs`` environments in one solver call."""
+    _check_id(env_id)
+    return gym.make_vec(
+        env_id, num_envs=num_envs, vectorization_mode="vector_entry_point", **kwargs
+    )
+
+
+def _check_id(env_id: str) -> None:
+    register_envs()
+    if env_id not in ENVS:
+        raise ValueError(f"unknown clothlab environment {env_id!r}; registered: {sorted(ENVS)}")
