@@ -1,15 +1,24 @@
-"""Shared fixtures: small cloths keep the suite fast; the cache goes to a temporary folder."""
+"""Shared fixtures: small cloths keep the suite fast; start sets are cached once per session."""
 
 from __future__ import annotations
+
+import os
 
 import pytest
 
 from clothlab.cloth import Material, square
 
 
-@pytest.fixture(autouse=True)
-def _isolated_cache(tmp_path, monkeypatch):
-    monkeypatch.setenv("CLOTHLAB_CACHE", str(tmp_path / "cache"))
+@pytest.fixture(autouse=True, scope="session")
+def _session_cache(tmp_path_factory):
+    """Start sets are generated once per test session, in a temporary folder."""
+    previous = os.environ.get("CLOTHLAB_CACHE")
+    os.environ["CLOTHLAB_CACHE"] = str(tmp_path_factory.mktemp("cache"))
+    yield
+    if previous is None:
+        os.environ.pop("CLOTHLAB_CACHE", None)
+    else:
+        os.environ["CLOTHLAB_CACHE"] = previous
 
 
 @pytest.fixture

@@ -9,23 +9,19 @@ import pytest
 from clothlab.cli import main
 
 
-def test_demo_writes_its_outputs_and_folds_the_towel(tmp_path):
+def test_demo_flattens_the_towel_and_writes_its_report(tmp_path):
     out = tmp_path / "demo"
-    main(["demo", "--out", str(out), "--resolution", "64", "--no-progress"])
-    for name in (
-        "demo.gif",
-        "final_rgb.png",
-        "final_mask.png",
-        "final_depth_mm.png",
-        "final_layers.png",
-        "metrics.json",
-    ):
+    main(["demo", "--out", str(out), "--cloth", "square-0.35", "--no-progress"])
+    for name in ("demo.gif", "coverage.png", "report.html", "metrics.json", "final_rgb.png"):
         assert (out / name).is_file(), name
-    stages = json.loads((out / "metrics.json").read_text())["stages"]
-    coverage = [stage["coverage"] for stage in stages]
-    assert coverage[0] > 0.95
-    assert abs(coverage[1] - 0.5) < 0.06
-    assert abs(coverage[2] - 0.25) < 0.06
+    summary = json.loads((out / "metrics.json").read_text())
+    assert summary["final_coverage"] > summary["initial_coverage"] + 0.2
+    assert "data:image/gif;base64," in (out / "report.html").read_text()
+
+
+def test_envs_lists_the_registry(capsys):
+    main(["envs"])
+    assert "clothlab/Flatten" in capsys.readouterr().out
 
 
 def test_help_explains_the_commands(capsys):
@@ -33,12 +29,12 @@ def test_help_explains_the_commands(capsys):
         main(["--help"])
     assert exit_info.value.code == 0
     text = capsys.readouterr().out
-    assert "demo" in text and "starts" in text
+    assert all(word in text for word in ("demo", "envs", "bench", "starts"))
 
 
-def test_demo_refuses_non_rectangles(tmp_path):
-    with pytest.raises(ValueError, match="rectangles"):
-        main(["demo", "--cloth", "pentagon-0.35", "--out", str(tmp_path), "--no-progress"])
+def test_demo_refuses_unknown_policies(tmp_path):
+    with pytest.raises(ValueError, match="unknown policy"):
+        main(["demo", "--policy", "telepathy", "--out", str(tmp_path), "--no-progress"])
 
 
 def test_starts_command_prints_coverage(tmp_path, capsys):

@@ -24,27 +24,84 @@ class Starts:
     """Cache directory (default: $CLOTHLAB_CACHE or ~/.cache/clothlab)."""
 
 
+@dataclass
+class Envs:
+    """List the registered environments with their observation and action spaces."""
+
+
 def _demo(config) -> None:
     from rich.console import Console
-    from rich.table import Table
 
     from clothlab.demo import run_demo
 
-    console = Console()
     summary = run_demo(config)
-    table = Table(title="clothlab demo: drop and two folds")
-    for column in ("stage", "coverage", "rectangularity", "mean layers", "max edge strain"):
+    console = Console()
+    console.print(
+        f"{summary['policy']} flattened a {summary['init']} {summary['cloth']}: coverage "
+        f"{summary['initial_coverage']:.3f} -> [bold]{summary['final_coverage']:.3f}[/bold] in "
+        f"{summary['actions']} actions"
+    )
+    for name in ("demo.gif", "coverage.png", "report.html", "metrics.json"):
+        console.print(f"  wrote {config.out / name}")
+
+
+def _envs(_: Envs) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    from clothlab.tasks.registry import ENVS, make
+
+    table = Table(title="clothlab environments")
+    for column in ("id", "observation", "action", "description"):
         table.add_column(column)
-    for stage in summary["stages"]:
-        table.add_row(
-            stage["stage"],
-            f"{stage['coverage']:.3f}",
-            f"{stage['rectangularity']:.3f}",
-            f"{stage['mean_layers']:.2f}",
-            f"{100 * stage['max_edge_strain']:.2f} %",
+    for entry in ENVS.values():
+        env = make(entry.env_id, start_pool=1, image_size=128)
+        observation = ", ".join(
+            f"{k} {v.shape} {v.dtype}" for k, v in env.observation_space.spaces.items()
         )
+        table.add_row(entry.env_id, observation, str(env.action_space), entry.description)
+        env.close()
+    Console().print(table)
+
+
+def _bench(args: list[str]) -> None:
+    import json
+    import sys
+
+    from rich.console import Console
+    from rich.table import Table
+
+    from clothlab.bench.flatten import FlattenBench, run_flatten_bench
+
+    config = tyro.extras.subcommand_cli_from_dict(
+        {"flatten": FlattenBench},
+        prog="clothlab bench",
+        description="Benchmarks that reproduce the seed documents' tables in simulation.",
+        args=args,
+    )
+    results = run_flatten_bench(config)
+    console = Console(stderr=config.json == "-")
+    table = Table(
+        title=f"flatten: {config.policy} on {config.init} {config.cloth}, "
+        f"{config.episodes} episodes from seed {config.seed}"
+    )
+    for column in ("coverage", "actions", "success", "initial coverage", "wall [s]", "env steps/s"):
+        table.add_column(column)
+    table.add_row(
+        f"{results['coverage_mean']:.3f} ± {results['coverage_std']:.3f}",
+        f"{results['actions_mean']:.1f} ± {results['actions_std']:.1f}",
+        f"{results['success_rate']:.0%}",
+        f"{results['initial_coverage_mean']:.3f}",
+        f"{results['wall_seconds']:.1f}",
+        f"{results['env_steps_per_second']:.2f}",
+    )
     console.print(table)
-    console.print(f"wrote {config.out}/demo.gif, final_*.png and metrics.json")
+    if config.json == "-":
+        json.dump(results, sys.stdout, indent=2)
+        sys.stdout.write("\n")
+    elif config.json:
+        Path(config.json).write_text(json.dumps(results, indent=2))
+        console.print(f"wrote {config.json}")
 
 
 def _starts(args: Starts) -> None:
@@ -72,18 +129,31 @@ def _starts(args: Starts) -> None:
 
 def main(args: list[str] | None = None) -> None:
     """Entry point of ``clothlab``."""
+    import sys
+
     from clothlab.demo import DemoConfig
 
+    argv = sys.argv[1:] if args is None else list(args)
+    if argv[:1] == ["bench"]:
+        _bench(argv[1:])
+        return
     config = tyro.extras.subcommand_cli_from_dict(
-        {"demo": DemoConfig, "starts": Starts},
+        {"demo": DemoConfig, "envs": Envs, "bench": _BenchHelp, "starts": Starts},
         prog="clothlab",
         description="clothlab: batched cloth simulation for robotic textile handling.",
-        args=args,
+        args=argv,
     )
     if isinstance(config, DemoConfig):
         _demo(config)
-    else:
+    elif isinstance(config, Envs):
+        _envs(config)
+    elif isinstance(config, Starts):
         _starts(config)
+
+
+@dataclass
+class _BenchHelp:
+    """Run a benchmark suite: `clothlab bench flatten --help` lists its options."""
 
 
 if __name__ == "__main__":

@@ -1,7 +1,9 @@
-"""``clothlab demo``: drop a towel, fold it twice with two grippers, show and measure it."""
+"""``clothlab demo``: one flattening episode (wrapped towel, oracle policy), shown and measured."""
 
 from __future__ import annotations
 
+import base64
+import html
 import json
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -9,142 +11,137 @@ from pathlib import Path
 import imageio.v3 as iio
 import numpy as np
 
-from clothlab.cloth import Rectangle, build_mesh, make_cloth
-from clothlab.metrics import coverage, layer_statistics, rectangularity, save_depth, save_mask
-from clothlab.primitives import follow, lift_and_place
+from clothlab.policies import POLICIES, make_policy
 from clothlab.progress import progress_bar
-from clothlab.reference.scenarios import tilted_drop
-from clothlab.render import Appearance, Camera, Renderer
-from clothlab.sim import ClothSim
+from clothlab.tasks.flatten import FlattenConfig, FlattenTask
 
 
 @dataclass
 class DemoConfig:
-    """Drop a towel on the table, fold it in half twice with two grippers, and write a GIF,
-    the final RGB / depth / mask / layer images and the metrics of every stage."""
+    """Flatten a wrapped towel with the oracle policy of `clothlab bench flatten`, and write a GIF
+    of the top-down view, a coverage-per-action plot and a self-contained HTML report."""
 
     out: Path = Path("runs/demo")
     """Output directory."""
     cloth: str = "square-0.5"
-    """A rectangular cloth from the registry (square-0.5, square-0.35, towel-0.5x0.7)."""
+    """Registered cloth (square-0.5, square-0.35, towel-0.5x0.7, pentagon-0.35, tshirt)."""
+    init: str = "wrapped"
+    """Start kind: wrapped, crumpled, folded or flat."""
+    policy: str = "oracle"
+    """random, kp or oracle."""
     seed: int = 0
-    """Seed of the drop (tilt and yaw)."""
-    resolution: int = 160
-    """Image size [px]."""
-    fps: int = 30
-    """Frame rate of the GIF (the simulation runs at 60 Hz; every other frame is kept)."""
+    """Episode seed (selects the start)."""
+    fps: int = 20
+    """Frame rate of the GIF; the simulation runs at 60 Hz and every third frame is kept."""
     progress: bool = True
     """Show a progress bar."""
 
 
-class _Recorder:
-    def __init__(self, sim: ClothSim, renderer: Renderer, every: int, bar) -> None:
-        self.sim, self.renderer, self.every, self.bar = sim, renderer, every, bar
-        self.frames: list[np.ndarray] = []
-        self.count = 0
-
-    def __call__(self, _index: int = 0) -> None:
-        self.count += 1
-        if self.count % self.every == 0:
-            self.frames.append(self.renderer.render(self.sim.positions).rgb[0])
-        self.bar(1)
-
-    def wait(self, frames: int) -> None:
-        for _ in range(frames):
-            self.sim.step(1)
-            self(0)
-
-
-def _grid_index(nx: int, ix: int, iy: int) -> int:
-    return iy * nx + ix
-
-
-def _fold(sim: ClothSim, record: _Recorder, picks, places, whole_stack: bool) -> None:
-    """Both grippers pick the particles ``picks`` and lay them on the particles ``places``."""
-    x = sim.positions[0]
-    tips = x[list(picks)][None].copy()
-    tips[..., 2] = sim.surface_height(tips[..., :2], radius=0.01)
-    sim.teleport_grippers(tips)
-    sim.close_grippers(top_layer_only=not whole_stack)
-    goal = x[list(places)][None].copy()
-    goal[..., 2] = tips[..., 2] + 0.01
-    path = lift_and_place(tips, goal, lift_height=0.12, num_frames=90)
-    follow(sim, path, on_frame=record)
-    sim.open_grippers()
-    record.wait(45)
-
-
 def run_demo(config: DemoConfig) -> dict:
-    """Runs the demo and returns the metrics it printed (also written to ``metrics.json``)."""
-    spec = make_cloth(config.cloth)
-    if not isinstance(spec.shape, Rectangle):
-        raise ValueError(f"the demo folds rectangles; {config.cloth!r} is not one")
-    mesh = build_mesh(spec)
-    nx, ny = mesh.grid_shape
-    rng = np.random.default_rng(config.seed)
-    sim = ClothSim(mesh, 1, grippers=2)
-    yaw = rng.uniform(-0.3, 0.3)
-    start = tilted_drop(mesh.rest_positions, angle_deg=rng.uniform(20, 50), height=0.5)
-    rotation = np.array([[np.cos(yaw), -np.sin(yaw), 0], [np.sin(yaw), np.cos(yaw), 0], [0, 0, 1]])
-    sim.reset((start @ rotation.T)[None])
-    extent = 1.5 * max(spec.shape.width, spec.shape.height)
-    camera = Camera.top_down(resolution=config.resolution, extent=extent)
-    renderer = Renderer(camera, mesh, Appearance(texture="checker", texture_contrast=0.15))
-    config.out.mkdir(parents=True, exist_ok=True)
-
-    stages: list[dict] = []
-
-    def measure(name: str) -> None:
-        images = renderer.render(sim.positions)
-        stats = layer_statistics(images.layers[0])
-        stages.append(
-            {
-                "stage": name,
-                "coverage": round(float(coverage(images.mask, mesh.area, camera=camera)[0]), 4),
-                "rectangularity": round(rectangularity(images.mask[0]), 4),
-                "mean_layers": round(stats["mean_layers"], 3),
-                "max_edge_strain": round(float(sim.edge_strain()[0]), 4),
-                "grasped_particles": sim.grasped_counts[0].tolist(),
-            }
-        )
-
-    total = 75 + 2 * (90 + 45)
-    with progress_bar(
-        config.progress, "simulating (the first run also compiles the kernels)", total
-    ) as bar:
-        record = _Recorder(sim, renderer, max(1, 60 // config.fps), bar)
-        record.wait(75)
-        measure("dropped")
-        # Fold 1: the top edge onto the bottom edge (top layer only).
-        _fold(
-            sim,
-            record,
-            [_grid_index(nx, 0, ny - 1), _grid_index(nx, nx - 1, ny - 1)],
-            [_grid_index(nx, 0, 0), _grid_index(nx, nx - 1, 0)],
-            whole_stack=False,
-        )
-        measure("folded in half")
-        # Fold 2: the right side of the two-layer stack onto its left side (whole stack).
-        _fold(
-            sim,
-            record,
-            [_grid_index(nx, nx - 1, 0), _grid_index(nx, nx - 1, ny // 2)],
-            [_grid_index(nx, 0, 0), _grid_index(nx, 0, ny // 2)],
-            whole_stack=True,
-        )
-        measure("folded in quarters")
-
-    if np.any(sim.diverged):
-        raise RuntimeError(f"the simulation diverged: {sim.divergence_reasons[0]}")
-    final = renderer.render(sim.positions)
-    iio.imwrite(
-        config.out / "demo.gif", np.stack(record.frames), duration=1000 / config.fps, loop=0
+    """Runs the episode; returns the summary also written to ``metrics.json``."""
+    if config.policy not in POLICIES:
+        raise ValueError(f"unknown policy {config.policy!r}; choose one of {sorted(POLICIES)}")
+    flatten = FlattenConfig(
+        cloth=config.cloth,
+        init=config.init,
+        obs_mode="rgbd+state",
+        start_pool=max(4, config.seed + 1),
+        image_size=160,
     )
-    iio.imwrite(config.out / "final_rgb.png", final.rgb[0])
-    save_mask(config.out / "final_mask.png", final.mask[0])
-    save_depth(config.out / "final_depth_mm.png", final.depth[0])
-    layers_image = (np.minimum(final.layers[0], 4) * 63).astype(np.uint8)
-    iio.imwrite(config.out / "final_layers.png", layers_image)
-    summary = {"config": {k: str(v) for k, v in asdict(config).items()}, "stages": stages}
+    task = FlattenTask(flatten, 1)
+    task.starts()
+    policy = make_policy(config.policy, task.policy_context())
+    task.reset(np.array([0]), np.array([config.seed]))
+    policy.reset(np.array([0]), np.array([config.seed]))
+    frames = [task.observation()["rgb"][0]]
+    steps: list[dict] = [{"action": 0, "coverage": float(task.coverage[0]), "grasped": None}]
+    counter = {"frame": 0}
+
+    def record() -> None:
+        counter["frame"] += 1
+        if counter["frame"] % 3 == 0:
+            frames.append(task.renderer.render(task.sim.positions).rgb[0])
+
+    with progress_bar(
+        config.progress, "flattening (the first run also compiles the kernels)", flatten.max_actions
+    ) as advance:
+        for _ in range(flatten.max_actions):
+            action = policy.act(task.observation(), np.array([0]))
+            out = task.step(action, on_frame=record)
+            steps.append(
+                {
+                    "action": int(out["actions"][0]),
+                    "coverage": float(out["coverage"][0]),
+                    "grasped": int(out["grasped_particles"][0]),
+                }
+            )
+            advance(1)
+            if out["terminated"][0] or out["truncated"][0]:
+                break
+    config.out.mkdir(parents=True, exist_ok=True)
+    frames += [frames[-1]] * config.fps  # hold the result for a second
+    iio.imwrite(config.out / "demo.gif", np.stack(frames), duration=1000 / config.fps, loop=0)
+    iio.imwrite(config.out / "final_rgb.png", task.observation()["rgb"][0])
+    _plot(steps, flatten.success_coverage, config.out / "coverage.png")
+    summary = {
+        "policy": config.policy,
+        "cloth": config.cloth,
+        "init": config.init,
+        "initial_coverage": steps[0]["coverage"],
+        "final_coverage": steps[-1]["coverage"],
+        "actions": steps[-1]["action"],
+        "success": steps[-1]["coverage"] >= flatten.success_coverage,
+        "steps": steps,
+        "config": {k: str(v) for k, v in asdict(config).items()},
+    }
     (config.out / "metrics.json").write_text(json.dumps(summary, indent=2))
+    (config.out / "report.html").write_text(_report(summary, config.out))
     return summary
+
+
+def _plot(steps: list[dict], threshold: float, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    figure, axes = plt.subplots(figsize=(5, 3.2), dpi=100)
+    axes.plot([s["action"] for s in steps], [s["coverage"] for s in steps], "o-", color="C3")
+    axes.axhline(threshold, color="0.5", linestyle="--", label=f"success ({threshold:.0%})")
+    axes.set_xlabel("action")
+    axes.set_ylabel("coverage")
+    axes.set_ylim(0, 1.05)
+    axes.set_title("coverage after each pick-and-place")
+    axes.legend(loc="lower right")
+    axes.grid(alpha=0.3)
+    figure.tight_layout()
+    figure.savefig(path)
+    plt.close(figure)
+
+
+def _report(summary: dict, folder: Path) -> str:
+    def embed(name: str, mime: str) -> str:
+        data = base64.b64encode((folder / name).read_bytes()).decode()
+        return f"data:{mime};base64,{data}"
+
+    rows = "".join(
+        f"<tr><td>{s['action']}</td><td>{s['coverage']:.3f}</td>"
+        f"<td>{'' if s['grasped'] is None else s['grasped']}</td></tr>"
+        for s in summary["steps"]
+    )
+    title = html.escape(
+        f"clothlab demo: {summary['policy']} flattens a {summary['init']} {summary['cloth']}"
+    )
+    return f"""<!doctype html>
+<html><head><meta charset="utf-8"><title>{title}</title>
+<style>body{{font-family:sans-serif;max-width:900px;margin:2em auto;color:#222}}
+img{{margin:0.5em}} table{{border-collapse:collapse}} td,th{{border:1px solid #ccc;padding:2px 8px}}
+</style></head><body>
+<h1>{title}</h1>
+<p>Coverage {summary["initial_coverage"]:.3f} &rarr; <b>{summary["final_coverage"]:.3f}</b> in
+{summary["actions"]} actions ({"success" if summary["success"] else "not flat yet"}).</p>
+<img src="{embed("demo.gif", "image/gif")}" width="320" alt="top-down video">
+<img src="{embed("coverage.png", "image/png")}" width="420" alt="coverage per action">
+<table><tr><th>action</th><th>coverage</th><th>particles grasped</th></tr>{rows}</table>
+</body></html>
+"""

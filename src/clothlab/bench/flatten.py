@@ -38,20 +38,34 @@ class FlattenBench:
     """Show a progress bar."""
 
 
-def run_flatten_bench(args: FlattenBench) -> dict:
-    """Runs the benchmark and returns the JSON-ready results."""
+def run_flatten_bench(args: FlattenBench, env_config: FlattenConfig | None = None) -> dict:
+    """Runs the benchmark and returns the JSON-ready results.
+
+    Args:
+        args: What to run.
+        env_config: Overrides the environment settings derived from ``args`` (cloth, init and
+            max_actions then come from it); for quick checks with a small cloth.
+    """
     if args.policy not in POLICIES:
         raise ValueError(f"unknown policy {args.policy!r}; choose one of {sorted(POLICIES)}")
     if args.episodes < 1 or args.num_envs < 1:
         raise ValueError("episodes and num_envs must be >= 1")
     policy_type = POLICIES[args.policy]
-    config = FlattenConfig(
-        cloth=args.cloth,
-        init=args.init,
-        max_actions=args.max_actions,
-        start_pool=max(32, args.seed + args.episodes),
-        obs_mode="rgbd+state" if policy_type.needs_state else "rgbd",
-    )
+    obs_mode = "rgbd+state" if policy_type.needs_state else "rgbd"
+    if env_config is None:
+        config = FlattenConfig(
+            cloth=args.cloth,
+            init=args.init,
+            max_actions=args.max_actions,
+            start_pool=max(32, args.seed + args.episodes),
+            obs_mode=obs_mode,
+        )
+    else:
+        config = replace(
+            env_config,
+            obs_mode=obs_mode,
+            start_pool=max(env_config.start_pool, args.seed + args.episodes),
+        )
     num_envs = min(args.num_envs, args.episodes)
     task = FlattenTask(config, num_envs)
     task.starts()  # generate or load the starts before timing

@@ -104,6 +104,7 @@ def pick_and_place(
     active: np.ndarray | None = None,
     path: np.ndarray | None = None,
     gripper: int = 0,
+    simulate_idle: bool = False,
     on_frame=None,
 ) -> PickPlaceResult:
     """Runs one pick-and-place in every environment at once.
@@ -114,6 +115,8 @@ def pick_and_place(
         place_xy: Place points [m], shape (E, 2).
         config: Timing and geometry.
         active: Environments that act, shape (E,); the others keep their gripper parked.
+        simulate_idle: Also advance the inactive environments (their cloth keeps settling);
+            by default they are not simulated at all.
         path: Optional travel waypoints from above the pick to above the place point [m],
             shape (F, E, 3), e.g. a DMP rollout; default: a straight line at ``lift_height``.
         gripper: Index of the gripper to use.
@@ -134,6 +137,7 @@ def pick_and_place(
         if path.ndim != 3 or path.shape[1:] != (num_envs, 3) or not np.all(np.isfinite(path)):
             raise ValueError(f"path must be finite with shape (F, {num_envs}, 3), got {path.shape}")
     frames = config.frames(sim.config.frame_dt)
+    run = np.ones(num_envs, dtype=bool) if simulate_idle else active
     table = sim.table_heights
     radius = sim.gripper_specs[gripper].radius
 
@@ -141,7 +145,7 @@ def pick_and_place(
         positions = sim.gripper_positions
         positions[active, gripper] = targets[active]
         sim.set_gripper_targets(positions)
-        sim.step(1)
+        sim.step(1, env_mask=run)
         if on_frame is not None:
             on_frame()
 

@@ -1,6 +1,7 @@
 """Batch entry points of the solver: every environment in one call (compiled).
 
-Arrays lead with ``num_envs`` except the shared topology (``constraints``, ``kinds``,
+``run`` selects the environments to advance (the others are left as they are). Arrays lead
+with ``num_envs`` except the shared topology (``constraints``, ``kinds``,
 ``triangles``), the collider kinds and frictions, and ``settings``; see
 :func:`clothlab.sim.kernels.simulate_env` for what each one holds.
 """
@@ -19,7 +20,7 @@ from clothlab.sim.layout import NUM_COUNTERS
 
 @nb.njit(cache=True, parallel=True)
 def simulate_batch(
-    num_frames, x, v, inv_mass, rest_uv, rest_length, lam, constraints, kinds, num_edges,
+    run, num_frames, x, v, inv_mass, rest_uv, rest_length, lam, constraints, kinds, num_edges,
     triangles, attached_to, attach_offset, tether_anchors, tether_lengths, grip0, grip1,
     col_types, col_shapes, col_pos0, col_pos1, col_rot, col_friction, params, settings, pairs,
     counters, x_ref, cell_start, cell_items, cell_coords, w, inv_denominator, x_prev, dv,
@@ -27,6 +28,8 @@ def simulate_batch(
 ):
     """:func:`simulate_env` for every environment, in parallel over environments."""
     for e in nb.prange(x.shape[0]):
+        if not run[e]:
+            continue
         simulate_env(
             num_frames, x[e], v[e], inv_mass[e], rest_uv[e], rest_length[e], lam[e], constraints,
             kinds, num_edges, triangles, attached_to[e], attach_offset[e], tether_anchors[e],
@@ -39,7 +42,7 @@ def simulate_batch(
 
 @nb.njit(cache=True)
 def simulate_batch_serial(
-    num_frames, x, v, inv_mass, rest_uv, rest_length, lam, constraints, kinds, num_edges,
+    run, num_frames, x, v, inv_mass, rest_uv, rest_length, lam, constraints, kinds, num_edges,
     triangles, attached_to, attach_offset, tether_anchors, tether_lengths, grip0, grip1,
     col_types, col_shapes, col_pos0, col_pos1, col_rot, col_friction, params, settings, pairs,
     counters, x_ref, cell_start, cell_items, cell_coords, w, inv_denominator, x_prev, dv,
@@ -47,6 +50,8 @@ def simulate_batch_serial(
 ):
     """The same as :func:`simulate_batch` on the calling thread (no thread-pool wake-up)."""
     for e in range(x.shape[0]):
+        if not run[e]:
+            continue
         simulate_env(
             num_frames, x[e], v[e], inv_mass[e], rest_uv[e], rest_length[e], lam[e], constraints,
             kinds, num_edges, triangles, attached_to[e], attach_offset[e], tether_anchors[e],

@@ -376,18 +376,31 @@ class ClothSim:
             self._col_rot[:] = check_array("rotations", rotations, self._col_rot.shape)
 
     # ----------------------------------------------------------------------------- stepping
-    def step(self, frames: int = 1) -> None:
-        """Advances all environments by ``frames`` frames of ``config.frame_dt`` seconds.
+    def step(self, frames: int = 1, env_mask: np.ndarray | None = None) -> None:
+        """Advances environments by ``frames`` frames of ``config.frame_dt`` seconds.
 
         Grippers and colliders move linearly to their targets over the call. Environments
         that diverge are rolled back to their last good frame and frozen; see
         :attr:`diverged`.
+
+        Args:
+            frames: Number of frames.
+            env_mask: Environments to advance, shape (num_envs,); the others (finished
+                episodes waiting for a reset, say) cost nothing and do not change.
         """
         if int(frames) != frames or frames < 1:
             raise ValueError(f"frames must be a positive integer, got {frames!r}")
+        run = (
+            np.ones(self.num_envs, dtype=np.bool_)
+            if env_mask is None
+            else np.asarray(env_mask, dtype=np.bool_)
+        )
+        if run.shape != (self.num_envs,):
+            raise ValueError(f"env_mask must have shape ({self.num_envs},), got {run.shape}")
         s = self._scratch
         kernel = batch.simulate_batch if self.num_envs > 1 else batch.simulate_batch_serial
         kernel(
+            run,
             int(frames),
             self._x,
             self._v,
@@ -428,8 +441,10 @@ class ClothSim:
             self._status,
             self._diagnostics,
         )
-        self._grip0[:] = self._grip1
-        self._col_pos0[:] = self._col_pos1
+        self._grip0[run] = self._grip1[run]
+        self._col_pos0[run] = self._col_pos1[run]
+        self._grip1[~run] = self._grip0[~run]
+        self._col_pos1[~run] = self._col_pos0[~run]
         self.frame += int(frames)
 
     # ----------------------------------------------------------------------------- queries

@@ -37,6 +37,8 @@ class FlattenConfig:
         start_pool: Number of cached starts; ``reset(seed=s)`` uses start ``s % start_pool``.
         start_seed: Seed of the start set.
         pick_place: Timing and geometry of the primitive.
+        fast_actions: Shorten every phase of the primitive (for tests and smoke runs; the
+            cloth then has less time to settle between actions).
         sim: Solver settings.
     """
 
@@ -50,6 +52,7 @@ class FlattenConfig:
     start_pool: int = 32
     start_seed: int = 0
     pick_place: PickPlaceConfig = field(default_factory=PickPlaceConfig)
+    fast_actions: bool = False
     sim: SimConfig = field(default_factory=SimConfig)
 
     def __post_init__(self) -> None:
@@ -97,6 +100,17 @@ class FlattenTask:
             obs["state"] = spaces.Box(-10.0, 10.0, (self.mesh.num_particles, 3), np.float32)
         self.observation_space = spaces.Dict(obs)
         self.action_space = spaces.Box(-1.0, 1.0, (4,), np.float32)
+        self._pick_place = config.pick_place
+        if config.fast_actions:
+            self._pick_place = PickPlaceConfig(
+                pre_pick_height=0.03,
+                lift_height=0.06,
+                lift_seconds=0.1,
+                travel_seconds=0.2,
+                lower_seconds=0.1,
+                settle_seconds=0.1,
+                descent_speed=0.6,
+            )
         self.actions_taken = np.zeros(self.num_envs, dtype=np.int64)
         self.coverage = np.zeros(self.num_envs)
         self.initial_coverage = np.zeros(self.num_envs)
@@ -127,13 +141,16 @@ class FlattenTask:
         self.coverage[env_ids] = self._coverage()[env_ids]
         self.initial_coverage[env_ids] = self.coverage[env_ids]
 
-    def step(self, actions: np.ndarray, active: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    def step(
+        self, actions: np.ndarray, active: np.ndarray | None = None, on_frame=None
+    ) -> dict[str, np.ndarray]:
         """One pick-and-place per active environment.
 
         Args:
             actions: Normalized pixel coordinates ``(u_pick, v_pick, u_place, v_place)`` in
                 [-1, 1] (values outside are clipped), shape (num_envs, 4).
-            active: Environments that act; the others idle (their cloth keeps settling).
+            active: Environments that act; the others are not simulated.
+            on_frame: Optional callback after every simulated frame (recording).
 
         Returns:
             Per-environment arrays: ``reward``, ``terminated``, ``truncated`` and info terms.
@@ -148,7 +165,9 @@ class FlattenTask:
         pick = self.action_to_table(actions[:, :2])
         place = self.action_to_table(actions[:, 2:])
         before = self.coverage.copy()
-        result = pick_and_place(self.sim, pick, place, self.config.pick_place, active=active)
+        result = pick_and_place(
+            self.sim, pick, place, self._pick_place, active=active, on_frame=on_frame
+        )
         self._render()
         self.coverage = np.where(active, self._coverage(), self.coverage)
         self.actions_taken += active
@@ -161,12 +180,18 @@ class FlattenTask:
             "terminated": terminated,
             "truncated": truncated,
             "reward/coverage_delta": reward,
-            "coverage": self.coverage.copy(),
-            "initial_coverage": self.initial_coverage.copy(),
-            "actions": self.actions_taken.copy(),
+            **self.episode_info(),
             "grasp_success": result.grasped > 0,
             "grasped_particles": result.grasped,
             "diverged": diverged,
+        }
+
+    def episode_info(self) -> dict[str, np.ndarray]:
+        """Episode-level info of every environment (what a reset sets)."""
+        return {
+            "coverage": self.coverage.copy(),
+            "initial_coverage": self.initial_coverage.copy(),
+            "actions": self.actions_taken.copy(),
         }
 
     def policy_context(self):

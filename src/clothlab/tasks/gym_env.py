@@ -127,6 +127,8 @@ class ClothVectorEnv(VectorEnv):
             ids = np.nonzero(resetting)[0]
             starts = np.array([_start_index(None, self._rng) for _ in ids], dtype=np.int64)
             self.task.reset(ids, starts)
+            for key, values in self.task.episode_info().items():
+                out[key][ids] = values[ids]
         done = out["terminated"] | out["truncated"]
         if self.autoreset_mode == AutoresetMode.NEXT_STEP:
             self._needs_reset = done & ~resetting

@@ -2,19 +2,28 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import gymnasium as gym
 
 
 @dataclass(frozen=True)
 class EnvEntry:
-    """A registered environment: its id, factory module and one-line description."""
+    """A registered environment.
+
+    Attributes:
+        env_id: Gymnasium id.
+        entry_point: ``module:function`` building one environment.
+        vector_entry_point: ``module:function`` building the batched vector environment.
+        description: One line for ``clothlab envs``.
+        smoke_kwargs: Small, fast settings for contract tests.
+    """
 
     env_id: str
     entry_point: str
     vector_entry_point: str
     description: str
+    smoke_kwargs: dict = field(default_factory=dict)
 
 
 ENVS: dict[str, EnvEntry] = {
@@ -23,6 +32,13 @@ ENVS: dict[str, EnvEntry] = {
         "clothlab.tasks.factories:make_flatten",
         "clothlab.tasks.factories:make_flatten_vec",
         "flatten a wrapped/crumpled cloth by top-down pick-and-place (seed 002)",
+        smoke_kwargs={
+            "cloth": "square-0.35",
+            "start_pool": 3,
+            "image_size": 32,
+            "max_actions": 4,
+            "fast_actions": True,
+        },
     ),
 }
 
@@ -40,7 +56,7 @@ def register_envs() -> None:
 
 
 def make(env_id: str, **kwargs) -> gym.Env:
-    """``gymnasium.make`` for a clothlab id, e.g. ``make("clothlab/Flatten-v0", init="crumpled")``."""
+    """``gymnasium.make`` for a clothlab id: ``make("clothlab/Flatten-v0", init="crumpled")``."""
     _check_id(env_id)
     return gym.make(env_id, **kwargs)
 
