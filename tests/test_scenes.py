@@ -33,9 +33,10 @@ def test_every_kind_generates_finite_resting_states(kind):
         assert states.positions[..., 2].max() < 0.15
 
 
-def test_start_does_not_depend_on_the_batch_it_was_generated_in():
-    alone = generate_batch(SMALL, "crumpled", np.array([3]), seed=7).positions[0]
-    batched = generate_batch(SMALL, "crumpled", np.arange(5), seed=7).positions[3]
+@pytest.mark.parametrize("kind", ["crumpled", "wrapped", "folded"])
+def test_start_does_not_depend_on_the_batch_it_was_generated_in(kind):
+    alone = generate_batch(SMALL, kind, np.array([3]), seed=7).positions[0]
+    batched = generate_batch(SMALL, kind, np.arange(5), seed=7).positions[3]
     assert np.array_equal(alone, batched)
 
 

@@ -42,7 +42,7 @@ def lift_and_place(
     Args:
         pick: Start positions [m], shape (..., 3).
         place: End positions [m], shape (..., 3).
-        lift_height: Height of the arc above the higher end point [m].
+        lift_height: Height of the arc [m], scalar or one per path (shape (...)).
         num_frames: Duration in frames.
         place_height: Overrides the z of ``place`` [m] (scalar or shape (...)).
 
@@ -54,5 +54,5 @@ def lift_and_place(
         place[..., 2] = place_height
     path = minimum_jerk(pick, place, num_frames)
     s = (np.arange(1, num_frames + 1) / num_frames).reshape((-1,) + (1,) * (pick.ndim - 1))
-    path[..., 2] += lift_height * np.sin(np.pi * s)
+    path[..., 2] += np.asarray(lift_height, dtype=float)[None, ...] * np.sin(np.pi * s)
     return path

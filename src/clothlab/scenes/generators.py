@@ -18,7 +18,7 @@ from clothlab.primitives import follow, lift_and_place, minimum_jerk
 from clothlab.sim import ClothSim, GripperSpec, SimConfig
 
 # Bump whenever a generator changes what it produces: cached start sets are keyed by it.
-GENERATOR_VERSION = 3
+GENERATOR_VERSION = 4
 
 StartKind = Literal["flat", "crumpled", "wrapped", "folded", "hanging"]
 START_KINDS: tuple[str, ...] = ("flat", "crumpled", "wrapped", "folded", "hanging")
@@ -119,7 +119,7 @@ def _fold(sim: ClothSim, picks: np.ndarray, places_xy: np.ndarray, config: Start
     start = sim.gripper_positions[:, 0]
     place = np.concatenate([places_xy, start[:, 2:3]], axis=1)
     distance = np.linalg.norm(place[:, :2] - start[:, :2], axis=1)
-    lift = float(np.clip(0.5 * distance.max(), 0.05, 0.25))
+    lift = np.clip(0.5 * distance, 0.05, 0.25)  # per start: starts must not depend on the batch
     path = lift_and_place(start, place, lift, _frames(sim, 1.2), place_height=start[:, 2] + 0.01)
     follow(sim, path[:, :, None, :])
     sim.open_grippers()
