@@ -3,7 +3,8 @@
 The routine follows the TIAGo++ pick-and-place of seed ``001_b15a5bf560fb09e7.txt`` adapted to
 cloth on a table: move above the pick point (pre-pick height), descend until the fingertip
 reaches the cloth surface (a guarded move that reads the surface from the simulation every
-frame), close, lift, follow the place trajectory, descend at the place point, open, retreat.
+frame and stops at the first contact), close, lift, follow the place trajectory, descend at
+the place point, open, retreat.
 
 Every phase lasts a fixed number of frames, so an environment's outcome depends only on its own
 state and action, never on the other environments of the batch.
@@ -162,8 +163,9 @@ def pick_and_place(
     step = config.descent_speed * sim.config.frame_dt
     for _ in range(frames["descend"]):
         tip = sim.gripper_positions[:, gripper]
-        floor = sim.surface_height(tip[:, None, :2], radius)[:, 0]
-        tip[:, 2] = np.maximum(tip[:, 2] - step, floor)
+        floor = sim.surface_height(tip[:, None, :2], 0.5 * radius)[:, 0]
+        touching = sim.nearest_particle_distance(tip[:, None, :])[:, 0] < 0.9 * radius
+        tip[:, 2] = np.where(touching, tip[:, 2], np.maximum(tip[:, 2] - step, floor))
         move(tip)
     mask = np.zeros((num_envs, sim.num_grippers), dtype=bool)
     mask[active, gripper] = True

@@ -456,6 +456,19 @@ class ClothSim:
         lengths = np.linalg.norm(self._x[:, pairs[:, 0]] - self._x[:, pairs[:, 1]], axis=2)
         return ((lengths - rest) / rest).max(axis=1)
 
+    def nearest_particle_distance(self, points: np.ndarray) -> np.ndarray:
+        """Distance from query points to the nearest cloth particle [m].
+
+        Args:
+            points: Query points [m], shape (num_envs, Q, 3).
+
+        Returns:
+            Distances [m], shape (num_envs, Q).
+        """
+        points = check_array("points", points, (self.num_envs, None, 3))
+        d_sq = np.sum((self._x[:, None, :, :] - points[:, :, None, :]) ** 2, axis=3)
+        return np.sqrt(d_sq.min(axis=2))
+
     def surface_height(self, points_xy: np.ndarray, radius: float) -> np.ndarray:
         """Height of the top of the cloth (or table) under query points [m].
 
