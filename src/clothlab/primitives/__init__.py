@@ -1,15 +1,20 @@
 """Action primitives and gripper trajectories."""
 
 from clothlab.primitives.execute import follow
+from clothlab.primitives.fling import FlingConfig, fling
 from clothlab.primitives.pick_place import (
     PickPlaceConfig,
     PickPlaceResult,
+    guarded_descent,
     pick_and_place,
     straight_path,
 )
 from clothlab.primitives.trajectory import lift_and_place, minimum_jerk
 
 __all__ = [
+    "FlingConfig",
+    "fling",
+    "guarded_descent",
     "PickPlaceConfig",
     "PickPlaceResult",
     "follow",

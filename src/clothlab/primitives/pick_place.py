@@ -159,14 +159,9 @@ def pick_and_place(
     approach[active, gripper, :2] = pick_xy[active]
     approach[active, gripper, 2] = surface[active] + config.pre_pick_height
     sim.teleport_grippers(approach)
-    # Guarded descent: never below the surface the simulation reports under the fingertip.
-    step = config.descent_speed * sim.config.frame_dt
-    for _ in range(frames["descend"]):
-        tip = sim.gripper_positions[:, gripper]
-        floor = sim.surface_height(tip[:, None, :2], 0.5 * radius)[:, 0]
-        touching = sim.nearest_particle_distance(tip[:, None, :])[:, 0] < 0.9 * radius
-        tip[:, 2] = np.where(touching, tip[:, 2], np.maximum(tip[:, 2] - step, floor))
-        move(tip)
+    guarded_descent(
+        sim, np.array([gripper]), active, config.descent_speed, frames["descend"], on_frame, run=run
+    )
     mask = np.zeros((num_envs, sim.num_grippers), dtype=bool)
     mask[active, gripper] = True
     grasped = sim.close_grippers(mask)[:, gripper]
@@ -193,6 +188,47 @@ def pick_and_place(
     parked_back[active, gripper] = parked[active, gripper]
     sim.teleport_grippers(parked_back)
     return PickPlaceResult(np.where(active, grasped, 0), pick, place)
+
+
+def guarded_descent(
+    sim: ClothSim,
+    grippers: np.ndarray,
+    active: np.ndarray,
+    speed: float,
+    num_frames: int,
+    on_frame=None,
+    run: np.ndarray | None = None,
+) -> None:
+    """Lowers grippers until they touch the cloth or the table, reading the simulation.
+
+    Each frame a gripper moves down by ``speed * frame_dt`` unless a particle is already
+    within 90 % of its grasp radius (contact) and never below the top of the cloth (or table)
+    directly under it.
+
+    Args:
+        sim: The simulator.
+        grippers: Indices of the grippers to lower.
+        active: Environments whose grippers move, shape (E,).
+        speed: Descent speed [m/s].
+        num_frames: Frames to spend (the move ends early in place once in contact).
+        on_frame: Optional callback after every frame.
+        run: Environments to simulate; default: ``active``.
+    """
+    run = active if run is None else run
+    step = speed * sim.config.frame_dt
+    radius = np.array([sim.gripper_specs[g].radius for g in grippers])
+    for _ in range(num_frames):
+        positions = sim.gripper_positions
+        tips = positions[:, grippers]
+        floor = sim.surface_height(tips[..., :2], 0.5 * float(radius.min()))
+        touching = sim.nearest_particle_distance(tips) < 0.9 * radius[None, :]
+        lowered = np.where(touching, tips[..., 2], np.maximum(tips[..., 2] - step, floor))
+        tips[..., 2] = np.where(active[:, None], lowered, tips[..., 2])
+        positions[:, grippers] = tips
+        sim.set_gripper_targets(positions)
+        sim.step(1, env_mask=run)
+        if on_frame is not None:
+            on_frame()
 
 
 def _check_xy(name: str, value, num_envs: int) -> np.ndarray:

@@ -43,7 +43,7 @@ class StartConfig:
     """
 
     max_offset: float = 0.03
-    wrapped_folds: int = 3
+    wrapped_folds: int = 4
     wrapped_overshoot: tuple[float, float] = (1.0, 1.6)
     folded_folds: int = 1
     crumple_height: tuple[float, float] = (0.9, 1.3)
