@@ -213,3 +213,12 @@ def test_cloth_hangs_over_a_box_table_edge_and_a_capsule_holds_it_up(towel):
     distance_to_axis = np.hypot(y[along, 1], y[along, 2] - 0.2)
     assert distance_to_axis.min() >= bar.radius + 0.5 * bar_sim.thickness[0] - 1e-4
     assert y[:, 2].max() < 0.25 and y[:, 2].max() > 0.2, "the cloth hangs over the bar"
+
+
+def test_several_iterations_per_substep_use_xpbd_multipliers(towel):
+    sim = ClothSim(towel, grippers=0, config=SimConfig(substeps=5, iterations=3))
+    sim.reset(tilted_drop(sim.mesh.rest_positions, 30.0, 0.3)[None])
+    sim.step(90)
+    assert not sim.diverged[0]
+    assert sim.edge_strain()[0] < 0.02
+    assert sim.positions[0, :, 2].max() < 0.05

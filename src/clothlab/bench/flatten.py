@@ -11,6 +11,7 @@ import numpy as np
 
 from clothlab.policies import POLICIES, make_policy
 from clothlab.progress import progress_bar
+from clothlab.serialization import jsonable
 from clothlab.tasks.flatten import FlattenConfig, FlattenTask
 
 
@@ -131,7 +132,7 @@ def _summary(args, config, results, steps, wall) -> dict:
         "wall_seconds": wall,
         "env_steps_per_second": steps / wall,
         "episodes": results,
-        "config": {"bench": asdict(args), "env": _jsonable(asdict(replace(config)))},
+        "config": {"bench": asdict(args), "env": jsonable(asdict(config))},
         "git_revision": git_revision(),
     }
 
@@ -158,13 +159,3 @@ def git_revision() -> str:
         return revision + ("-dirty" if dirty else "")
     except (OSError, subprocess.SubprocessError):
         return "unknown"
-
-
-def _jsonable(value):
-    if isinstance(value, dict):
-        return {k: _jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, float | int | str | bool) or value is None:
-        return value
-    return str(value)

@@ -27,6 +27,7 @@ from clothlab.scenes.generators import (
     StartConfig,
     generate_batch,
 )
+from clothlab.serialization import jsonable
 from clothlab.sim import SimConfig
 
 FORMAT_VERSION = 1
@@ -63,11 +64,11 @@ def start_identity(
         "format": FORMAT_VERSION,
         "clothlab": __version__,
         "generator_version": GENERATOR_VERSION,
-        "cloth": _jsonable(dataclasses.asdict(cloth)),
+        "cloth": jsonable(dataclasses.asdict(cloth)),
         "kind": kind,
         "seed": int(seed),
-        "generator": _jsonable(dataclasses.asdict(config)),
-        "solver": _jsonable(dataclasses.asdict(sim_config)),
+        "generator": jsonable(dataclasses.asdict(config)),
+        "solver": jsonable(dataclasses.asdict(sim_config)),
     }
 
 
@@ -168,13 +169,3 @@ def _write(path: Path, starts: StartSet) -> None:
     )
     os.replace(temporary, path)
     path.with_suffix(".json").write_text(json.dumps(starts.identity, indent=2, sort_keys=True))
-
-
-def _jsonable(value):
-    if isinstance(value, dict):
-        return {k: _jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, float | int | str | bool) or value is None:
-        return value
-    return str(value)
