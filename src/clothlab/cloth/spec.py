@@ -12,15 +12,7 @@ from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
-
-def _require_positive(name: str, value: float) -> None:
-    if not math.isfinite(value) or value <= 0.0:
-        raise ValueError(f"{name} must be a positive finite number, got {value!r}")
-
-
-def _require_non_negative(name: str, value: float) -> None:
-    if not math.isfinite(value) or value < 0.0:
-        raise ValueError(f"{name} must be a non-negative finite number, got {value!r}")
+from clothlab.checks import require_fields, require_non_negative, require_positive
 
 
 @dataclass(frozen=True)
@@ -59,21 +51,23 @@ class Material:
     tangential_drag: float = 0.05
 
     def __post_init__(self) -> None:
-        _require_positive("areal_density", self.areal_density)
+        require_positive("areal_density", self.areal_density)
         if self.total_mass is not None:
-            _require_positive("total_mass", self.total_mass)
-        for name in (
-            "stretch_compliance",
-            "shear_compliance",
-            "bend_compliance",
-            "damping",
-            "friction",
-            "self_friction",
-            "drag",
-            "tangential_drag",
-        ):
-            _require_non_negative(name, getattr(self, name))
-        _require_positive("thickness", self.thickness)
+            require_positive("total_mass", self.total_mass)
+        require_fields(
+            self,
+            non_negative=(
+                "stretch_compliance",
+                "shear_compliance",
+                "bend_compliance",
+                "damping",
+                "friction",
+                "self_friction",
+                "drag",
+                "tangential_drag",
+            ),
+        )
+        require_positive("thickness", self.thickness)
 
 
 @dataclass(frozen=True)
@@ -97,8 +91,8 @@ class MaterialRanges:
             if bounds is None:
                 continue
             low, high = bounds
-            _require_non_negative(f"{f.name}[0]", low)
-            _require_non_negative(f"{f.name}[1]", high)
+            require_non_negative(f"{f.name}[0]", low)
+            require_non_negative(f"{f.name}[1]", high)
             if low > high:
                 raise ValueError(f"{f.name} range must have low <= high, got {bounds}")
 
@@ -140,8 +134,8 @@ class Rectangle:
     resolution: tuple[int, int] = (25, 25)
 
     def __post_init__(self) -> None:
-        _require_positive("width", self.width)
-        _require_positive("height", self.height)
+        require_positive("width", self.width)
+        require_positive("height", self.height)
         if len(self.resolution) != 2 or any(int(n) != n or n < 2 for n in self.resolution):
             raise ValueError(
                 f"resolution must be two integers >= 2 (vertices along x, y), got {self.resolution}"
@@ -176,7 +170,7 @@ class Polygon:
             )
         if not np.all(np.isfinite(points)):
             raise ValueError("vertices must be finite")
-        _require_positive("edge_length", self.edge_length)
+        require_positive("edge_length", self.edge_length)
         if _polygon_self_intersects(points):
             raise ValueError("vertices describe a self-intersecting polygon; give a simple outline")
         if abs(_signed_area(points)) < 1e-12:
@@ -219,7 +213,7 @@ class ClothSpec:
 
     def scaled(self, factor: float) -> ClothSpec:
         """The same cloth scaled by ``factor`` in both directions (same resolution)."""
-        _require_positive("factor", factor)
+        require_positive("factor", factor)
         if isinstance(self.shape, Rectangle):
             shape: Shape = replace(
                 self.shape, width=self.shape.width * factor, height=self.shape.height * factor

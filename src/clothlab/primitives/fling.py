@@ -7,11 +7,11 @@ has a fixed duration so environments of a batch never influence each other.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from clothlab.checks import require_fields
 from clothlab.primitives.pick_place import guarded_descent
 from clothlab.primitives.trajectory import minimum_jerk
 from clothlab.sim import ClothSim
@@ -42,21 +42,18 @@ class FlingConfig:
     settle_seconds: float = 0.8
 
     def __post_init__(self) -> None:
-        for name in (
-            "lift_height",
-            "spread",
-            "lift_seconds",
-            "swing_seconds",
-            "lay_seconds",
-            "settle_seconds",
-        ):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"{name} must be positive, got {value!r}")
-        for name in ("swing_distance", "lay_distance", "release_height"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0):
-                raise ValueError(f"{name} must be >= 0, got {value!r}")
+        require_fields(
+            self,
+            positive=(
+                "lift_height",
+                "spread",
+                "lift_seconds",
+                "swing_seconds",
+                "lay_seconds",
+                "settle_seconds",
+            ),
+            non_negative=("swing_distance", "lay_distance", "release_height"),
+        )
 
 
 def fling(

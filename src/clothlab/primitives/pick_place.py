@@ -12,11 +12,11 @@ state and action, never on the other environments of the batch.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from clothlab.checks import require_fields
 from clothlab.primitives.trajectory import minimum_jerk
 from clothlab.sim import ClothSim
 
@@ -46,20 +46,19 @@ class PickPlaceConfig:
     settle_seconds: float = 0.5
 
     def __post_init__(self) -> None:
-        for name in (
-            "pre_pick_height",
-            "lift_height",
-            "descent_speed",
-            "lift_seconds",
-            "travel_seconds",
-            "lower_seconds",
-            "settle_seconds",
-        ):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"{name} must be positive, got {value!r}")
-        if not (math.isfinite(self.place_height) and self.place_height >= 0):
-            raise ValueError(f"place_height must be >= 0, got {self.place_height!r}")
+        require_fields(
+            self,
+            positive=(
+                "pre_pick_height",
+                "lift_height",
+                "descent_speed",
+                "lift_seconds",
+                "travel_seconds",
+                "lower_seconds",
+                "settle_seconds",
+            ),
+            non_negative=("place_height",),
+        )
 
     def frames(self, frame_dt: float) -> dict[str, int]:
         """Frames per phase at ``frame_dt`` [s]."""

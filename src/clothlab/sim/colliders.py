@@ -12,17 +12,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from clothlab.checks import require_positive
+
 SPHERE, CAPSULE, BOX = 0, 1, 2
 
 
 def _check_vector(name: str, value, length: int) -> None:
     if len(value) != length or not all(math.isfinite(float(c)) for c in value):
         raise ValueError(f"{name} must be {length} finite numbers, got {value!r}")
-
-
-def _check_positive(name: str, value: float) -> None:
-    if not (math.isfinite(value) and value > 0):
-        raise ValueError(f"{name} must be positive, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -34,7 +31,7 @@ class Sphere:
     friction: float = 0.5
 
     def __post_init__(self) -> None:
-        _check_positive("radius", self.radius)
+        require_positive("radius", self.radius)
         _check_vector("position", self.position, 3)
 
 
@@ -49,8 +46,8 @@ class Capsule:
     friction: float = 0.5
 
     def __post_init__(self) -> None:
-        _check_positive("radius", self.radius)
-        _check_positive("half_length", self.half_length)
+        require_positive("radius", self.radius)
+        require_positive("half_length", self.half_length)
         _check_vector("position", self.position, 3)
         _check_rotation(self.rotation)
 
