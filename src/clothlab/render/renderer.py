@@ -26,6 +26,7 @@ class Appearance:
         texture: Pattern modulating both sides, in the cloth's own coordinates.
         texture_period: Period of the pattern [m].
         texture_contrast: How much the pattern darkens the colour, in [0, 1].
+        markers: Paint colour marks on the corners and the outline (``render.markers``).
     """
 
     front_color: tuple[float, float, float] = (0.85, 0.32, 0.25)
@@ -34,6 +35,18 @@ class Appearance:
     texture: Texture = "none"
     texture_period: float = 0.05
     texture_contrast: float = 0.3
+    markers: bool = False
+
+    @classmethod
+    def fabric(cls, color: str, markers: bool = True) -> Appearance:
+        """A fabric of one of seed 002's colours (``"white"``, ``"purple"``, ``"yellow"``),
+        the same on both sides, marked by default."""
+        from clothlab.render.markers import FABRIC_COLORS
+
+        if color not in FABRIC_COLORS:
+            raise ValueError(f"unknown fabric colour {color!r}; choose from {list(FABRIC_COLORS)}")
+        rgb = FABRIC_COLORS[color]
+        return cls(front_color=rgb, back_color=rgb, markers=markers)
 
     def __post_init__(self) -> None:
         for name in ("front_color", "back_color", "background_color"):
@@ -124,6 +137,11 @@ class Renderer:
             pattern = np.where(dark, 1.0 - appearance.texture_contrast, 1.0)
         front = pattern[:, None] * np.asarray(appearance.front_color)[None]
         back = pattern[:, None] * np.asarray(appearance.back_color)[None]
+        if appearance.markers:
+            from clothlab.render.markers import marker_labels, paint_markers
+
+            labels = marker_labels(self.mesh)
+            front, back = paint_markers(front, labels), paint_markers(back, labels)
         return front, back
 
     def render(

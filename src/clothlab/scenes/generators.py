@@ -61,6 +61,18 @@ class StartConfig:
             raise ValueError("hang_height and settle_seconds must be positive")
 
 
+#: Start settings tuned per cloth so that wrapped starts begin near seed 002's 40 % coverage
+#: (the smaller pentagon needs its folds carried further past the centre).
+START_PRESETS: dict[str, StartConfig] = {
+    "pentagon-0.35": StartConfig(wrapped_overshoot=(1.2, 1.8)),
+}
+
+
+def start_config_for(cloth: str) -> StartConfig:
+    """The start settings of a registered cloth (its preset, else the defaults)."""
+    return START_PRESETS.get(cloth, StartConfig())
+
+
 @dataclass(frozen=True, eq=False)
 class GeneratedStates:
     """Positions of generated starts and, for hanging starts, the particle being held."""

@@ -12,11 +12,12 @@ from typing import Literal
 import numpy as np
 from gymnasium import spaces
 
+from clothlab.checks import require_positive
 from clothlab.cloth import build_mesh, make_cloth
 from clothlab.metrics import coverage
 from clothlab.primitives import PickPlaceConfig, pick_and_place
-from clothlab.render import Camera, Renderer
-from clothlab.scenes import START_KINDS, load_starts
+from clothlab.render import Appearance, Camera, Renderer
+from clothlab.scenes import START_KINDS, StartConfig, load_starts, start_config_for
 from clothlab.sim import ClothSim, GripperSpec, SimConfig
 
 ObsMode = Literal["rgbd", "rgbd+state"]
@@ -28,6 +29,11 @@ class FlattenConfig:
 
     Attributes:
         cloth: Registered cloth name (``clothlab.cloth.CLOTHS``).
+        cloth_scale: Size factor applied to that cloth (seed 002's small / normal / big).
+        color: Fabric colour of seed 002's Table I (``"white"``, ``"purple"``, ``"yellow"``,
+            same on both sides); ``None``: the default two-sided red/blue appearance.
+        markers: Paint colour marks on the corners and the outline (``render.markers``), as
+            the fabric of seed 002 was marked; the BC policies detect them.
         init: Start kind: ``"wrapped"``, ``"crumpled"``, ``"folded"`` or ``"flat"``.
         obs_mode: ``"rgbd"`` (rgb, depth, mask) or ``"rgbd+state"`` (plus particle positions).
         image_size: Side of the square top-down images [px].
@@ -36,6 +42,8 @@ class FlattenConfig:
         max_actions: The episode is truncated after this many actions.
         start_pool: Number of cached starts; ``reset(seed=s)`` uses start ``s % start_pool``.
         start_seed: Seed of the start set.
+        start: Settings of the start generator; ``None``: the cloth's preset
+            (``scenes.start_config_for``).
         pick_place: Timing and geometry of the primitive.
         fast_actions: Shorten every phase of the primitive (for tests and smoke runs; the
             cloth then has less time to settle between actions).
@@ -43,6 +51,9 @@ class FlattenConfig:
     """
 
     cloth: str = "square-0.5"
+    cloth_scale: float = 1.0
+    color: str | None = None
+    markers: bool = False
     init: str = "wrapped"
     obs_mode: ObsMode = "rgbd"
     image_size: int = 128
@@ -51,12 +62,16 @@ class FlattenConfig:
     max_actions: int = 20
     start_pool: int = 32
     start_seed: int = 0
+    start: StartConfig | None = None
     pick_place: PickPlaceConfig = field(default_factory=PickPlaceConfig)
     fast_actions: bool = False
     sim: SimConfig = field(default_factory=SimConfig)
 
     def __post_init__(self) -> None:
         make_cloth(self.cloth)  # raises for unknown names
+        require_positive("cloth_scale", self.cloth_scale)
+        if self.color is not None:
+            Appearance.fabric(self.color)  # raises for unknown colours
         if self.init not in START_KINDS or self.init == "hanging":
             raise ValueError(f"init must be flat, crumpled, wrapped or folded, got {self.init!r}")
         if self.obs_mode not in ("rgbd", "rgbd+state"):
@@ -79,7 +94,7 @@ class FlattenTask:
     def __init__(self, config: FlattenConfig, num_envs: int) -> None:
         self.config = config
         self.num_envs = int(num_envs)
-        spec = make_cloth(config.cloth)
+        spec = self.cloth_spec()
         self.mesh = build_mesh(spec)
         self.sim = ClothSim(
             self.mesh, self.num_envs, config=config.sim, grippers=[GripperSpec(radius=0.015)]
@@ -88,7 +103,11 @@ class FlattenTask:
         size = float(np.max(rest.max(axis=0) - rest.min(axis=0)))
         extent = config.view_extent or 2.0 * size
         self.camera = Camera.top_down(resolution=config.image_size, extent=extent)
-        self.renderer = Renderer(self.camera, self.mesh)
+        if config.color is not None:
+            appearance = Appearance.fabric(config.color, markers=config.markers)
+        else:
+            appearance = Appearance(markers=config.markers)
+        self.renderer = Renderer(self.camera, self.mesh, appearance)
         self._starts = None
         size_px = config.image_size
         obs = {
@@ -118,14 +137,20 @@ class FlattenTask:
         self._images = None
 
     # ----------------------------------------------------------------------------- episodes
+    def cloth_spec(self):
+        """The cloth of this task (the registered cloth times ``cloth_scale``)."""
+        spec = make_cloth(self.config.cloth)
+        return spec if self.config.cloth_scale == 1.0 else spec.scaled(self.config.cloth_scale)
+
     def starts(self):
         """The cached start set (generated on first use)."""
         if self._starts is None:
             self._starts = load_starts(
-                make_cloth(self.config.cloth),
+                self.cloth_spec(),
                 self.config.init,
                 self.config.start_pool,
                 self.config.start_seed,
+                config=self.config.start or start_config_for(self.config.cloth),
                 sim_config=self.config.sim,
             )
         return self._starts

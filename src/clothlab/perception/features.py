@@ -1,0 +1,139 @@
+"""The fabric feature of seed ``002_6fc9697f4ebe333d.txt`` (III.C, III.E), from RGB-D images.
+
+For a cloth with K marked corners (``clothlab.render.markers``) the feature has ``3 (K + 1)``
+values: for each corner region and then for the edge region, its pixel centre ``(u, v)``
+normalized to [-1, 1] (the action convention of ``clothlab/Flatten-v0``) and its height above
+the table from the depth image, in units of ``HEIGHT_SCALE``. For the pentagon (K = 5) this
+is the seed's 18-D input.
+
+Visibility is explicit: a region that is not seen (folded under, out of view) is encoded as
+``(0, 0, -1)``: heights are never negative, so ``height < -0.5`` means "not visible"
+(``feature_visibility``).
+
+Detection is by colour, as in the seed: a corner region is the largest connected set of
+pixels of its marker hue, the edge region all pixels of the near-black outline band.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from clothlab.render.markers import CORNER_HUES
+
+#: Height unit of the features [m].
+HEIGHT_SCALE = 0.05
+_MISSING = (0.0, 0.0, -1.0)
+
+
+@dataclass(frozen=True)
+class FeatureConfig:
+    """Colour thresholds of the marker detector.
+
+    Attributes:
+        hue_tolerance: Largest hue difference to a corner marker [deg].
+        min_saturation: Smallest saturation of a corner-marker pixel, in [0, 1].
+        min_value: Smallest brightness of a corner-marker pixel, in [0, 1].
+        edge_max_value: Largest brightness of an edge-marker pixel, in [0, 1].
+        min_pixels: Fewest pixels for a region to count as seen.
+    """
+
+    hue_tolerance: float = 14.0
+    min_saturation: float = 0.6
+    min_value: float = 0.2
+    edge_max_value: float = 0.12
+    min_pixels: int = 4
+
+
+def feature_dim(num_corners: int) -> int:
+    """Length of the feature of a cloth with ``num_corners`` marked corners."""
+    return 3 * (num_corners + 1)
+
+
+def feature_visibility(features: np.ndarray) -> np.ndarray:
+    """Which regions are seen, shape (..., K + 1), from features of shape (..., 3 (K + 1))."""
+    features = np.asarray(features)
+    return features.reshape(features.shape[:-1] + (-1, 3))[..., 2] > -0.5
+
+
+def detect_regions(rgb: np.ndarray, num_corners: int, config: FeatureConfig | None = None):
+    """Marker masks of one image.
+
+    Args:
+        rgb: Colour image, shape (H, W, 3), uint8.
+        num_corners: Marked corners to look for.
+        config: Thresholds.
+
+    Returns:
+        Masks of the corner regions, shape (num_corners, H, W), and of the edge region,
+        shape (H, W), bool.
+    """
+    config = config or FeatureConfig()
+    rgb = np.asarray(rgb)
+    if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.uint8:
+        raise ValueError(f"rgb must be a uint8 image of shape (H, W, 3), got {rgb.shape}")
+    if not 0 < num_corners <= len(CORNER_HUES):
+        raise ValueError(f"num_corners must lie in 1..{len(CORNER_HUES)}, got {num_corners}")
+    hsv = cv2.cvtColor(rgb.astype(np.float32) / 255.0, cv2.COLOR_RGB2HSV)
+    hue, saturation, value = hsv[..., 0], hsv[..., 1], hsv[..., 2]
+    coloured = (saturation >= config.min_saturation) & (value >= config.min_value)
+    corners = np.empty((num_corners,) + rgb.shape[:2], dtype=bool)
+    for k in range(num_corners):
+        difference = np.abs((hue - CORNER_HUES[k] + 180.0) % 360.0 - 180.0)
+        candidates = (coloured & (difference <= config.hue_tolerance)).astype(np.uint8)
+        count, labels, stats, _ = cv2.connectedComponentsWithStats(candidates, connectivity=8)
+        if count <= 1:
+            corners[k] = False
+            continue
+        largest = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+        corners[k] = labels == largest
+    edge = value <= config.edge_max_value
+    return corners, edge
+
+
+def fabric_features(
+    rgb: np.ndarray,
+    depth: np.ndarray,
+    table_depth: np.ndarray,
+    num_corners: int,
+    config: FeatureConfig | None = None,
+) -> np.ndarray:
+    """Fabric features of a batch of images.
+
+    Args:
+        rgb: Colour images, shape (E, H, W, 3), uint8.
+        depth: Depth images [m], shape (E, H, W).
+        table_depth: Depth of the bare table per pixel [m], shape (H, W) or (E, H, W)
+            (``Camera.plane_depth``).
+        num_corners: Marked corners of the cloth.
+        config: Detector thresholds.
+
+    Returns:
+        Features, shape (E, 3 (num_corners + 1)), float32.
+    """
+    config = config or FeatureConfig()
+    rgb, depth = np.asarray(rgb), np.asarray(depth, dtype=float)
+    if rgb.ndim != 4 or depth.shape != rgb.shape[:3]:
+        raise ValueError(
+            f"rgb must have shape (E, H, W, 3) and depth (E, H, W), got {rgb.shape} and "
+            f"{depth.shape}"
+        )
+    table_depth = np.broadcast_to(np.asarray(table_depth, dtype=float), depth.shape)
+    height, width = depth.shape[1:]
+    out = np.empty((len(rgb), num_corners + 1, 3), dtype=np.float32)
+    for e in range(len(rgb)):
+        corners, edge = detect_regions(rgb[e], num_corners, config)
+        elevation = table_depth[e] - depth[e]
+        for k, region in enumerate([*corners, edge]):
+            rows, cols = np.nonzero(region)
+            if len(rows) < config.min_pixels:
+                out[e, k] = _MISSING
+                continue
+            out[e, k] = (
+                cols.mean() / (width - 1) * 2.0 - 1.0,
+                rows.mean() / (height - 1) * 2.0 - 1.0,
+                max(float(np.median(elevation[rows, cols])), 0.0) / HEIGHT_SCALE,
+            )
+    return out.reshape(len(rgb), -1)
