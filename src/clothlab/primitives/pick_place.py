@@ -12,6 +12,7 @@ state and action, never on the other environments of the batch.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -103,6 +104,7 @@ def pick_and_place(
     *,
     active: np.ndarray | None = None,
     path: np.ndarray | None = None,
+    carry: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
     gripper: int = 0,
     simulate_idle: bool = False,
     on_frame=None,
@@ -118,7 +120,11 @@ def pick_and_place(
         simulate_idle: Also advance the inactive environments (their cloth keeps settling);
             by default they are not simulated at all.
         path: Optional travel waypoints from above the pick to above the place point [m],
-            shape (F, E, 3), e.g. a DMP rollout; default: a straight line at ``lift_height``.
+            shape (F, E, 3); default: a straight line at ``lift_height``.
+        carry: Optional motion generator that replaces lift, travel and lowering: called
+            with the grasp points and the release points [m], each shape (E, 3), once the
+            grippers have closed; returns waypoints ending at the release points, shape
+            (F, E, 3) (e.g. a task-weighted DMP rollout, ``clothlab.dmp``).
         gripper: Index of the gripper to use.
         on_frame: Optional callback after every simulated frame (for recording).
 
@@ -165,7 +171,36 @@ def pick_and_place(
     mask[active, gripper] = True
     grasped = sim.close_grippers(mask)[:, gripper]
     pick = sim.gripper_positions[:, gripper]
-    # Lift, travel, lower.
+    if carry is not None:
+        release = np.concatenate(
+            [place_xy, (place_surface + config.place_height)[:, None]], axis=1
+        )
+        waypoints = np.asarray(carry(pick.copy(), release), dtype=float)
+        if waypoints.ndim != 3 or waypoints.shape[1:] != (num_envs, 3):
+            raise ValueError(
+                f"carry must return waypoints of shape (F, {num_envs}, 3), got {waypoints.shape}"
+            )
+        if not np.all(np.isfinite(waypoints)):
+            raise ValueError("carry returned NaN or infinite waypoints")
+        for target in waypoints:
+            move(target)
+    else:
+        _lift_travel_lower(sim, config, frames, pick, place_xy, place_surface, path, move, gripper)
+    place = sim.gripper_positions[:, gripper]
+    sim.open_grippers(mask)
+    retreat = place + np.array([0.0, 0.0, config.pre_pick_height])
+    for target in minimum_jerk(place, retreat, frames["settle"]):
+        move(target)
+    parked_back = sim.gripper_positions
+    parked_back[active, gripper] = parked[active, gripper]
+    sim.teleport_grippers(parked_back)
+    return PickPlaceResult(np.where(active, grasped, 0), pick, place)
+
+
+def _lift_travel_lower(sim, config, frames, pick, place_xy, place_surface, path, move, gripper):
+    """The default carry: straight up to ``lift_height``, along ``path`` (default: a straight
+    line), straight down to the place point."""
+    table = sim.table_heights
     lifted = pick.copy()
     lifted[:, 2] = table + config.lift_height
     for target in minimum_jerk(pick, lifted, frames["lift"]):
@@ -178,15 +213,6 @@ def pick_and_place(
     down = np.concatenate([start[:, :2], (place_surface + config.place_height)[:, None]], axis=1)
     for target in minimum_jerk(start, down, frames["lower"]):
         move(target)
-    place = sim.gripper_positions[:, gripper]
-    sim.open_grippers(mask)
-    retreat = place + np.array([0.0, 0.0, config.pre_pick_height])
-    for target in minimum_jerk(place, retreat, frames["settle"]):
-        move(target)
-    parked_back = sim.gripper_positions
-    parked_back[active, gripper] = parked[active, gripper]
-    sim.teleport_grippers(parked_back)
-    return PickPlaceResult(np.where(active, grasped, 0), pick, place)
 
 
 def guarded_descent(

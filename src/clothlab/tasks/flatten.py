@@ -21,6 +21,7 @@ from clothlab.scenes import START_KINDS, StartConfig, load_starts, start_config_
 from clothlab.sim import ClothSim, GripperSpec, SimConfig
 
 ObsMode = Literal["rgbd", "rgbd+state"]
+Motion = Literal["straight", "demonstrated"]
 
 
 @dataclass(frozen=True)
@@ -44,6 +45,10 @@ class FlattenConfig:
         start_seed: Seed of the start set.
         start: Settings of the start generator; ``None``: the cloth's preset
             (``scenes.start_config_for``).
+        motion: How the gripper carries the cloth from pick to place: ``"straight"`` (lift,
+            straight line, lower: the seed's simple grasp-move-place) or ``"demonstrated"``
+            (the task-weighted DMP learned from action demonstrations, ``clothlab.dmp``).
+        motion_file: The DMP file of ``"demonstrated"``; default: the shipped one.
         pick_place: Timing and geometry of the primitive.
         fast_actions: Shorten every phase of the primitive (for tests and smoke runs; the
             cloth then has less time to settle between actions).
@@ -63,6 +68,8 @@ class FlattenConfig:
     start_pool: int = 32
     start_seed: int = 0
     start: StartConfig | None = None
+    motion: Motion = "straight"
+    motion_file: str | None = None
     pick_place: PickPlaceConfig = field(default_factory=PickPlaceConfig)
     fast_actions: bool = False
     sim: SimConfig = field(default_factory=SimConfig)
@@ -80,6 +87,8 @@ class FlattenConfig:
             raise ValueError(f"image_size must be >= 16, got {self.image_size}")
         if not 0 < self.success_coverage <= 1.5:
             raise ValueError(f"success_coverage must lie in (0, 1.5], got {self.success_coverage}")
+        if self.motion not in ("straight", "demonstrated"):
+            raise ValueError(f"motion must be 'straight' or 'demonstrated', got {self.motion!r}")
         if self.max_actions < 1 or self.start_pool < 1:
             raise ValueError("max_actions and start_pool must be >= 1")
 
@@ -130,6 +139,13 @@ class FlattenTask:
                 settle_seconds=0.1,
                 descent_speed=0.6,
             )
+        self._carry = None
+        if config.motion == "demonstrated":
+            from clothlab.dmp.motion import DEFAULT_MOTION, UnfoldMotion
+
+            motion = UnfoldMotion.load(config.motion_file or DEFAULT_MOTION)
+            frame_dt = config.sim.frame_dt
+            self._carry = lambda grasp, release: motion.carry(grasp, release, frame_dt)
         self.actions_taken = np.zeros(self.num_envs, dtype=np.int64)
         self.coverage = np.zeros(self.num_envs)
         self.initial_coverage = np.zeros(self.num_envs)
@@ -191,7 +207,13 @@ class FlattenTask:
         place = self.action_to_table(actions[:, 2:])
         before = self.coverage.copy()
         result = pick_and_place(
-            self.sim, pick, place, self._pick_place, active=active, on_frame=on_frame
+            self.sim,
+            pick,
+            place,
+            self._pick_place,
+            active=active,
+            carry=self._carry,
+            on_frame=on_frame,
         )
         self._render()
         self.coverage = np.where(active, self._coverage(), self.coverage)

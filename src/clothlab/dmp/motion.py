@@ -1,0 +1,124 @@
+"""The unfolding motion of seed ``002_6fc9697f4ebe333d.txt``: task-weighted DMPs mapped onto a
+pick and a place.
+
+``UnfoldMotion`` holds DMPs learned in the unfolding frame (origin at the grasp, x toward the
+place point, z up) and the task parameter of each (its demonstrated distance). For a batch of
+grasp and release points it rolls out the task-weighted DMP (eqs. 10-11) from (0, 0, 0) to
+(d*, 0, dz) and rotates it onto each pick-to-place line; ``carry`` plugs into
+``clothlab.primitives.pick_and_place``.
+
+Saved as ``.npz`` (arrays only, no pickle): ``weights`` (N, 3, K), ``starts``, ``goals``
+(N, 3), ``durations`` (N,), ``task_parameters`` (N,) and ``config`` (a JSON string of the
+``DMPConfig``).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+
+from clothlab.dmp.dmp import DMP, DMPConfig
+from clothlab.dmp.smoothing import gmr_mean_trajectory
+from clothlab.dmp.task_weighting import TaskWeightedDMP, task_weights
+
+DEFAULT_MOTION = Path(__file__).resolve().parents[1] / "assets" / "unfold_motion.npz"
+
+
+class UnfoldMotion:
+    """Task-weighted unfolding DMPs (or one DMP, for the seed's single-demo ablation).
+
+    Args:
+        dmps: DMPs in the unfolding frame.
+        task_parameters: Demonstrated pick-to-place distance of each [m], shape (N,).
+    """
+
+    def __init__(self, dmps: list[DMP], task_parameters: np.ndarray) -> None:
+        self.tp = TaskWeightedDMP(dmps, task_parameters)
+        self.durations = np.array([d.duration for d in dmps])
+
+    @classmethod
+    def from_demonstrations(
+        cls, demos: dict[float, list[np.ndarray]], config: DMPConfig | None = None
+    ) -> UnfoldMotion:
+        """GMM/GMR-fuses the demonstrations of each distance and learns one DMP from each mean
+        (seed 002, III.E)."""
+        dmps, distances = [], []
+        for distance, trajectories in sorted(demos.items()):
+            times, mean = gmr_mean_trajectory(trajectories)
+            dmps.append(DMP.fit(times, mean, config))
+            distances.append(distance)
+        return cls(dmps, np.array(distances))
+
+    def single(self, index: int) -> UnfoldMotion:
+        """Only demonstration ``index``: the plain single-task DMP of the seed's ablation."""
+        return UnfoldMotion([self.tp.dmps[index]], self.tp.task_parameters[index : index + 1])
+
+    def carry(self, grasp: np.ndarray, release: np.ndarray, frame_dt: float) -> np.ndarray:
+        """Waypoints from the grasp points to the release points [m], shape (F, E, 3).
+
+        Args:
+            grasp: Grasp points [m], shape (E, 3).
+            release: Release points [m], shape (E, 3).
+            frame_dt: Waypoint period (the simulator's frame) [s].
+        """
+        grasp, release = np.asarray(grasp, float), np.asarray(release, float)
+        offset = release - grasp
+        distance = np.linalg.norm(offset[:, :2], axis=1)
+        heading = np.where(distance[:, None] > 1e-9, offset[:, :2], [[1.0, 0.0]])
+        heading = heading / np.linalg.norm(heading, axis=1, keepdims=True)
+        goal = np.column_stack([distance, np.zeros_like(distance), offset[:, 2]])
+        # The duration follows the task weights too (people take longer for longer moves).
+        weights = task_weights(distance, self.tp.task_parameters, self.tp.epsilon)
+        duration = float(np.max(weights @ self.durations))
+        _, local = self.tp.rollout(np.zeros_like(goal), goal, distance, duration, frame_dt)
+        local = local[1:]  # sample 0 is the grasp itself
+        x, y = local[..., 0], local[..., 1]
+        world = np.empty_like(local)
+        world[..., 0] = grasp[:, 0] + heading[:, 0] * x - heading[:, 1] * y
+        world[..., 1] = grasp[:, 1] + heading[:, 1] * x + heading[:, 0] * y
+        world[..., 2] = grasp[:, 2] + local[..., 2]
+        world[-1] = release  # the DMP converges to the goal; remove the last bit of lag
+        return world
+
+    def save(self, path: Path | str) -> None:
+        dmps = self.tp.dmps
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        np.savez(
+            path,
+            weights=np.stack([d.weights for d in dmps]),
+            starts=np.stack([d.start for d in dmps]),
+            goals=np.stack([d.goal for d in dmps]),
+            durations=self.durations,
+            task_parameters=self.tp.task_parameters,
+            config=json.dumps(asdict(dmps[0].config)),
+        )
+
+    @classmethod
+    def load(cls, path: Path | str = DEFAULT_MOTION) -> UnfoldMotion:
+        """Loads a saved motion; a missing or corrupt file raises a clear error."""
+        path = Path(path)
+        if not path.is_file():
+            raise FileNotFoundError(
+                f"no unfolding motion at {path}; create it with `clothlab train motion`"
+            )
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                config = DMPConfig(**json.loads(str(data["config"])))
+                dmps = [
+                    DMP(w, s, g, float(t), config)
+                    for w, s, g, t in zip(
+                        data["weights"], data["starts"], data["goals"], data["durations"],
+                        strict=True,
+                    )
+                ]
+                task_parameters = np.array(data["task_parameters"])
+        except Exception as error:  # zip, key, JSON and shape errors all mean "corrupt"
+            raise ValueError(
+                f"{path} is not a valid unfolding motion file ({error}); re-create it with "
+                "`clothlab train motion`"
+            ) from error
+        return cls(dmps, task_parameters)
