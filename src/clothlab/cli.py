@@ -127,18 +127,68 @@ def _starts(args: Starts) -> None:
     )
 
 
+def _record(config) -> None:
+    from rich.console import Console
+
+    from clothlab.data.record import record
+
+    summary = record(config)
+    Console().print(
+        f"recorded {summary['episodes']} episodes, {summary['states']} labelled states "
+        f"(final coverage {summary['coverage_mean']:.3f}) in {summary['wall_seconds']:.0f} s "
+        f"-> {summary['out']}"
+    )
+
+
+def _train(args: list[str]) -> None:
+    from rich.console import Console
+
+    try:
+        from clothlab.learning.train_bc import TrainBC, train_bc
+    except ImportError as error:  # torch is in the [learn] extra
+        raise SystemExit(
+            f"`clothlab train` needs the learning extra ({error}); install it with "
+            "`pip install -e '.[learn]'`"
+        ) from error
+    config = tyro.extras.subcommand_cli_from_dict(
+        {"bc": TrainBC},
+        prog="clothlab train",
+        description="Train the learned policies (needs the [learn] extra).",
+        args=args,
+    )
+    summary = train_bc(config)
+    console = Console()
+    for m, entry in summary["models"].items():
+        where = f" -> {entry['weights']}" if "weights" in entry else ""
+        console.print(
+            f"M={m}: {entry['parameters']} parameters, validation NLL "
+            f"{entry['validation_nll']:.3f} ({entry['seconds']:.0f} s){where}"
+        )
+
+
 def main(args: list[str] | None = None) -> None:
     """Entry point of ``clothlab``."""
     import sys
 
+    from clothlab.data.record import RecordConfig
     from clothlab.demo import DemoConfig
 
     argv = sys.argv[1:] if args is None else list(args)
     if argv[:1] == ["bench"]:
         _bench(argv[1:])
         return
+    if argv[:1] == ["train"]:
+        _train(argv[1:])
+        return
     config = tyro.extras.subcommand_cli_from_dict(
-        {"demo": DemoConfig, "envs": Envs, "bench": _BenchHelp, "starts": Starts},
+        {
+            "demo": DemoConfig,
+            "envs": Envs,
+            "bench": _BenchHelp,
+            "starts": Starts,
+            "record": RecordConfig,
+            "train": _TrainHelp,
+        },
         prog="clothlab",
         description="clothlab: batched cloth simulation for robotic textile handling.",
         args=argv,
@@ -149,6 +199,13 @@ def main(args: list[str] | None = None) -> None:
         _envs(config)
     elif isinstance(config, Starts):
         _starts(config)
+    elif isinstance(config, RecordConfig):
+        _record(config)
+
+
+@dataclass
+class _TrainHelp:
+    """Train a learned policy: `clothlab train bc --help` lists its options."""
 
 
 @dataclass

@@ -3,15 +3,14 @@
 from __future__ import annotations
 
 import subprocess
-import time
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
 from clothlab.policies import POLICIES, make_policy
-from clothlab.progress import progress_bar
 from clothlab.serialization import jsonable
+from clothlab.tasks.episodes import run_episodes
 from clothlab.tasks.flatten import FlattenConfig, FlattenTask
 
 
@@ -20,7 +19,7 @@ class FlattenBench:
     """Run a flattening policy for a number of seeded episodes and report Table II figures."""
 
     policy: str = "oracle"
-    """random, kp or oracle."""
+    """random, kp, oracle, demonstrator, bc, bc-single or bc-straight."""
     episodes: int = 20
     """Number of episodes; episode k uses seed ``seed + k`` (and start ``seed + k``)."""
     init: str = "wrapped"
@@ -33,6 +32,11 @@ class FlattenBench:
     """Episodes simulated at once (one batched solver call); results do not depend on it."""
     max_actions: int = 20
     """Actions before an episode is truncated."""
+    color: str | None = None
+    """Fabric colour of seed 002's Table I (white, purple, yellow); default: red/blue sides."""
+    cloth_scale: float = 1.0
+    """Size factor of the cloth (seed 002's small / normal / big); the camera keeps the view
+    of the unscaled cloth."""
     json: str | None = None
     """Write the results as JSON to this path, or '-' for standard output."""
     progress: bool = True
@@ -59,60 +63,38 @@ def run_flatten_bench(args: FlattenBench, env_config: FlattenConfig | None = Non
             init=args.init,
             max_actions=args.max_actions,
             start_pool=max(32, args.seed + args.episodes),
-            obs_mode=obs_mode,
+            cloth_scale=args.cloth_scale,
+            color=args.color,
+            view_extent=_unscaled_view(args.cloth) if args.cloth_scale != 1.0 else None,
         )
     else:
         config = replace(
-            env_config,
-            obs_mode=obs_mode,
-            start_pool=max(env_config.start_pool, args.seed + args.episodes),
+            env_config, start_pool=max(env_config.start_pool, args.seed + args.episodes)
         )
+    # Every policy sees the colour-marked fabric of seed 002 (only the BC policies use the
+    # marks); the carry motion is the policy's.
+    config = replace(config, obs_mode=obs_mode, markers=True, motion=policy_type.motion)
     num_envs = min(args.num_envs, args.episodes)
     task = FlattenTask(config, num_envs)
     task.starts()  # generate or load the starts before timing
     policy = make_policy(args.policy, task.policy_context())
     seeds = list(range(args.seed, args.seed + args.episodes))
-    slot_episode = np.full(num_envs, -1)
-    results: list[dict | None] = [None] * args.episodes
-    next_episode = 0
-
-    def start(slot: int) -> None:
-        nonlocal next_episode
-        slot_episode[slot] = next_episode
-        task.reset(np.array([slot]), np.array([seeds[next_episode]]))
-        policy.reset(np.array([slot]), np.array([seeds[next_episode]]))
-        next_episode += 1
-
-    for slot in range(num_envs):
-        start(slot)
-    steps = 0
-    wall = time.perf_counter()
-    with progress_bar(
-        args.progress, f"{args.policy} on {args.init} {args.cloth}", args.episodes
-    ) as advance:
-        while np.any(slot_episode >= 0):
-            active = slot_episode >= 0
-            ids = np.nonzero(active)[0]
-            actions = np.zeros((num_envs, 4))
-            actions[ids] = policy.act(task.observation(), ids)
-            out = task.step(actions, active=active)
-            steps += int(active.sum())
-            for slot in np.nonzero(active & (out["terminated"] | out["truncated"]))[0]:
-                episode = int(slot_episode[slot])
-                results[episode] = {
-                    "seed": seeds[episode],
-                    "initial_coverage": float(out["initial_coverage"][slot]),
-                    "coverage": float(out["coverage"][slot]),
-                    "actions": int(out["actions"][slot]),
-                    "success": bool(out["coverage"][slot] > config.success_coverage),
-                    "diverged": bool(out["diverged"][slot]),
-                }
-                slot_episode[slot] = -1
-                advance(1)
-                if next_episode < args.episodes:
-                    start(int(slot))
-    wall = time.perf_counter() - wall
+    results, steps, wall = run_episodes(
+        task,
+        policy,
+        seeds,
+        label=f"{args.policy} on {args.init} {args.cloth}",
+        progress=args.progress,
+    )
     return _summary(args, config, results, steps, wall)
+
+
+def _unscaled_view(cloth: str) -> float:
+    """The default view extent of the unscaled cloth [m] (twice its largest extent)."""
+    from clothlab.cloth import build_mesh, make_cloth
+
+    rest = build_mesh(make_cloth(cloth)).rest_positions
+    return 2.0 * float(np.max(rest.max(axis=0) - rest.min(axis=0)))
 
 
 def _summary(args, config, results, steps, wall) -> dict:
@@ -126,6 +108,9 @@ def _summary(args, config, results, steps, wall) -> dict:
         "actions_mean": float(actions.mean()),
         "actions_std": float(actions.std()),
         "success_rate": float(np.mean([r["success"] for r in results])),
+        "strategy_success_rate": float(
+            np.mean([r["success"] and r["wrong_steps"] == 0 for r in results])
+        ),
         "initial_coverage_mean": float(initial.mean()),
         "initial_coverage_std": float(initial.std()),
         "diverged": int(sum(r["diverged"] for r in results)),

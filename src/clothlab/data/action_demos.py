@@ -4,10 +4,10 @@
 People unfold a flap of fabric by lifting its corner, carrying it along an arc over the fold
 and laying it down, so that the flap turns over without being dragged or stretched. Here that
 motion is a minimum-jerk progress along the pick-to-place line with a lift whose height grows
-with the distance and peaks past the middle of the move (a flap of length ``d / 2`` turned about its fold sweeps a half circle of
-radius ``d / 2``; people flatten it to about 60 %), plus the variations of a person: peak
-height and timing, duration, a sideways wobble, and 1 mm marker-tracking noise at the
-seed's 120 Hz capture rate.
+with the distance (a flap of length ``d / 2`` turned about its fold sweeps a half circle of
+radius ``d / 2``; people flatten it to about 60 %) and peaks past the middle, plus the
+variations of a person: peak height and timing, duration, a sideways wobble, and 1 mm
+marker-tracking noise at the seed's 120 Hz capture rate.
 
 Trajectories are in the *unfolding frame*: origin at the grasp, x toward the place point,
 z up; ``clothlab.dmp.motion`` maps them onto any pick and place.

@@ -1,14 +1,24 @@
-"""Policies found by name: scripted baselines now, learned policies later."""
+"""Policies found by name: scripted baselines and the learned behaviour-cloning policies."""
 
 from __future__ import annotations
 
 from clothlab.policies.base import Policy, SceneContext
-from clothlab.policies.flatten import KeypointPolicy, OraclePolicy, RandomPolicy
+from clothlab.policies.bc import BCPolicy, BCSinglePolicy, BCStraightPolicy
+from clothlab.policies.flatten import (
+    DemonstratorPolicy,
+    KeypointPolicy,
+    OraclePolicy,
+    RandomPolicy,
+)
 
 POLICIES: dict[str, type[Policy]] = {
     "random": RandomPolicy,
     "kp": KeypointPolicy,
     "oracle": OraclePolicy,
+    "demonstrator": DemonstratorPolicy,
+    "bc": BCPolicy,
+    "bc-single": BCSinglePolicy,
+    "bc-straight": BCStraightPolicy,
 }
 
 

@@ -20,6 +20,7 @@ class SceneContext:
         corner_indices: Particles at the cloth's corners, shape (K,).
         table_heights: Table height per environment [m], shape (E,).
         thickness: Cloth thickness per environment [m], shape (E,).
+        cloth: Registered name of the cloth (learned policies pick their weights by it).
     """
 
     camera: Camera
@@ -27,6 +28,7 @@ class SceneContext:
     corner_indices: np.ndarray
     table_heights: np.ndarray
     thickness: np.ndarray
+    cloth: str | None = None
 
     def pixels_to_action(self, pixels: np.ndarray) -> np.ndarray:
         """Pixel coordinates (u, v) to the [-1, 1] action convention."""
@@ -60,6 +62,7 @@ class Policy(ABC):
 
     name = "policy"
     needs_state = False
+    motion = "straight"  # the carry motion the policy is evaluated with (FlattenConfig.motion)
 
     def __init__(self, context: SceneContext) -> None:
         self.context = context

@@ -110,3 +110,38 @@ class OraclePolicy(Policy):
                 context.pixels_to_action(context.world_to_pixels(target)),
             ]
         )
+
+
+class DemonstratorPolicy(OraclePolicy):
+    """The oracle made multimodal the way people are, for recording demonstrations.
+
+    Like a person clicking on the marked fabric it picks a visible *corner* that is far from
+    where it belongs and puts it there; when several corners are about equally far (within
+    ``tie_ratio`` of the farthest: symmetric corners, several exposed flaps) it chooses among
+    them at random. Only when every visible corner is in place (within ``min_error``) does it
+    fall back to the oracle's farthest visible particle.
+    """
+
+    name = "demonstrator"
+    tie_ratio = 0.75
+    min_error = 0.03  # [m]
+
+    def act_one(self, env, observation):
+        context = self.context
+        state = observation["state"].astype(float)
+        targets = context.keep_in_view(align_rest_shape(state[:, :2], context.rest_positions[env]))
+        pixels, visible = _visible(context, env, state, observation["depth"])
+        error = np.where(visible, np.linalg.norm(state[:, :2] - targets, axis=1), -1.0)
+        corner_error = error[context.corner_indices]
+        if corner_error.max() >= self.min_error:
+            good = np.nonzero(corner_error >= self.tie_ratio * corner_error.max())[0]
+            best = int(context.corner_indices[self.rng(env).choice(good)])
+        else:
+            best = int(np.argmax(error))
+        target = np.array([*targets[best], context.table_heights[env]])
+        return np.concatenate(
+            [
+                context.pixels_to_action(pixels[best]),
+                context.pixels_to_action(context.world_to_pixels(target)),
+            ]
+        )

@@ -144,7 +144,6 @@ def pick_and_place(
             raise ValueError(f"path must be finite with shape (F, {num_envs}, 3), got {path.shape}")
     frames = config.frames(sim.config.frame_dt)
     run = np.ones(num_envs, dtype=bool) if simulate_idle else active
-    table = sim.table_heights
     radius = sim.gripper_specs[gripper].radius
 
     def move(targets: np.ndarray) -> None:

@@ -111,6 +111,7 @@ class FlattenTask:
         rest = self.mesh.rest_positions
         size = float(np.max(rest.max(axis=0) - rest.min(axis=0)))
         extent = config.view_extent or 2.0 * size
+        self.camera_extent = float(extent)
         self.camera = Camera.top_down(resolution=config.image_size, extent=extent)
         if config.color is not None:
             appearance = Appearance.fabric(config.color, markers=config.markers)
@@ -251,6 +252,7 @@ class FlattenTask:
             self.mesh.corner_indices,
             self.sim.table_heights,
             self.sim.thickness,
+            self.config.cloth,
         )
 
     # ----------------------------------------------------------------------------- views

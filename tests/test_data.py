@@ -1,0 +1,112 @@
+"""Datasets (format, atomic writes, recorder), marker features and the demonstrator."""
+
+import json
+
+import numpy as np
+import pytest
+
+from clothlab.cloth import build_mesh, make_cloth
+from clothlab.data import Dataset, DatasetWriter
+from clothlab.data.action_demos import DEMO_DISTANCES, record_action_demos
+from clothlab.perception import fabric_features, feature_dim, feature_visibility
+from clothlab.render import Appearance, Camera, Renderer
+
+
+def _step(rng, frames=5):
+    return {
+        "rgb": rng.integers(0, 255, (8, 8, 3), dtype=np.uint8),
+        "depth": rng.uniform(0.5, 1.0, (8, 8)),
+        "features": rng.normal(size=18),
+        "pick": rng.uniform(-1, 1, 2),
+        "place": rng.uniform(-1, 1, 2),
+        "coverage_before": 0.4,
+        "coverage_after": 0.6,
+        "grasped": 2,
+        "path": rng.normal(size=(frames, 3)),
+    }
+
+
+def test_dataset_round_trip_and_partial_files_are_invisible(tmp_path):
+    rng = np.random.default_rng(0)
+    writer = DatasetWriter(tmp_path / "d", {"cloth": "pentagon-0.35"})
+    steps = [_step(rng, 5), _step(rng, 7)]
+    writer.write_episode(steps, {"seed": 3})
+    # A recording killed mid-write leaves only a hidden temporary file behind.
+    (tmp_path / "d" / ".episode_000001-x.tmp").write_bytes(b"partial")
+    dataset = Dataset(tmp_path / "d")
+    assert len(dataset) == 1
+    episode = dataset.episode(0)
+    assert episode["info"] == {"seed": 3}
+    np.testing.assert_allclose(episode["pick"], np.stack([s["pick"] for s in steps]), atol=1e-6)
+    offsets = episode["path_offsets"]
+    np.testing.assert_allclose(episode["path"][offsets[1] : offsets[2]], steps[1]["path"], atol=1e-6)
+    assert dataset.steps()["features"].shape == (2, 18)
+    with pytest.raises(ValueError, match="other settings"):
+        DatasetWriter(tmp_path / "d", {"cloth": "tshirt"})
+    DatasetWriter(tmp_path / "d", {"cloth": "pentagon-0.35"}).write_episode(steps, {"seed": 4})
+    assert len(Dataset(tmp_path / "d")) == 2
+    with pytest.raises(FileNotFoundError, match="clothlab record"):
+        Dataset(tmp_path / "nothing")
+    (tmp_path / "d" / "episode_000002.npz").write_bytes(b"garbage")
+    with pytest.raises(ValueError, match="not a valid episode file"):
+        Dataset(tmp_path / "d").episode(2)
+    meta = json.loads((tmp_path / "d" / "meta.json").read_text())
+    assert meta["format_version"] == 1
+
+
+@pytest.mark.parametrize("color", ["white", "purple", "yellow"])
+def test_features_of_a_flat_pentagon_find_every_marked_corner(color):
+    mesh = build_mesh(make_cloth("pentagon-0.35"))
+    camera = Camera.top_down(resolution=128, extent=0.7)
+    angle = 0.4
+    rotation = np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
+    xy = mesh.rest_positions @ rotation.T + [0.05, -0.03]
+    positions = np.concatenate([xy, np.full((len(xy), 1), 0.0015)], axis=1)[None]
+    out = Renderer(camera, mesh, Appearance.fabric(color)).render(positions)
+    features = fabric_features(out.rgb, out.depth, camera.plane_depth(0.0), 5)
+    assert features.shape == (1, feature_dim(5)) == (1, 18)
+    assert feature_visibility(features).all()
+    regions = features.reshape(6, 3)
+    pixels, _ = camera.project(positions[0, mesh.corner_indices])
+    truth = pixels / 127 * 2 - 1
+    # A corner region's centre lies a few pixels inside its corner (the mark is a disk).
+    assert np.abs(regions[:5, :2] - truth).max() * 63.5 < 4.0
+    assert np.all(np.abs(regions[:, 2]) < 0.2)  # flat: heights near zero
+    # Folding a corner under hides it: its slot says "not visible".
+    hidden = positions.copy()
+    corner = xy[mesh.corner_indices[2]]
+    inward = -corner / np.linalg.norm(corner)  # toward the centre
+    depth_into = (xy - corner) @ inward
+    flap = depth_into < 0.05
+    hidden[0, flap, :2] += (2 * (0.05 - depth_into[flap]))[:, None] * inward
+    hidden[0, flap, 2] = 0.0005  # under the layer at 1.5 mm
+    out = Renderer(camera, mesh, Appearance.fabric(color)).render(hidden)
+    visibility = feature_visibility(fabric_features(out.rgb, out.depth, camera.plane_depth(0.0), 5))
+    assert visibility[0].tolist() == [True, True, False, True, True, True]
+
+
+def test_action_demonstrations_are_noisy_lifts_to_the_place_point():
+    demos = record_action_demos()
+    assert sorted(demos) == list(DEMO_DISTANCES)
+    for distance, trajectories in demos.items():
+        assert len(trajectories) == 5
+        heights = [t[:, 3].max() for t in trajectories]
+        assert 0.2 * distance < min(heights) and max(heights) < 0.5 * distance + 0.03
+        for t in trajectories:
+            np.testing.assert_allclose(t[-1, 1:], [distance, 0, 0])
+        assert np.std(heights) > 0  # the person varies
+    np.testing.assert_array_equal(record_action_demos()[0.35][2], demos[0.35][2])
+
+
+def test_recorder_writes_labelled_episodes(tmp_path):
+    from clothlab.data.record import RecordConfig, record
+
+    config = RecordConfig(out=tmp_path / "demos", episodes=2, num_envs=2, progress=False)
+    summary = record(config)
+    dataset = Dataset(config.out)
+    assert len(dataset) == 2 and summary["states"] == len(dataset.steps()["pick"])
+    episode = dataset.episode(0)
+    assert episode["features"].shape[1] == 18
+    assert np.all(np.abs(episode["pick"]) <= 1) and np.all(np.abs(episode["place"]) <= 1)
+    assert episode["path_offsets"][-1] == len(episode["path"]) > 0
+    assert episode["coverage_after"][-1] > episode["coverage_before"][0]
