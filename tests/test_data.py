@@ -39,7 +39,8 @@ def test_dataset_round_trip_and_partial_files_are_invisible(tmp_path):
     assert episode["info"] == {"seed": 3}
     np.testing.assert_allclose(episode["pick"], np.stack([s["pick"] for s in steps]), atol=1e-6)
     offsets = episode["path_offsets"]
-    np.testing.assert_allclose(episode["path"][offsets[1] : offsets[2]], steps[1]["path"], atol=1e-6)
+    second = episode["path"][offsets[1] : offsets[2]]
+    np.testing.assert_allclose(second, steps[1]["path"], atol=1e-6)
     assert dataset.steps()["features"].shape == (2, 18)
     with pytest.raises(ValueError, match="other settings"):
         DatasetWriter(tmp_path / "d", {"cloth": "tshirt"})

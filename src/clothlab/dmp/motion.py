@@ -111,7 +111,10 @@ class UnfoldMotion:
                 dmps = [
                     DMP(w, s, g, float(t), config)
                     for w, s, g, t in zip(
-                        data["weights"], data["starts"], data["goals"], data["durations"],
+                        data["weights"],
+                        data["starts"],
+                        data["goals"],
+                        data["durations"],
                         strict=True,
                     )
                 ]

@@ -171,9 +171,7 @@ def pick_and_place(
     grasped = sim.close_grippers(mask)[:, gripper]
     pick = sim.gripper_positions[:, gripper]
     if carry is not None:
-        release = np.concatenate(
-            [place_xy, (place_surface + config.place_height)[:, None]], axis=1
-        )
+        release = np.concatenate([place_xy, (place_surface + config.place_height)[:, None]], axis=1)
         waypoints = np.asarray(carry(pick.copy(), release), dtype=float)
         if waypoints.ndim != 3 or waypoints.shape[1:] != (num_envs, 3):
             raise ValueError(
