@@ -33,7 +33,7 @@ class FlattenBench:
     max_actions: int = 20
     """Actions before an episode is truncated."""
     color: str | None = None
-    """Fabric colour of seed 002's Table I (white, purple, yellow); default: red/blue sides."""
+    """Fabric colour of seed 002's Table I (white, purple, yellow); default: white."""
     cloth_scale: float = 1.0
     """Size factor of the cloth (seed 002's small / normal / big); the camera keeps the view
     of the unscaled cloth."""

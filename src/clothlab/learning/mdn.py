@@ -36,11 +36,15 @@ class MDNConfig:
         input_dim: Feature length (18 for the pentagon).
         num_components: Gaussians M (the seed's sweep found 7).
         hidden: Widths of the hidden layers (the default has ~45 k parameters at M = 7).
+        relative: Express the visible regions' pixel coordinates and the outputs relative to
+            the edge region's centre (the last region of the feature), so that the network
+            need not learn that unfolding is the same everywhere on the table.
     """
 
     input_dim: int = 18
     num_components: int = 7
     hidden: tuple[int, ...] = (136, 136, 136)
+    relative: bool = True
 
     def __post_init__(self) -> None:
         if self.input_dim < 1 or self.num_components < 1 or not self.hidden:
@@ -69,11 +73,28 @@ class MDN(nn.Module):
 
     def forward(self, x: torch.Tensor):
         m = self.config.num_components
+        centre = torch.zeros((len(x), 1, 2), dtype=x.dtype)
+        if self.config.relative:
+            x, centre = relative_features(x)
         out = self.head(self.body(x))
         log_alpha = torch.log_softmax(out[:, :m], dim=-1)
-        mu = out[:, m : m * (1 + OUTPUT_DIM)].reshape(-1, m, OUTPUT_DIM)
+        mu = out[:, m : m * (1 + OUTPUT_DIM)].reshape(-1, m, OUTPUT_DIM) + centre.repeat(1, 1, 2)
         log_sigma = out[:, m * (1 + OUTPUT_DIM) :].clamp(*LOG_SIGMA_RANGE)
         return log_alpha, mu, log_sigma
+
+
+def relative_features(x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """Features with the visible regions' (u, v) taken relative to the edge region's centre
+    (the edge centre itself stays absolute: it says where on the table the cloth lies), and
+    that centre, shape (B, 1, 2) (zero when the edge is unseen). ``clothlab.policies.bc``
+    has the numpy twin."""
+    regions = x.reshape(len(x), -1, 3)
+    edge = regions[:, -1:, :]
+    centre = edge[..., :2] * (edge[..., 2:] > -0.5)
+    visible = regions[..., 2:] > -0.5
+    out = torch.cat([regions[..., :2] - centre * visible, regions[..., 2:]], dim=-1)
+    out[:, -1, :2] = edge[:, 0, :2]
+    return out.reshape(len(x), -1), centre
 
 
 def mdn_nll(log_alpha, mu, log_sigma, target) -> torch.Tensor:

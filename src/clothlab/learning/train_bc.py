@@ -31,6 +31,11 @@ class TrainBC:
     """Gaussians M of each model to train (1 = the seed's Ours\\mdn ablation, 7 = Ours)."""
     sweep: tuple[int, ...] = ()
     """Also compare these M by validation loss (the seed's Fig. 6a), e.g. 1 2 3 5 7 9."""
+    dagger_rounds: int = 1
+    """Rounds of data aggregation: the freshly trained M=7 policy acts, the demonstrator labels
+    the states it visits, and all models are retrained on the union."""
+    dagger_episodes: int = 100
+    """Episodes recorded per aggregation round."""
     out_dir: Path = Path("runs/bc")
     """Where the weights (bc_<cloth>_m<M>.npz), curves and sweep go."""
     epochs: int = 300
@@ -41,30 +46,31 @@ class TrainBC:
     """Show progress bars."""
 
 
-def load_training_data(root: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict]:
-    """Features (N, F), labels (N, 4) and episode ids (N,) of a dataset, and its meta."""
+def load_training_data(
+    roots: list[Path],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict]:
+    """Features (N, F), labels (N, 4) and episode ids (N,) of datasets, and the first's meta."""
     from clothlab.data import Dataset
 
-    dataset = Dataset(root)
-    features, labels, episodes = [], [], []
-    for i in range(len(dataset)):
-        episode = dataset.episode(i)
-        features.append(episode["features"])
-        labels.append(np.concatenate([episode["pick"], episode["place"]], axis=1))
-        episodes.append(np.full(len(episode["pick"]), i))
+    features, labels, episodes, metas = [], [], [], []
+    for root in roots:
+        dataset = Dataset(root)
+        metas.append(dataset.meta)
+        for i in range(len(dataset)):
+            episode = dataset.episode(i)
+            features.append(episode["features"])
+            labels.append(np.concatenate([episode["pick"], episode["place"]], axis=1))
+            episodes.append(np.full(len(episode["pick"]), len(episodes)))
     if not features:
-        raise ValueError(f"{root} holds no episodes; record some with `clothlab record`")
-    return np.concatenate(features), np.concatenate(labels), np.concatenate(episodes), dataset.meta
+        raise ValueError(f"{roots} hold no episodes; record some with `clothlab record`")
+    return np.concatenate(features), np.concatenate(labels), np.concatenate(episodes), metas[0]
 
 
 def train_bc(args: TrainBC) -> dict:
     """Trains one model per ``args.components`` (and the sweep); returns a summary."""
-    from clothlab.learning.mdn import MDNConfig, TrainConfig, count_parameters, save_mdn, train_mdn
-    from clothlab.progress import progress_bar
+    from clothlab.data.record import RecordConfig, record
 
     if not (args.data / "meta.json").is_file():
-        from clothlab.data.record import RecordConfig, record
-
         record(
             RecordConfig(
                 out=args.data,
@@ -73,14 +79,53 @@ def train_bc(args: TrainBC) -> dict:
                 progress=args.progress,
             )
         )
-    features, labels, episodes, meta = load_training_data(args.data)
+    roots = [args.data]
+    summary = _train_models(args, roots, args.components)
+    for k in range(1, args.dagger_rounds + 1):
+        root = args.data.with_name(f"{args.data.name}-dagger{k}")
+        if not (root / "meta.json").is_file():
+            actor = max(args.components)
+            record(
+                RecordConfig(
+                    out=root,
+                    policy="bc",
+                    weights=args.out_dir / f"bc_{args.cloth}_m{actor}.npz",
+                    labeler="demonstrator",
+                    cloth=args.cloth,
+                    episodes=args.dagger_episodes,
+                    first_episode=args.record_episodes + (k - 1) * args.dagger_episodes,
+                    progress=args.progress,
+                )
+            )
+        roots.append(root)
+        summary = _train_models(args, roots, args.components)
+    if args.sweep:
+        summary = _train_models(args, roots, tuple(sorted(set(args.sweep) | set(args.components))))
+        sweep = {m: summary["models"][m]["validation_nll"] for m in sorted(args.sweep)}
+        summary["sweep"] = sweep
+        _plot_sweep(sweep, args.out_dir / "bc_sweep.png")
+    (args.out_dir / "bc_training.json").write_text(json.dumps(summary, indent=2))
+    return summary
+
+
+def _train_models(args: TrainBC, roots: list[Path], components: tuple[int, ...]) -> dict:
+    """Trains one MDN per M in ``components`` on the union of ``roots``; saves those in
+    ``args.components``."""
+    from clothlab.learning.mdn import MDNConfig, TrainConfig, count_parameters, save_mdn, train_mdn
+    from clothlab.progress import progress_bar
+
+    features, labels, episodes, meta = load_training_data(roots)
     if meta.get("cloth") != args.cloth:
-        raise ValueError(f"{args.data} was recorded on {meta.get('cloth')}, not {args.cloth}")
+        raise ValueError(f"{roots[0]} was recorded on {meta.get('cloth')}, not {args.cloth}")
     args.out_dir.mkdir(parents=True, exist_ok=True)
     train_config = TrainConfig(epochs=args.epochs, seed=args.seed)
-    summary: dict = {"data": str(args.data), "states": int(len(features)), "models": {}}
+    summary: dict = {
+        "data": [str(r) for r in roots],
+        "states": int(len(features)),
+        "models": {},
+    }
     curves = {}
-    for m in sorted(set(args.components) | set(args.sweep)):
+    for m in sorted(components):
         model_config = MDNConfig(input_dim=features.shape[1], num_components=m)
         start = time.perf_counter()
         with progress_bar(args.progress, f"training MDN M={m}", args.epochs) as advance:
@@ -106,7 +151,7 @@ def train_bc(args: TrainBC) -> dict:
                 path,
                 {
                     "cloth": args.cloth,
-                    "dataset": str(args.data),
+                    "datasets": [str(r) for r in roots],
                     "states": int(len(features)),
                     "train": json.loads(json.dumps(asdict(replace(train_config)), default=str)),
                     "validation_nll": entry["validation_nll"],
@@ -115,11 +160,6 @@ def train_bc(args: TrainBC) -> dict:
             entry["weights"] = str(path)
         summary["models"][m] = entry
     _plot_curves(curves, args.out_dir / "bc_training.png")
-    if args.sweep:
-        sweep = {m: summary["models"][m]["validation_nll"] for m in sorted(args.sweep)}
-        summary["sweep"] = sweep
-        _plot_sweep(sweep, args.out_dir / "bc_sweep.png")
-    (args.out_dir / "bc_training.json").write_text(json.dumps(summary, indent=2))
     return summary
 
 

@@ -22,12 +22,12 @@ POLICIES: dict[str, type[Policy]] = {
 }
 
 
-def make_policy(name: str, context: SceneContext) -> Policy:
-    """The policy registered as ``name`` (see :data:`POLICIES`)."""
-    try:
-        return POLICIES[name](context)
-    except KeyError:
-        raise ValueError(f"unknown policy {name!r}; choose one of {sorted(POLICIES)}") from None
+def make_policy(name: str, context: SceneContext, **kwargs) -> Policy:
+    """The policy registered as ``name`` (see :data:`POLICIES`); ``kwargs`` go to its
+    constructor (e.g. ``weights=`` for the BC policies)."""
+    if name not in POLICIES:
+        raise ValueError(f"unknown policy {name!r}; choose one of {sorted(POLICIES)}")
+    return POLICIES[name](context, **kwargs)
 
 
 __all__ = ["POLICIES", "Policy", "SceneContext", "make_policy"]

@@ -32,7 +32,8 @@ class FlattenConfig:
         cloth: Registered cloth name (``clothlab.cloth.CLOTHS``).
         cloth_scale: Size factor applied to that cloth (seed 002's small / normal / big).
         color: Fabric colour of seed 002's Table I (``"white"``, ``"purple"``, ``"yellow"``,
-            same on both sides); ``None``: the default two-sided red/blue appearance.
+            same on both sides); ``None``: white if ``markers``, else the default two-sided
+            red/blue appearance (whose colours the marker detector would confuse with marks).
         markers: Paint colour marks on the corners and the outline (``render.markers``), as
             the fabric of seed 002 was marked; the BC policies detect them.
         init: Start kind: ``"wrapped"``, ``"crumpled"``, ``"folded"`` or ``"flat"``.
@@ -113,10 +114,11 @@ class FlattenTask:
         extent = config.view_extent or 2.0 * size
         self.camera_extent = float(extent)
         self.camera = Camera.top_down(resolution=config.image_size, extent=extent)
-        if config.color is not None:
-            appearance = Appearance.fabric(config.color, markers=config.markers)
+        if config.color is not None or config.markers:
+            # Marks need a fabric whose colour no marker shares: white unless told otherwise.
+            appearance = Appearance.fabric(config.color or "white", markers=config.markers)
         else:
-            appearance = Appearance(markers=config.markers)
+            appearance = Appearance()
         self.renderer = Renderer(self.camera, self.mesh, appearance)
         self._starts = None
         size_px = config.image_size
