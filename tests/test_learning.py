@@ -31,8 +31,8 @@ def test_mdn_recovers_both_modes_where_one_gaussian_averages():
     x, y = _two_mode_problem()
     episodes = np.arange(len(x))
     config = TrainConfig(epochs=60, batch_size=64, learning_rate=3e-3, augment=None)
-    mixture = train_mdn(x, y, episodes, MDNConfig(2, 3, (64, 64)), config).model
-    single = train_mdn(x, y, episodes, MDNConfig(2, 1, (64, 64)), config).model
+    mixture = train_mdn(x, y, episodes, MDNConfig(2, 3, (64, 64), relative=False), config).model
+    single = train_mdn(x, y, episodes, MDNConfig(2, 1, (64, 64), relative=False), config).model
     query = torch.zeros((1, 2))
     with torch.no_grad():
         log_alpha, mu, _ = mixture(query)
@@ -52,8 +52,8 @@ def test_parameter_count_and_seed_reproducibility():
     assert 40_000 < count_parameters(MDN(MDNConfig(num_components=7))) < 50_000
     x, y = _two_mode_problem(200)
     config = TrainConfig(epochs=3, seed=5, augment=None)
-    a = train_mdn(x, y, np.arange(200) // 5, MDNConfig(2, 2, (16,)), config)
-    b = train_mdn(x, y, np.arange(200) // 5, MDNConfig(2, 2, (16,)), config)
+    a = train_mdn(x, y, np.arange(200) // 5, MDNConfig(2, 2, (16,), relative=False), config)
+    b = train_mdn(x, y, np.arange(200) // 5, MDNConfig(2, 2, (16,), relative=False), config)
     assert a.train_loss == b.train_loss and a.validation_loss == b.validation_loss
 
 

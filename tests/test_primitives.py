@@ -82,3 +82,36 @@ def test_fling_validates_its_inputs():
         fling(sim, np.zeros((1, 2, 2)), np.array([[0.0, 0.0]]))
     with pytest.raises(ValueError, match="lift_height"):
         FlingConfig(lift_height=-1.0)
+
+
+def test_a_demonstrated_carry_lifts_the_flap_over_and_lays_it_down():
+    from clothlab.dmp.motion import UnfoldMotion
+
+    motion = UnfoldMotion.load()
+    sim = ClothSim(CLOTH, 1, grippers=1)
+    corners = sim.mesh.corner_indices
+    x = sim.positions
+    heights = []
+    calls = []
+
+    def carry(grasp, release):
+        calls.append((grasp.copy(), release.copy()))
+        return motion.carry(grasp, release, sim.config.frame_dt)
+
+    result = pick_and_place(
+        sim,
+        x[:, corners[2], :2],
+        x[:, corners[0], :2],
+        carry=carry,
+        on_frame=lambda: heights.append(sim.gripper_positions[0, 0, 2]),
+    )
+    grasp, release = calls[0]
+    distance = np.linalg.norm(release[0, :2] - grasp[0, :2])
+    # The demonstrated lift grows with the distance: about 0.3 d + 2 cm above the grasp.
+    assert 0.2 * distance < max(heights) - grasp[0, 2] < 0.45 * distance + 0.03
+    np.testing.assert_allclose(result.place[0], release[0], atol=1e-9)
+    assert 0.45 < _coverage(sim)[0] < 0.65  # the corner was carried over (a looser fold)
+    with pytest.raises(ValueError, match="carry must return"):
+        pick_and_place(
+            sim, x[:, corners[1], :2], x[:, corners[3], :2], carry=lambda g, r: np.zeros((3, 3))
+        )

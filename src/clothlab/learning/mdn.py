@@ -181,7 +181,10 @@ def train_mdn(
     rng = np.random.default_rng(config.seed)
     torch.manual_seed(config.seed)
     episodes = np.unique(episode_ids)
-    held_out = rng.permutation(episodes)[: int(round(config.validation_fraction * len(episodes)))]
+    num_held_out = int(round(config.validation_fraction * len(episodes)))
+    if config.validation_fraction > 0 and len(episodes) > 1:
+        num_held_out = max(1, num_held_out)  # always some validation data
+    held_out = rng.permutation(episodes)[:num_held_out]
     validation = np.isin(episode_ids, held_out)
     train_x, train_y = features[~validation], labels[~validation]
     val_x = torch.from_numpy(features[validation])
@@ -205,7 +208,7 @@ def train_mdn(
             optimizer.zero_grad()
             loss.backward()
             optimizer.step()
-            total += float(loss) * len(batch)
+            total += loss.item() * len(batch)
         schedule.step()
         train_curve.append(total / len(x))
         model.eval()

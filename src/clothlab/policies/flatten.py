@@ -5,8 +5,10 @@
 - ``kp``: keypoint template: a randomly chosen visible corner, identified by a (here perfect)
   keypoint classifier, is moved to its place on a flat template centred in the view;
 - ``oracle``: an expert with privileged particle state that stands in for HUMAN teleoperation:
-  it aligns the flat shape to the cloth, picks the visible particle farthest from where it
-  belongs and puts it there.
+  it aligns the flat shape to the cloth, picks the visible corner (else particle) farthest
+  from where it belongs and puts it there;
+- ``demonstrator``: the oracle made multimodal (random among about equally good corners), the
+  source of the behaviour-cloning demonstrations.
 """
 
 from __future__ import annotations
@@ -92,38 +94,13 @@ def align_rest_shape(positions_xy: np.ndarray, rest: np.ndarray) -> np.ndarray:
 
 
 class OraclePolicy(Policy):
-    name = "oracle"
-    needs_state = True
-
-    def act_one(self, env, observation):
-        context = self.context
-        state = observation["state"].astype(float)
-        targets = context.keep_in_view(align_rest_shape(state[:, :2], context.rest_positions[env]))
-        pixels, visible = _visible(context, env, state, observation["depth"])
-        error = np.linalg.norm(state[:, :2] - targets, axis=1)
-        error = np.where(visible, error, -1.0)
-        best = int(np.argmax(error))
-        target = np.array([*targets[best], context.table_heights[env]])
-        return np.concatenate(
-            [
-                context.pixels_to_action(pixels[best]),
-                context.pixels_to_action(context.world_to_pixels(target)),
-            ]
-        )
-
-
-class DemonstratorPolicy(OraclePolicy):
-    """The oracle made multimodal the way people are, for recording demonstrations.
-
-    Like a person clicking on the marked fabric it picks a visible *corner* that is far from
-    where it belongs and puts it there; when several corners are about equally far (within
-    ``tie_ratio`` of the farthest: symmetric corners, several exposed flaps) it chooses among
-    them at random. Only when every visible corner is in place (within ``min_error``) does it
-    fall back to the oracle's farthest visible particle.
+    """Privileged expert: aligns the flat shape to the cloth, then moves the visible corner
+    farthest from where it belongs (people unfold by the corners) there; once every visible
+    corner is within ``min_error`` of its place, the visible particle farthest from its place.
     """
 
-    name = "demonstrator"
-    tie_ratio = 0.75
+    name = "oracle"
+    needs_state = True
     min_error = 0.03  # [m]
 
     def act_one(self, env, observation):
@@ -134,8 +111,7 @@ class DemonstratorPolicy(OraclePolicy):
         error = np.where(visible, np.linalg.norm(state[:, :2] - targets, axis=1), -1.0)
         corner_error = error[context.corner_indices]
         if corner_error.max() >= self.min_error:
-            good = np.nonzero(corner_error >= self.tie_ratio * corner_error.max())[0]
-            best = int(context.corner_indices[self.rng(env).choice(good)])
+            best = int(context.corner_indices[self._choose_corner(env, corner_error)])
         else:
             best = int(np.argmax(error))
         target = np.array([*targets[best], context.table_heights[env]])
@@ -145,3 +121,23 @@ class DemonstratorPolicy(OraclePolicy):
                 context.pixels_to_action(context.world_to_pixels(target)),
             ]
         )
+
+    def _choose_corner(self, env: int, corner_error: np.ndarray) -> int:
+        """Index (into the corners) of the corner to move: the farthest one."""
+        return int(np.argmax(corner_error))
+
+
+class DemonstratorPolicy(OraclePolicy):
+    """The oracle made multimodal the way people are, for recording demonstrations.
+
+    When several visible corners are about equally far from their places (within
+    ``tie_ratio`` of the farthest: symmetric corners, several exposed flaps) it chooses among
+    them at random instead of always taking the farthest.
+    """
+
+    name = "demonstrator"
+    tie_ratio = 0.75
+
+    def _choose_corner(self, env: int, corner_error: np.ndarray) -> int:
+        good = np.nonzero(corner_error >= self.tie_ratio * corner_error.max())[0]
+        return int(self.rng(env).choice(good))

@@ -33,14 +33,15 @@ FABRIC_COLORS: dict[str, tuple[float, float, float]] = {
 }
 
 
-def marker_labels(mesh: ClothMesh, corner_radius: float = 0.025) -> np.ndarray:
+def marker_labels(mesh: ClothMesh, corner_radius: float | None = None) -> np.ndarray:
     """Which marker each vertex carries: ``k`` for corner k, ``-1`` for the outline band,
     ``-2`` for none.
 
     Args:
         mesh: The cloth.
         corner_radius: Radius of a corner mark on the unscaled cloth [m] (marks scale with
-            the cloth).
+            the cloth); default: 7 % of the cloth's largest extent, at least 2.5 cm (so the
+            mark stays a few pixels wide on a large garment).
 
     Returns:
         Labels, shape (num_particles,), int.
@@ -50,6 +51,8 @@ def marker_labels(mesh: ClothMesh, corner_radius: float = 0.025) -> np.ndarray:
             f"{len(mesh.corner_indices)} corners but only {len(CORNER_MARKERS)} marker colours"
         )
     rest = mesh.rest_positions
+    if corner_radius is None:
+        corner_radius = max(0.025, 0.07 * float(np.max(rest.max(axis=0) - rest.min(axis=0))))
     labels = np.full(mesh.num_particles, -2, dtype=np.int64)
     labels[mesh.boundary_indices] = -1
     for k, corner in enumerate(mesh.corner_indices):
