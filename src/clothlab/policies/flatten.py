@@ -95,13 +95,15 @@ def align_rest_shape(positions_xy: np.ndarray, rest: np.ndarray) -> np.ndarray:
 
 class OraclePolicy(Policy):
     """Privileged expert: aligns the flat shape to the cloth, then moves the visible corner
-    farthest from where it belongs (people unfold by the corners) there; once every visible
-    corner is within ``min_error`` of its place, the visible particle farthest from its place.
+    farthest from where it belongs there (people unfold by the corners), unless some other
+    visible particle is more than ``1 / corner_share`` times farther from its place (a folded
+    sleeve or collar) or every corner is within ``min_error``: then it moves that particle.
     """
 
     name = "oracle"
     needs_state = True
     min_error = 0.03  # [m]
+    corner_share = 0.5
 
     def act_one(self, env, observation):
         context = self.context
@@ -110,7 +112,7 @@ class OraclePolicy(Policy):
         pixels, visible = _visible(context, env, state, observation["depth"])
         error = np.where(visible, np.linalg.norm(state[:, :2] - targets, axis=1), -1.0)
         corner_error = error[context.corner_indices]
-        if corner_error.max() >= self.min_error:
+        if corner_error.max() >= max(self.min_error, self.corner_share * error.max()):
             best = int(context.corner_indices[self._choose_corner(env, corner_error)])
         else:
             best = int(np.argmax(error))
@@ -130,13 +132,15 @@ class OraclePolicy(Policy):
 class DemonstratorPolicy(OraclePolicy):
     """The oracle made multimodal the way people are, for recording demonstrations.
 
-    When several visible corners are about equally far from their places (within
-    ``tie_ratio`` of the farthest: symmetric corners, several exposed flaps) it chooses among
-    them at random instead of always taking the farthest.
+    Like a person clicking on the marked fabric it moves a marked corner whenever one is out
+    of place (``corner_share = 0``), and when several visible corners are about equally far
+    from their places (within ``tie_ratio`` of the farthest: symmetric corners, several
+    exposed flaps) it chooses among them at random instead of always taking the farthest.
     """
 
     name = "demonstrator"
     tie_ratio = 0.75
+    corner_share = 0.0
 
     def _choose_corner(self, env: int, corner_error: np.ndarray) -> int:
         good = np.nonzero(corner_error >= self.tie_ratio * corner_error.max())[0]
