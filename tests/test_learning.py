@@ -14,6 +14,7 @@ from clothlab.learning.mdn import (  # noqa: E402
     save_mdn,
     train_mdn,
 )
+from clothlab.perception import relative_to_edge  # noqa: E402
 from clothlab.policies.bc import MDNWeights  # noqa: E402
 
 
@@ -63,11 +64,14 @@ def test_numpy_inference_equals_torch_and_bad_files_are_named(tmp_path):
     save_mdn(model, path, {"cloth": "pentagon-0.35"})
     weights = MDNWeights(path)
     x = np.random.default_rng(0).normal(size=(5, 18)).astype(np.float32)
+    x[:, 2::3] = np.abs(x[:, 2::3])  # every region visible
+    x[1, 5] = -1.0  # one unseen
     alpha, mu, sigma = weights.mixture(x)
+    relative, centre = relative_to_edge(x)  # the network works in edge-relative coordinates
     with torch.no_grad():
-        log_alpha, mu_t, log_sigma = model(torch.from_numpy(x))
+        log_alpha, mu_t, log_sigma = model(torch.from_numpy(relative))
     np.testing.assert_allclose(alpha, log_alpha.exp().numpy(), atol=1e-5)
-    np.testing.assert_allclose(mu, mu_t.numpy(), atol=1e-5)
+    np.testing.assert_allclose(mu, mu_t.numpy() + np.tile(centre, 2)[:, None], atol=1e-5)
     np.testing.assert_allclose(sigma, log_sigma.exp().numpy(), rtol=1e-4)
     with pytest.raises(ValueError, match="features must have shape"):
         weights.mixture(x[:, :5])
@@ -77,6 +81,13 @@ def test_numpy_inference_equals_torch_and_bad_files_are_named(tmp_path):
     corrupt.write_bytes(path.read_bytes()[:200])
     with pytest.raises(ValueError, match="not a valid clothlab MDN weight file"):
         MDNWeights(corrupt)
+
+
+def test_relative_coordinates_keep_the_edge_absolute_and_unseen_regions_unseen():
+    features = np.array([[0.3, 0.2, 0.5, 0.0, 0.0, -1.0, 0.1, -0.1, 0.2]], np.float32)
+    relative, centre = relative_to_edge(features)
+    np.testing.assert_allclose(centre, [[0.1, -0.1]])
+    np.testing.assert_allclose(relative, [[0.2, 0.3, 0.5, 0.0, 0.0, -1.0, 0.1, -0.1, 0.2]])
 
 
 def test_augmentation_moves_features_and_labels_together():

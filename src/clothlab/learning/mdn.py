@@ -23,6 +23,7 @@ import torch
 from torch import nn
 
 from clothlab.learning.augment import AugmentConfig, augment
+from clothlab.perception import relative_to_edge
 
 OUTPUT_DIM = 4  # (u_pick, v_pick, u_place, v_place)
 LOG_SIGMA_RANGE = (-6.0, 1.0)
@@ -36,9 +37,9 @@ class MDNConfig:
         input_dim: Feature length (18 for the pentagon).
         num_components: Gaussians M (the seed's sweep found 7).
         hidden: Widths of the hidden layers (the default has ~45 k parameters at M = 7).
-        relative: Express the visible regions' pixel coordinates and the outputs relative to
-            the edge region's centre (the last region of the feature), so that the network
-            need not learn that unfolding is the same everywhere on the table.
+        relative: The network sees features and predicts pick and place relative to the edge
+            region's centre (``clothlab.perception.relative_to_edge``); training and the
+            policy convert.
     """
 
     input_dim: int = 18
@@ -52,7 +53,10 @@ class MDNConfig:
 
 
 class MDN(nn.Module):
-    """The network; ``forward`` returns log-weights (B, M), means (B, M, 4), log-sigmas (B, M)."""
+    """The network; ``forward`` returns log-weights (B, M), means (B, M, 4), log-sigmas (B, M).
+
+    With ``config.relative`` its inputs and means are in edge-relative coordinates
+    (``to_network`` converts samples)."""
 
     def __init__(self, config: MDNConfig) -> None:
         super().__init__()
@@ -73,28 +77,19 @@ class MDN(nn.Module):
 
     def forward(self, x: torch.Tensor):
         m = self.config.num_components
-        centre = torch.zeros((len(x), 1, 2), dtype=x.dtype)
-        if self.config.relative:
-            x, centre = relative_features(x)
         out = self.head(self.body(x))
         log_alpha = torch.log_softmax(out[:, :m], dim=-1)
-        mu = out[:, m : m * (1 + OUTPUT_DIM)].reshape(-1, m, OUTPUT_DIM) + centre.repeat(1, 1, 2)
+        mu = out[:, m : m * (1 + OUTPUT_DIM)].reshape(-1, m, OUTPUT_DIM)
         log_sigma = out[:, m * (1 + OUTPUT_DIM) :].clamp(*LOG_SIGMA_RANGE)
         return log_alpha, mu, log_sigma
 
 
-def relative_features(x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-    """Features with the visible regions' (u, v) taken relative to the edge region's centre
-    (the edge centre itself stays absolute: it says where on the table the cloth lies), and
-    that centre, shape (B, 1, 2) (zero when the edge is unseen). ``clothlab.policies.bc``
-    has the numpy twin."""
-    regions = x.reshape(len(x), -1, 3)
-    edge = regions[:, -1:, :]
-    centre = edge[..., :2] * (edge[..., 2:] > -0.5)
-    visible = regions[..., 2:] > -0.5
-    out = torch.cat([regions[..., :2] - centre * visible, regions[..., 2:]], dim=-1)
-    out[:, -1, :2] = edge[:, 0, :2]
-    return out.reshape(len(x), -1), centre
+def to_network(config: MDNConfig, features: np.ndarray, labels: np.ndarray):
+    """Samples in the network's coordinates: edge-relative with ``config.relative``."""
+    if not config.relative:
+        return features, labels
+    relative, centre = relative_to_edge(features)
+    return relative, (labels - np.tile(centre, 2)).astype(np.float32)
 
 
 def mdn_nll(log_alpha, mu, log_sigma, target) -> torch.Tensor:
@@ -187,8 +182,9 @@ def train_mdn(
     held_out = rng.permutation(episodes)[:num_held_out]
     validation = np.isin(episode_ids, held_out)
     train_x, train_y = features[~validation], labels[~validation]
-    val_x = torch.from_numpy(features[validation])
-    val_y = torch.from_numpy(labels[validation])
+    val_x, val_y = map(
+        torch.from_numpy, to_network(model_config, features[validation], labels[validation])
+    )
     model = MDN(model_config)
     optimizer = torch.optim.Adam(
         model.parameters(), lr=config.learning_rate, weight_decay=config.weight_decay
@@ -199,6 +195,7 @@ def train_mdn(
         x, y = train_x, train_y
         if config.augment is not None:
             x, y = augment(train_x, train_y, rng, config.augment)
+        x, y = to_network(model_config, x, y)
         order = rng.permutation(len(x))
         model.train()
         total = 0.0

@@ -7,6 +7,7 @@ from clothlab.perception.features import (
     fabric_features,
     feature_dim,
     feature_visibility,
+    relative_to_edge,
 )
 
 __all__ = [
@@ -16,4 +17,5 @@ __all__ = [
     "fabric_features",
     "feature_dim",
     "feature_visibility",
+    "relative_to_edge",
 ]

@@ -137,3 +137,28 @@ def fabric_features(
                 max(float(np.median(elevation[rows, cols])), 0.0) / HEIGHT_SCALE,
             )
     return out.reshape(len(rgb), -1)
+
+
+def relative_to_edge(features: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Re-expresses features relative to the edge region's centre (the last region).
+
+    The visible regions' pixel coordinates become offsets from the edge centre, which itself
+    stays absolute (it says where on the table the cloth lies); heights and unseen regions are
+    unchanged. The behaviour-cloning network learns in these coordinates, so that it need not
+    learn that unfolding is the same everywhere on the table.
+
+    Args:
+        features: Fabric features, shape (N, 3 R).
+
+    Returns:
+        The relative features, shape (N, 3 R), and the edge centre, shape (N, 2) (zero where
+        the edge is unseen), to add back to relative pixel outputs.
+    """
+    features = np.asarray(features, dtype=np.float32)
+    regions = features.reshape(len(features), -1, 3)
+    edge = regions[:, -1]
+    centre = edge[:, :2] * (edge[:, 2:] > -0.5)
+    visible = regions[..., 2:] > -0.5
+    out = np.concatenate([regions[..., :2] - centre[:, None] * visible, regions[..., 2:]], axis=-1)
+    out[:, -1, :2] = edge[:, :2]
+    return out.reshape(features.shape), centre

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from clothlab.perception import fabric_features
+from clothlab.perception import fabric_features, relative_to_edge
 from clothlab.policies.base import Policy
 
 ASSETS = Path(__file__).resolve().parents[1] / "assets"
@@ -69,9 +69,9 @@ class MDNWeights:
         x = np.asarray(features, dtype=np.float32)
         if x.ndim != 2 or x.shape[1] != self.input_dim:
             raise ValueError(f"features must have shape (B, {self.input_dim}), got {x.shape}")
-        centre = np.zeros((len(x), 1, 2), dtype=np.float32)
+        centre = np.zeros((len(x), 2), dtype=np.float32)
         if self.meta["model"].get("relative", False):
-            x, centre = _relative_features(x)
+            x, centre = relative_to_edge(x)
         for i, (weight, bias) in enumerate(self.layers):
             x = x @ weight.T + bias
             if i < len(self.layers) - 1:
@@ -79,7 +79,7 @@ class MDNWeights:
         m = self.num_components
         logits = x[:, :m] - x[:, :m].max(axis=1, keepdims=True)
         alpha = np.exp(logits) / np.exp(logits).sum(axis=1, keepdims=True)
-        mu = x[:, m : 5 * m].reshape(-1, m, 4) + np.tile(centre, (1, 1, 2))
+        mu = x[:, m : 5 * m].reshape(-1, m, 4) + np.tile(centre, 2)[:, None, :]
         sigma = np.exp(np.clip(x[:, 5 * m :], -6.0, 1.0))
         return alpha, mu, sigma
 
@@ -160,17 +160,6 @@ class BCSinglePolicy(BCPolicy):
 class BCStraightPolicy(BCPolicy):
     name = "bc-straight"
     motion = "straight"
-
-
-def _relative_features(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """numpy twin of ``clothlab.learning.mdn.relative_features`` (kept free of torch)."""
-    regions = x.reshape(len(x), -1, 3)
-    edge = regions[:, -1:, :]
-    centre = edge[..., :2] * (edge[..., 2:] > -0.5)
-    visible = regions[..., 2:] > -0.5
-    out = np.concatenate([regions[..., :2] - centre * visible, regions[..., 2:]], axis=-1)
-    out[:, -1, :2] = edge[:, 0, :2]
-    return out.reshape(len(x), -1), centre
 
 
 def _snap_to_mask(pick: np.ndarray, mask: np.ndarray) -> np.ndarray:

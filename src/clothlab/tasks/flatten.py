@@ -137,7 +137,7 @@ class FlattenTask:
                 pre_pick_height=0.03,
                 lift_height=0.06,
                 lift_seconds=0.1,
-                travel_seconds=0.2,
+                travel_seconds=0.4,
                 lower_seconds=0.1,
                 settle_seconds=0.1,
                 descent_speed=0.6,
