@@ -112,44 +112,29 @@ class BCPolicy(Policy):
             self._last[int(env)] = None
             self._attempt[int(env)] = 0
 
-    def act(self, observation, env_ids):
-        env_ids = np.asarray(env_ids)
-        camera = self.context.camera
-        actions = np.empty((len(env_ids), 4))
-        features = np.stack(
-            [
-                fabric_features(
-                    observation["rgb"][e][None],
-                    observation["depth"][e][None],
-                    camera.plane_depth(float(self.context.table_heights[e])),
-                    self.num_corners,
-                )[0]
-                for e in env_ids
-            ]
+    def act_one(self, env, observation):
+        features = fabric_features(
+            observation["rgb"][None],
+            observation["depth"][None],
+            self.context.camera.plane_depth(float(self.context.table_heights[env])),
+            self.num_corners,
         )
-        alpha, mu, sigma = self.weights.mixture(features)
-        for row, env in enumerate(env_ids):
-            env = int(env)
-            mask = observation["mask"][env].astype(bool)
-            last = self._last[env]
-            unchanged = last is not None and np.array_equal(last, mask)
-            self._attempt[env] = self._attempt[env] + 1 if unchanged else 0
-            self._last[env] = mask.copy()
-            if self.sample:
-                rng = self.rng(env)
-                k = int(rng.choice(len(alpha[row]), p=alpha[row]))
-                action = mu[row, k] + sigma[row, k] * rng.normal(size=4)
-            else:
-                order = np.argsort(-alpha[row], kind="stable")
-                action = mu[row, order[self._attempt[env] % len(order)]]
-            action = np.clip(action, -1.0, 1.0)
-            action[:2] = _snap_to_mask(action[:2], mask)
-            actions[row] = action
-        return actions
-
-    def act_one(self, env, observation):  # pragma: no cover - act() is batched
-        batch = {k: v[None] for k, v in observation.items()}
-        return self.act(batch, np.array([0]))[0]
+        alpha, mu, sigma = (a[0] for a in self.weights.mixture(features))
+        mask = observation["mask"].astype(bool)
+        last = self._last[env]
+        unchanged = last is not None and np.array_equal(last, mask)
+        self._attempt[env] = self._attempt[env] + 1 if unchanged else 0
+        self._last[env] = mask.copy()
+        if self.sample:
+            rng = self.rng(env)
+            k = int(rng.choice(len(alpha), p=alpha))
+            action = mu[k] + sigma[k] * rng.normal(size=4)
+        else:
+            order = np.argsort(-alpha, kind="stable")
+            action = mu[order[self._attempt[env] % len(order)]]
+        action = np.clip(action, -1.0, 1.0)
+        action[:2] = _snap_to_mask(action[:2], mask)
+        return action
 
 
 class BCSinglePolicy(BCPolicy):
