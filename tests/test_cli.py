@@ -9,9 +9,9 @@ import pytest
 from clothlab.cli import main
 
 
-def test_demo_flattens_the_towel_and_writes_its_report(tmp_path):
+def test_demo_unfolds_the_pentagon_and_writes_its_report(tmp_path):
     out = tmp_path / "demo"
-    main(["demo", "--out", str(out), "--cloth", "square-0.35", "--no-progress"])
+    main(["demo", "--out", str(out), "--no-progress"])  # the shipped BC policy
     for name in ("demo.gif", "coverage.png", "report.html", "metrics.json", "final_rgb.png"):
         assert (out / name).is_file(), name
     summary = json.loads((out / "metrics.json").read_text())
@@ -29,7 +29,7 @@ def test_help_explains_the_commands(capsys):
         main(["--help"])
     assert exit_info.value.code == 0
     text = capsys.readouterr().out
-    assert all(word in text for word in ("demo", "envs", "bench", "starts"))
+    assert all(word in text for word in ("demo", "envs", "bench", "starts", "record", "train"))
 
 
 def test_demo_refuses_unknown_policies(tmp_path):

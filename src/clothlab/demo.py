@@ -1,4 +1,5 @@
-"""``clothlab demo``: one flattening episode (wrapped towel, oracle policy), shown and measured."""
+"""``clothlab demo``: one flattening episode (wrapped pentagon, the learned policy of seed 002),
+shown and measured."""
 
 from __future__ import annotations
 
@@ -18,17 +19,19 @@ from clothlab.tasks.flatten import FlattenConfig, FlattenTask
 
 @dataclass
 class DemoConfig:
-    """Flatten a wrapped towel with the oracle policy of `clothlab bench flatten`, and write a GIF
-    of the top-down view, a coverage-per-action plot and a self-contained HTML report."""
+    """Unfold a wrapped pentagon with the shipped behaviour-cloning policy of seed 002 (MDN pick
+    and place from the marked fabric's corners and edge, DMP carry motion), and write a GIF of
+    the top-down view, a coverage-per-action plot and a self-contained HTML report."""
 
     out: Path = Path("runs/demo")
     """Output directory."""
-    cloth: str = "square-0.5"
+    cloth: str = "pentagon-0.35"
     """Registered cloth (square-0.5, square-0.35, towel-0.5x0.7, pentagon-0.35, tshirt)."""
     init: str = "wrapped"
     """Start kind: wrapped, crumpled, folded or flat."""
-    policy: str = "oracle"
-    """random, kp or oracle."""
+    policy: str = "bc"
+    """bc, bc-single, bc-straight (learned; pentagon-0.35 or tshirt), oracle, demonstrator, kp
+    or random."""
     seed: int = 0
     """Episode seed (selects the start)."""
     fps: int = 20
@@ -46,7 +49,8 @@ def run_demo(config: DemoConfig) -> dict:
         init=config.init,
         obs_mode="rgbd+state",
         start_pool=max(4, config.seed + 1),
-        image_size=160,
+        markers=True,
+        motion=POLICIES[config.policy].motion,
     )
     task = FlattenTask(flatten, 1)
     task.starts()
@@ -80,7 +84,8 @@ def run_demo(config: DemoConfig) -> dict:
                 break
     config.out.mkdir(parents=True, exist_ok=True)
     frames += [frames[-1]] * config.fps  # hold the result for a second
-    iio.imwrite(config.out / "demo.gif", np.stack(frames), duration=1000 / config.fps, loop=0)
+    video = np.stack(frames).repeat(2, axis=1).repeat(2, axis=2)  # 2x, crisp pixels
+    iio.imwrite(config.out / "demo.gif", video, duration=1000 / config.fps, loop=0)
     iio.imwrite(config.out / "final_rgb.png", task.observation()["rgb"][0])
     _plot(steps, flatten.success_coverage, config.out / "coverage.png")
     summary = {
