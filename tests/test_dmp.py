@@ -119,3 +119,26 @@ def test_bad_inputs():
         dmp.rollout(duration=-1.0)
     with pytest.raises(ValueError, match="basis_overlap"):
         DMPConfig(basis_overlap=1.5)
+
+
+def test_unfold_motion_adapts_where_a_single_demonstration_does_not(tmp_path):
+    from clothlab.dmp.motion import UnfoldMotion
+
+    motion = UnfoldMotion.load()  # the shipped GMR-fused, task-weighted DMPs
+    long_only = motion.single(2)  # the 35 cm demonstration alone (the seed's ablation)
+    grasp = np.zeros((1, 3))
+    short = np.array([[0.175, 0.0, 0.0]])
+    tp_path = motion.carry(grasp, short, 1 / 60)
+    single_path = long_only.carry(grasp, short, 1 / 60)
+    # Task weighting uses the 17.5 cm demonstration's low arc; one long demo keeps its height.
+    assert tp_path[:, 0, 2].max() < 0.8 * single_path[:, 0, 2].max()
+    np.testing.assert_allclose(tp_path[-1], short, atol=1e-9)
+    # Any direction: the path is the same arc rotated onto the pick-to-place line.
+    turned = motion.carry(grasp, np.array([[0.0, 0.175, 0.0]]), 1 / 60)
+    np.testing.assert_allclose(turned[:, 0, 1], tp_path[:, 0, 0], atol=1e-9)
+    np.testing.assert_allclose(turned[:, 0, 2], tp_path[:, 0, 2], atol=1e-9)
+    with pytest.raises(FileNotFoundError, match="clothlab train motion"):
+        UnfoldMotion.load(tmp_path / "missing.npz")
+    (tmp_path / "bad.npz").write_bytes(b"nonsense")
+    with pytest.raises(ValueError, match="not a valid unfolding motion"):
+        UnfoldMotion.load(tmp_path / "bad.npz")

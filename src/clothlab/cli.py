@@ -143,6 +143,8 @@ def _record(config) -> None:
 def _train(args: list[str]) -> None:
     from rich.console import Console
 
+    from clothlab.dmp.motion import TrainMotion, train_motion
+
     try:
         from clothlab.learning.train_bc import TrainBC, train_bc
     except ImportError as error:  # torch is in the [learn] extra
@@ -151,13 +153,20 @@ def _train(args: list[str]) -> None:
             "`pip install -e '.[learn]'`"
         ) from error
     config = tyro.extras.subcommand_cli_from_dict(
-        {"bc": TrainBC},
+        {"bc": TrainBC, "motion": TrainMotion},
         prog="clothlab train",
-        description="Train the learned policies (needs the [learn] extra).",
+        description="Train the learned parts of the policies (needs the [learn] extra).",
         args=args,
     )
-    summary = train_bc(config)
     console = Console()
+    if isinstance(config, TrainMotion):
+        motion = train_motion(config)
+        console.print(
+            f"learned {len(motion.tp.dmps)} unfolding DMPs at distances "
+            f"{motion.tp.task_parameters.tolist()} m -> {config.out}"
+        )
+        return
+    summary = train_bc(config)
     for m, entry in summary["models"].items():
         where = f" -> {entry['weights']}" if "weights" in entry else ""
         console.print(

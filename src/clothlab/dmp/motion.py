@@ -15,7 +15,7 @@ Saved as ``.npz`` (arrays only, no pickle): ``weights`` (N, 3, K), ``starts``, `
 from __future__ import annotations
 
 import json
-from dataclasses import asdict
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
@@ -25,6 +25,30 @@ from clothlab.dmp.smoothing import gmr_mean_trajectory
 from clothlab.dmp.task_weighting import TaskWeightedDMP, task_weights
 
 DEFAULT_MOTION = Path(__file__).resolve().parents[1] / "assets" / "unfold_motion.npz"
+
+
+@dataclass
+class TrainMotion:
+    """Learn the unfolding motion from scripted human-like demonstrations (seed 002, III.E):
+    five noisy demonstrations at each of 17.5, 26.25 and 35 cm, GMM/GMR-fused, one DMP each."""
+
+    out: Path = DEFAULT_MOTION
+    """Where the DMPs go (default: the shipped file)."""
+    per_distance: int = 5
+    """Demonstrations per distance."""
+    seed: int = 0
+    """Seed of the demonstrators' variation."""
+
+
+def train_motion(args: TrainMotion) -> UnfoldMotion:
+    """Records the action demonstrations, fuses and learns them, saves the motion."""
+    from clothlab.data.action_demos import record_action_demos
+
+    motion = UnfoldMotion.from_demonstrations(
+        record_action_demos(per_distance=args.per_distance, seed=args.seed)
+    )
+    motion.save(args.out)
+    return motion
 
 
 class UnfoldMotion:
