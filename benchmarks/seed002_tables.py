@@ -123,13 +123,18 @@ def table1(args: Args) -> list[dict]:
             )
         )
         rows.append({"color": "white", "size": "normal", "cloth": "tshirt", **result})
-    print("| cloth | colour | size | success (sim) | coverage (sim) | actions | seed success |")
-    print("|---|---|---|---|---|---|---|")
+    print(
+        "| cloth | colour | size | final > 95 % (sim) | and no wrong step (sim) | coverage % "
+        "(sim) | actions | seed success |"
+    )
+    print("|---|---|---|---|---|---|---|---|")
     for r in rows:
-        successes = round(r["strategy_success_rate"] * r["config"]["bench"]["episodes"])
+        covered = round(r["success_rate"] * args.episodes)
+        strategic = round(r["strategy_success_rate"] * args.episodes)
         seed = SEED_TABLE1.get((r["color"], r["size"])) if r["cloth"] != "tshirt" else None
         print(
-            f"| {r['cloth']} | {r['color']} | {r['size']} | {successes}/{args.episodes} | "
+            f"| {r['cloth']} | {r['color']} | {r['size']} | {covered}/{args.episodes} | "
+            f"{strategic}/{args.episodes} | "
             f"{100 * r['coverage_mean']:.1f} ± {100 * r['coverage_std']:.1f} | "
             f"{r['actions_mean']:.1f} | {f'{seed}/20' if seed else 'Fig. 11 (shown)'} |"
         )
