@@ -41,7 +41,7 @@ def _demo(config) -> None:
         f"{summary['initial_coverage']:.3f} -> [bold]{summary['final_coverage']:.3f}[/bold] in "
         f"{summary['actions']} actions"
     )
-    for name in ("demo.gif", "coverage.png", "report.html", "metrics.json"):
+    for name in ("demo.gif", "steps.png", "coverage.png", "report.html", "metrics.json"):
         console.print(f"  wrote {config.out / name}")
 
 

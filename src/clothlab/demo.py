@@ -58,6 +58,7 @@ def run_demo(config: DemoConfig) -> dict:
     task.reset(np.array([0]), np.array([config.seed]))
     policy.reset(np.array([0]), np.array([config.seed]))
     frames = [task.observation()["rgb"][0]]
+    snapshots = [frames[0]]  # the observation before the first and after every action
     steps: list[dict] = [{"action": 0, "coverage": float(task.coverage[0]), "grasped": None}]
     counter = {"frame": 0}
 
@@ -72,6 +73,7 @@ def run_demo(config: DemoConfig) -> dict:
         for _ in range(flatten.max_actions):
             action = policy.act(task.observation(), np.array([0]))
             out = task.step(action, on_frame=record)
+            snapshots.append(task.observation()["rgb"][0])
             steps.append(
                 {
                     "action": int(out["actions"][0]),
@@ -87,6 +89,9 @@ def run_demo(config: DemoConfig) -> dict:
     video = np.stack(frames).repeat(2, axis=1).repeat(2, axis=2)  # 2x, crisp pixels
     iio.imwrite(config.out / "demo.gif", video, duration=1000 / config.fps, loop=0)
     iio.imwrite(config.out / "final_rgb.png", task.observation()["rgb"][0])
+    gap = np.full((snapshots[0].shape[0], 4, 3), 255, dtype=np.uint8)
+    strip = [part for image in snapshots for part in (image, gap)][:-1]
+    iio.imwrite(config.out / "steps.png", np.concatenate(strip, axis=1))
     _plot(steps, flatten.success_coverage, config.out / "coverage.png")
     summary = {
         "policy": config.policy,
@@ -147,6 +152,8 @@ img{{margin:0.5em}} table{{border-collapse:collapse}} td,th{{border:1px solid #c
 {summary["actions"]} actions ({"success" if summary["success"] else "not flat yet"}).</p>
 <img src="{embed("demo.gif", "image/gif")}" width="320" alt="top-down video">
 <img src="{embed("coverage.png", "image/png")}" width="420" alt="coverage per action">
+<p>Before the first action and after each one:</p>
+<img src="{embed("steps.png", "image/png")}" style="max-width:100%" alt="observations">
 <table><tr><th>action</th><th>coverage</th><th>particles grasped</th></tr>{rows}</table>
 </body></html>
 """
