@@ -90,3 +90,26 @@ def test_table_height_validation(sim):
         sim.set_table(height=np.nan)
     with pytest.raises(ValueError, match="belt_velocity"):
         sim.set_table(belt_velocity=(0.1, 0.2, 0.3))
+
+
+def test_set_scales_equals_building_with_those_scales():
+    from clothlab.cloth import square
+
+    spec = square(0.4, 10)
+
+    def hang(sim):
+        corner = sim.positions[:, sim.mesh.corner_indices[[2]]]
+        sim.teleport_grippers(corner)
+        sim.close_grippers()
+        sim.set_gripper_targets(corner + np.array([0.0, 0.0, 0.5]))
+        sim.step(40)
+        return sim.positions
+
+    built = ClothSim(spec, 2, grippers=1, scales=[1.0, 0.6])
+    changed = ClothSim(spec, 2, grippers=1)
+    changed.set_scales(0.6, env_ids=[1])
+    np.testing.assert_array_equal(changed.scales, [1.0, 0.6])
+    np.testing.assert_allclose(changed.flat_areas, built.flat_areas)
+    np.testing.assert_array_equal(hang(changed), hang(built))
+    with pytest.raises(ValueError, match="positive"):
+        changed.set_scales(-1.0)

@@ -259,6 +259,33 @@ class ClothSim:
         self._grip0[ids] = centroid[:, None, :] + np.array([0.0, 0.0, 0.3])
         self._grip1[ids] = self._grip0[ids]
 
+    def set_scales(
+        self, scales: float | Sequence[float] | np.ndarray, env_ids: Sequence[int] | None = None
+    ) -> None:
+        """Changes the cloth size of some environments (per-episode size randomization).
+
+        Their rest shape, masses and self-collision distances follow the new size, and their
+        state is reset to the flat cloth on the table; the other environments are untouched.
+
+        Args:
+            scales: Size factor for each of ``env_ids``, scalar or shape (len(env_ids),).
+            env_ids: Environments to change; default: all.
+        """
+        ids = as_env_ids(env_ids, self.num_envs)
+        values = self._scales.copy()
+        new = np.broadcast_to(np.asarray(scales, dtype=float), (len(ids),))
+        if not np.all(np.isfinite(new)) or np.any(new <= 0):
+            raise ValueError(f"scales must be positive finite numbers, got {new}")
+        values[ids] = new
+        inv_mass, params = pack_materials(self.mesh, self._materials, values, self.config)
+        self._scales = values
+        self._inv_mass[ids] = inv_mass[ids]
+        for column in (K.COLLISION_DISTANCE, K.EXCLUSION_DISTANCE):
+            self._params[ids, column] = params[ids, column]
+        self._rest_uv[ids] = self.mesh.rest_positions[None] * values[ids, None, None]
+        self._rest_length[ids] = self._topology.rest_lengths[None] * values[ids, None]
+        self.reset(env_ids=ids)
+
     def set_table(
         self,
         height: float | np.ndarray | None = None,
