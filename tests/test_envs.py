@@ -19,6 +19,19 @@ def _make(env_id: str, **extra):
     return clothlab.make(env_id, **{**ENVS[env_id].smoke_kwargs, **extra})
 
 
+def _view(obs) -> np.ndarray:
+    """What the tests compare: the RGB image of dict observations, else the whole vector."""
+    return obs["rgb"] if isinstance(obs, dict) else obs
+
+
+def _actions(env_id: str, rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndarray:
+    size = ENV_ACTION_DIMS[env_id]
+    return rng.uniform(-1, 1, shape + (size,)).astype(np.float32)
+
+
+ENV_ACTION_DIMS = {env_id: int(_make(env_id).action_space.shape[0]) for env_id in IDS}
+
+
 @pytest.mark.parametrize("env_id", IDS)
 def test_env_checker_passes_with_warnings_as_errors(env_id):
     env = _make(env_id)
@@ -32,23 +45,24 @@ def test_env_checker_passes_with_warnings_as_errors(env_id):
 
 @pytest.mark.parametrize("env_id", IDS)
 def test_observations_stay_inside_their_space(env_id):
-    env = _make(env_id, obs_mode="rgbd+state")
+    env = _make(env_id, **ENVS[env_id].full_observation_kwargs)
     obs, _ = env.reset(seed=1)
     assert env.observation_space.contains(obs)
     obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
     assert env.observation_space.contains(obs)
-    assert np.isfinite(reward) and "reward/coverage_delta" in info
+    assert np.isfinite(reward) and any(key.startswith("reward/") for key in info)
 
 
-def _rollout(env, seed: int, steps: int) -> list:
+def _rollout(env_id: str, seed: int, steps: int) -> list:
+    env = _make(env_id)
     rng = np.random.default_rng(seed)
     obs, _ = env.reset(seed=seed)
-    trace = [obs["rgb"].copy()]
+    trace = [_view(obs).copy()]
     episode = seed
     for _ in range(steps):
-        action = rng.uniform(-1, 1, 4).astype(np.float32)
+        action = _actions(env_id, rng, ())
         obs, reward, terminated, truncated, info = env.step(action)
-        trace.append((obs["rgb"].copy(), reward, info["coverage"]))
+        trace.append((_view(obs).copy(), reward, info["coverage"]))
         if terminated or truncated:
             episode += 1
             obs, _ = env.reset(seed=episode)
@@ -57,8 +71,9 @@ def _rollout(env, seed: int, steps: int) -> list:
 
 @pytest.mark.parametrize("env_id", IDS)
 def test_seeded_50_step_rollout_is_identical_twice(env_id):
-    first = _rollout(_make(env_id), 3, 50)
-    second = _rollout(_make(env_id), 3, 50)
+    steps = 50 if ENV_ACTION_DIMS[env_id] == 4 else 6  # a fling episode is one long step
+    first = _rollout(env_id, 3, steps)
+    second = _rollout(env_id, 3, steps)
     assert len(first) == len(second)
     for a, b in zip(first, second, strict=True):
         if isinstance(a, tuple):
@@ -73,19 +88,24 @@ def test_vector_env_equals_single_envs_for_the_same_seeds(env_id):
     vector = clothlab.make_vec(env_id, 3, **kwargs)
     assert isinstance(vector, gym.vector.VectorEnv)
     obs, _ = vector.reset(seed=5)
-    actions = np.random.default_rng(0).uniform(-1, 1, (2, 3, 4)).astype(np.float32)
-    vector_trace = [obs["rgb"].copy()]
+    actions = _actions(env_id, np.random.default_rng(0), (2, 3))
+    vector_trace = [_view(obs).copy()]
+    rewards = []
     for action in actions:
         obs, reward, *_ = vector.step(action)
-        vector_trace.append((obs["rgb"].copy(), reward.copy()))
+        vector_trace.append(_view(obs).copy())
+        rewards.append(reward.copy())
     for i in range(3):
         single = _make(env_id)
         obs, _ = single.reset(seed=5 + i)
-        assert np.array_equal(obs["rgb"], vector_trace[0][i])
-        for k, action in enumerate(actions):
-            obs, reward, *_ = single.step(action[i])
-            assert np.array_equal(obs["rgb"], vector_trace[k + 1][0][i])
-            assert reward == vector_trace[k + 1][1][i]
+        assert np.array_equal(_view(obs), vector_trace[0][i])
+        obs, reward, terminated, truncated, _ = single.step(actions[0][i])
+        assert np.array_equal(_view(obs), vector_trace[1][i])
+        assert reward == rewards[0][i]
+        if not (terminated or truncated):  # both continue the same episode
+            obs, reward, *_ = single.step(actions[1][i])
+            assert np.array_equal(_view(obs), vector_trace[2][i])
+            assert reward == rewards[1][i]
 
 
 def test_next_step_autoreset_restarts_finished_envs():

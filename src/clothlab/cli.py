@@ -55,10 +55,10 @@ def _envs(_: Envs) -> None:
     for column in ("id", "observation", "action", "description"):
         table.add_column(column)
     for entry in ENVS.values():
-        env = make(entry.env_id, start_pool=1, image_size=128)
-        observation = ", ".join(
-            f"{k} {v.shape} {v.dtype}" for k, v in env.observation_space.spaces.items()
-        )
+        env = make(entry.env_id)  # default settings; building an env simulates nothing
+        space = env.observation_space
+        parts = space.spaces.items() if hasattr(space, "spaces") else [("vector", space)]
+        observation = ", ".join(f"{k} {v.shape} {v.dtype}" for k, v in parts)
         table.add_row(entry.env_id, observation, str(env.action_space), entry.description)
         env.close()
     Console().print(table)

@@ -149,7 +149,11 @@ def record(config: RecordConfig) -> dict:
 
     seeds = list(range(config.first_episode, config.first_episode + config.episodes))
     results, _, wall = run_episodes(
-        task, policy, seeds, label=f"recording {config.policy}", progress=config.progress,
+        task,
+        policy,
+        seeds,
+        label=f"recording {config.policy}",
+        progress=config.progress,
         on_step=on_step,
     )
     return {

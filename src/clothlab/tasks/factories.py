@@ -23,3 +23,26 @@ def make_flatten_vec(
         autoreset_mode=autoreset_mode,
         render_mode=render_mode,
     )
+
+
+def make_fling(render_mode: str | None = None, **config) -> ClothEnv:
+    """``clothlab/Fling-v0``; keyword arguments are :class:`FlingConfig` fields."""
+    from clothlab.tasks.fling import FlingConfig, FlingTask
+
+    settings = FlingConfig(**config)
+    return ClothEnv(lambda n: FlingTask(settings, n), render_mode=render_mode)
+
+
+def make_fling_vec(
+    num_envs: int = 1, render_mode: str | None = None, autoreset_mode="NextStep", **config
+) -> ClothVectorEnv:
+    """Vector ``clothlab/Fling-v0``: every fling of the batch in one solver call per frame."""
+    from clothlab.tasks.fling import FlingConfig, FlingTask
+
+    settings = FlingConfig(**config)
+    return ClothVectorEnv(
+        lambda n: FlingTask(settings, n),
+        num_envs,
+        autoreset_mode=autoreset_mode,
+        render_mode=render_mode,
+    )

@@ -57,7 +57,7 @@ class ClothEnv(gym.Env):
 
     def render(self):
         if self.render_mode == "rgb_array":
-            return self.task.observation()["rgb"][0]
+            return _images(self.task)[0]
         return None
 
 
@@ -143,12 +143,18 @@ class ClothVectorEnv(VectorEnv):
 
     def render(self):
         if self.render_mode == "rgb_array":
-            return self.task.observation()["rgb"]
+            return _images(self.task)
         return None
 
 
-def _first(obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-    return {k: v[0] for k, v in obs.items()}
+def _images(task) -> np.ndarray:
+    """RGB images of all environments: the task's ``render()`` or its ``rgb`` observation."""
+    return task.render() if hasattr(task, "render") else task.observation()["rgb"]
+
+
+def _first(obs):
+    """The first environment's observation (dict or array observations)."""
+    return {k: v[0] for k, v in obs.items()} if isinstance(obs, dict) else obs[0]
 
 
 def _scalar(value):

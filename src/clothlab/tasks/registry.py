@@ -17,6 +17,7 @@ class EnvEntry:
         vector_entry_point: ``module:function`` building the batched vector environment.
         description: One line for ``clothlab envs``.
         smoke_kwargs: Small, fast settings for contract tests.
+        full_observation_kwargs: Settings that turn on every observation entry (tests).
     """
 
     env_id: str
@@ -24,6 +25,7 @@ class EnvEntry:
     vector_entry_point: str
     description: str
     smoke_kwargs: dict = field(default_factory=dict)
+    full_observation_kwargs: dict = field(default_factory=dict)
 
 
 ENVS: dict[str, EnvEntry] = {
@@ -38,6 +40,20 @@ ENVS: dict[str, EnvEntry] = {
             "image_size": 32,
             "max_actions": 4,
             "fast_actions": True,
+        },
+        full_observation_kwargs={"obs_mode": "rgbd+state"},
+    ),
+    "clothlab/Fling-v0": EnvEntry(
+        "clothlab/Fling-v0",
+        "clothlab.tasks.factories:make_fling",
+        "clothlab.tasks.factories:make_fling_vec",
+        "bimanual fling of a held square cloth onto the table, 55 DMP parameters (seed 000)",
+        smoke_kwargs={
+            "resolution": 5,
+            "probe_seconds": 0.8,
+            "place_seconds": 0.5,
+            "settle_seconds": 0.2,
+            "image_size": 32,
         },
     ),
 }

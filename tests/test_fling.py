@@ -1,0 +1,86 @@
+"""clothlab/Fling-v0: probing observation, action decoding and limits, rewards."""
+
+import numpy as np
+import pytest
+
+from clothlab.tasks.fling import ACTION_DIM, FlingConfig, FlingTask, decode_action
+
+FAST = dict(resolution=7, probe_seconds=1.2, place_seconds=1.0, settle_seconds=0.5)
+
+
+def test_probing_observation_samples_the_predefined_swing_and_the_free_corners():
+    config = FlingConfig(**FAST)
+    task = FlingTask(config, 2)
+    task.reset(np.arange(2), np.array([3, 4]))
+    obs = task.observation()
+    assert obs.shape == (2, 64)
+    pose = obs[:, :16].reshape(2, 8, 2)
+    times = np.arange(8) * round(config.probe_seconds / 8 / task.sim.config.frame_dt) / 60
+    swing = config.probe_amplitude * np.sin(2 * np.pi * times / (config.probe_seconds / 2))
+    np.testing.assert_allclose(pose[0, :, 0], swing, atol=1e-6)
+    np.testing.assert_allclose(pose[:, :, 1], config.hold_height, atol=1e-6)
+    corners = obs[:, 16:].reshape(2, 8, 2, 3)
+    # The free corners hang about one cloth length below the held edge, one on each side.
+    expected = np.repeat(config.hold_height - task.lengths[:, None], 2, axis=1)
+    np.testing.assert_allclose(corners[:, 0, :, 2], expected, atol=0.05)
+    assert np.all(corners[:, 0, 0, 1] < 0) and np.all(corners[:, 0, 1, 1] > 0)
+    # Lengths come from the seeds, inside the range, the same every time.
+    low, high = config.length_range
+    assert np.all((task.lengths >= low) & (task.lengths <= high))
+    again = FlingTask(config, 1)
+    again.reset(np.array([0]), np.array([4]))
+    assert again.lengths[0] == task.lengths[1]
+    np.testing.assert_array_equal(again.observation()[0], obs[1])
+
+
+def test_static_start_observes_nothing_and_single_length_fixes_the_size():
+    task = FlingTask(FlingConfig(probing=False, fixed_length=0.7, **FAST), 2)
+    task.reset(np.arange(2), np.array([0, 1]))
+    assert np.all(task.observation() == 0)
+    np.testing.assert_allclose(task.lengths, 0.7)
+
+
+def test_decoded_actions_stay_in_their_ranges():
+    action = np.random.default_rng(0).uniform(-1, 1, (100, ACTION_DIM))
+    params = decode_action(action, np.zeros((100, 2)))
+    assert np.all(np.abs(params["start"]) <= 0.1 + 1e-12)
+    assert np.all((params["goal"][:, 0] >= 0) & (params["goal"][:, 0] <= 0.9))
+    assert np.all((params["goal"][:, 1] >= 0.05) & (params["goal"][:, 1] <= 0.65))
+    assert np.all((params["duration"] >= 1) & (params["duration"] <= 3))
+    assert params["weights"].shape == (100, 2, 25)
+
+
+def test_lowering_the_edge_lays_the_cloth_on_the_table_within_the_speed_limit():
+    config = FlingConfig(**FAST)
+    task = FlingTask(config, 2)
+    task.reset(np.arange(2), np.array([0, 1]))
+    action = np.zeros((2, ACTION_DIM))
+    action[:, 2] = -1.0  # goal x = 0
+    action[:, 3] = -1.0  # goal z = 5 cm
+    action[1, 4:54] = 50.0  # absurd weights: clipped to 1, then rate-limited
+    out = task.step(action)
+    assert np.all(out["terminated"]) and not np.any(out["diverged"])
+    assert np.all(out["reward/height"] > 0.9)  # the cloth lies on the table (mean height < 11 cm)
+    assert np.all(out["coverage"] > 0.2)
+    assert np.all(-out["reward/action"] <= config.max_speed**2 + 1e-9)
+    for key in ("reward/area", "reward/corner_x", "reward/direction"):
+        assert np.all(np.isfinite(out[key]))
+    total = (
+        out["reward/area"]
+        + out["reward/height"]
+        + out["reward/corner_x"]
+        + out["reward/direction"]
+        + 0.01 * out["reward/action"]
+    )
+    np.testing.assert_allclose(out["reward"], total)
+
+
+def test_bad_actions_raise_clear_errors():
+    task = FlingTask(FlingConfig(**FAST), 1)
+    task.reset(np.array([0]), np.array([0]))
+    with pytest.raises(ValueError, match="55"):
+        task.step(np.zeros((1, 54)))
+    with pytest.raises(ValueError, match="NaN"):
+        task.step(np.full((1, ACTION_DIM), np.nan))
+    with pytest.raises(ValueError, match="length_range"):
+        FlingConfig(length_range=(0.7, 0.4))
