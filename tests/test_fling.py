@@ -84,3 +84,24 @@ def test_bad_actions_raise_clear_errors():
         task.step(np.full((1, ACTION_DIM), np.nan))
     with pytest.raises(ValueError, match="length_range"):
         FlingConfig(length_range=(0.7, 0.4))
+
+
+def test_the_demonstrated_fling_round_trips_and_spreads_the_cloth():
+    from clothlab.tasks.fling import demonstrated_action, encode_action
+
+    action = demonstrated_action()
+    assert action.shape == (ACTION_DIM,) and np.all(np.abs(action) <= 1)
+    params = decode_action(action[None], np.array([[0.0, 0.85]]))
+    again = encode_action(
+        params["start"][0] - [0.0, 0.85],
+        params["goal"][0],
+        params["weights"][0],
+        params["duration"][0],
+    )
+    np.testing.assert_allclose(again, action, atol=1e-12)
+    task = FlingTask(FlingConfig(), 4)
+    task.reset(np.arange(4), np.arange(100, 104))
+    out = task.step(np.tile(action, (4, 1)))
+    # A fixed fling spreads most cloths (it does not adapt to their size; that is PPO's job).
+    assert out["coverage"].mean() > 0.7
+    assert np.all(out["reward/direction"] > 0.3)  # free corners land beyond the held edge

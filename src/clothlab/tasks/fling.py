@@ -118,6 +118,54 @@ def decode_action(action: np.ndarray, probe_end: np.ndarray) -> dict[str, np.nda
     }
 
 
+def encode_action(
+    start_offset: np.ndarray, goal: np.ndarray, weights: np.ndarray, duration: float
+) -> np.ndarray:
+    """The normalized action of DMP parameters (inverse of :func:`decode_action`).
+
+    Args:
+        start_offset: DMP start relative to the probing end pose [m], shape (2,).
+        goal: DMP goal (x, z) [m], shape (2,).
+        weights: Forcing-term weights, shape (2, 25).
+        duration: DMP duration [s].
+
+    Returns:
+        The action, shape (55,); values beyond [-1, 1] mean the parameters are out of range.
+    """
+    return np.concatenate(
+        [
+            np.asarray(start_offset, float) / 0.1,
+            [(goal[0] - 0.45) / 0.45, (goal[1] - 0.35) / 0.3],
+            np.asarray(weights, float).reshape(-1) / 300.0,
+            [duration - 2.0],
+        ]
+    )
+
+
+#: A hand-made fling of the absolute frame (x, z) [m] with segment durations [s]: up, forward,
+#: then down and back so the cloth lays itself out beyond the held edge.
+DEMONSTRATED_FLING = (((0.0, 0.85), (0.0, 1.1), (0.4, 1.1), (0.0, 0.05)), (0.5, 0.4, 0.7))
+
+
+def demonstrated_action(frame_dt: float = 1.0 / 60.0) -> np.ndarray:
+    """The normalized action of :data:`DEMONSTRATED_FLING` encoded as a DMP (seed 000's
+    conclusion: start the policy from a demonstrated trajectory), shape (55,). It assumes the
+    probing motion ends where it starts, at (0, hold_height = 0.85)."""
+    from clothlab.dmp import DMP
+    from clothlab.primitives.trajectory import minimum_jerk
+
+    waypoints, seconds = DEMONSTRATED_FLING
+    parts = [np.array([waypoints[0]], dtype=float)]
+    for a, b, duration in zip(waypoints[:-1], waypoints[1:], seconds, strict=True):
+        parts.append(minimum_jerk(np.array(a), np.array(b), int(round(duration / frame_dt))))
+    path = np.concatenate(parts)
+    dmp = DMP.fit(np.arange(len(path)) * frame_dt, path, DMPConfig(num_basis=NUM_BASIS))
+    action = encode_action(np.zeros(2), path[-1], dmp.weights, dmp.duration)
+    if np.any(np.abs(action) > 1.0):
+        raise ValueError("the demonstrated fling does not fit the action bounds")
+    return action
+
+
 class FlingTask:
     """``num_envs`` fling episodes on one batched simulator (one decision each)."""
 
