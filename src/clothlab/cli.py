@@ -72,29 +72,49 @@ def _bench(args: list[str]) -> None:
     from rich.table import Table
 
     from clothlab.bench.flatten import FlattenBench, run_flatten_bench
+    from clothlab.bench.fling import FlingBench, run_fling_bench
 
     config = tyro.extras.subcommand_cli_from_dict(
-        {"flatten": FlattenBench},
+        {"flatten": FlattenBench, "fling": FlingBench},
         prog="clothlab bench",
         description="Benchmarks that reproduce the seed documents' tables in simulation.",
         args=args,
     )
-    results = run_flatten_bench(config)
     console = Console(stderr=config.json == "-")
-    table = Table(
-        title=f"flatten: {config.policy} on {config.init} {config.cloth}, "
-        f"{config.episodes} episodes from seed {config.seed}"
-    )
-    for column in ("coverage", "actions", "success", "initial coverage", "wall [s]", "env steps/s"):
-        table.add_column(column)
-    table.add_row(
-        f"{results['coverage_mean']:.3f} ± {results['coverage_std']:.3f}",
-        f"{results['actions_mean']:.1f} ± {results['actions_std']:.1f}",
-        f"{results['success_rate']:.0%}",
-        f"{results['initial_coverage_mean']:.3f}",
-        f"{results['wall_seconds']:.1f}",
-        f"{results['env_steps_per_second']:.2f}",
-    )
+    if isinstance(config, FlingBench):
+        results = run_fling_bench(config)
+        table = Table(
+            title=f"fling: {config.policy} on {config.episodes} cloths of 0.45-0.7 m from seed "
+            f"{config.seed}"
+        )
+        columns = ("coverage", "> 80 %", "r_area", "r_height", "r_corner-x", "r_direction")
+        for column in columns:
+            table.add_column(column)
+        table.add_row(
+            f"{results['coverage_mean']:.3f} ± {results['coverage_std']:.3f}",
+            f"{results['frac_over_80']:.1%}",
+            *(
+                f"{results[f'{k}_mean']:.2f} ± {results[f'{k}_std']:.2f}"
+                for k in ("area", "height", "corner_x", "direction")
+            ),
+        )
+    else:
+        results = run_flatten_bench(config)
+        table = Table(
+            title=f"flatten: {config.policy} on {config.init} {config.cloth}, "
+            f"{config.episodes} episodes from seed {config.seed}"
+        )
+        columns = ("coverage", "actions", "success", "initial coverage", "wall [s]", "env steps/s")
+        for column in columns:
+            table.add_column(column)
+        table.add_row(
+            f"{results['coverage_mean']:.3f} ± {results['coverage_std']:.3f}",
+            f"{results['actions_mean']:.1f} ± {results['actions_std']:.1f}",
+            f"{results['success_rate']:.0%}",
+            f"{results['initial_coverage_mean']:.3f}",
+            f"{results['wall_seconds']:.1f}",
+            f"{results['env_steps_per_second']:.2f}",
+        )
     console.print(table)
     if config.json == "-":
         json.dump(results, sys.stdout, indent=2)
@@ -147,13 +167,14 @@ def _train(args: list[str]) -> None:
 
     try:
         from clothlab.learning.train_bc import TrainBC, train_bc
+        from clothlab.learning.train_fling import TrainFling, train_fling
     except ImportError as error:  # torch is in the [learn] extra
         raise SystemExit(
             f"`clothlab train` needs the learning extra ({error}); install it with "
             "`pip install -e '.[learn]'`"
         ) from error
     config = tyro.extras.subcommand_cli_from_dict(
-        {"bc": TrainBC, "motion": TrainMotion},
+        {"bc": TrainBC, "motion": TrainMotion, "fling": TrainFling},
         prog="clothlab train",
         description="Train the learned parts of the policies (needs the [learn] extra).",
         args=args,
@@ -164,6 +185,13 @@ def _train(args: list[str]) -> None:
         console.print(
             f"learned {len(motion.tp.dmps)} unfolding DMPs at distances "
             f"{motion.tp.task_parameters.tolist()} m -> {config.out}"
+        )
+        return
+    if isinstance(config, TrainFling):
+        summary = train_fling(config)
+        console.print(
+            f"{summary['regime']}: {summary['episodes']} episodes, return {summary['return']:.3f}, "
+            f"coverage {summary['coverage']:.3f} -> {summary['checkpoint']}"
         )
         return
     summary = train_bc(config)

@@ -327,6 +327,24 @@ class PPO:
         torch.save(state, tmp)
         tmp.replace(path)
 
+    @classmethod
+    def policy_from_checkpoint(cls, envs, path: Path | str) -> PPO:
+        """A PPO whose networks and observation normalization come from a checkpoint, for
+        acting (``act``); the checkpoint's own settings are used."""
+        path = Path(path)
+        if not path.is_file():
+            raise FileNotFoundError(f"no PPO checkpoint at {path}; train one with `clothlab train`")
+        try:
+            state = torch.load(path, weights_only=False)
+            settings = json.loads(state["config"])
+            settings["hidden"] = tuple(settings["hidden"])
+            ppo = cls(envs, PPOConfig(**settings))
+            ppo.agent.load_state_dict(state["agent"])
+            ppo.norm.load(state["norm"])
+        except Exception as error:
+            raise ValueError(f"{path} is not a valid PPO checkpoint ({error})") from error
+        return ppo
+
     def load(self, path: Path | str) -> None:
         """Restores a checkpoint written by :meth:`save` (same config and environment).
 

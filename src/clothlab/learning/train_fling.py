@@ -1,0 +1,120 @@
+"""``clothlab train fling``: PPO over the 55 DMP parameters of ``clothlab/Fling-v0``.
+
+The training regimes of seed ``000_d62a6d0bedc103ee.txt``:
+
+- ``full``: probing phase and cloth sizes drawn from 0.45-0.7 m;
+- ``static-start``: no probing (all observations zero), sizes drawn as in ``full``;
+- ``single-length``: probing, but every cloth 0.7 x 0.7 m.
+
+By default the policy mean starts at the demonstrated fling (``tasks.fling.demonstrated_action``)
+that PPO then refines, as the seed's conclusions suggest; ``--no-imitation`` starts from zero.
+Writes ``<out-dir>/<regime>.pt`` (checkpoint, resumable with ``--resume``),
+``<regime>_curves.png`` and ``<regime>_history.json``.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+REGIMES = {
+    "full": {},
+    "static-start": {"probing": False},
+    "single-length": {"fixed_length": 0.7},
+}
+
+
+@dataclass
+class TrainFling:
+    """Train a fling policy with PPO (seed 000)."""
+
+    regime: str = "full"
+    """full, static-start or single-length."""
+    num_envs: int = 32
+    """Flings simulated at once (one batched solver call per frame)."""
+    total_episodes: int = 4096
+    """Episodes (decisions) to train for."""
+    seed: int = 0
+    """Seed of the run (networks, sampling, cloth sizes)."""
+    imitation: bool = True
+    """Start the policy mean at the demonstrated fling."""
+    out_dir: Path = Path("runs/fling")
+    """Where the checkpoint, curves and history go."""
+    resume: bool = False
+    """Continue the run saved in out_dir."""
+    progress: bool = True
+    """Show a progress bar."""
+
+
+def make_envs(regime: str, num_envs: int):
+    """The vector environment of a regime (DISABLED autoreset: PPO resets finished envs)."""
+    import clothlab
+
+    if regime not in REGIMES:
+        raise ValueError(f"unknown regime {regime!r}; choose from {sorted(REGIMES)}")
+    return clothlab.make_vec(
+        "clothlab/Fling-v0", num_envs, autoreset_mode="Disabled", **REGIMES[regime]
+    )
+
+
+def train_fling(args: TrainFling) -> dict:
+    """Trains (or resumes) one regime; returns a summary of the last updates."""
+    from clothlab.learning.ppo import PPO, PPOConfig
+    from clothlab.progress import progress_bar
+    from clothlab.tasks.fling import demonstrated_action
+
+    envs = make_envs(args.regime, args.num_envs)
+    config = PPOConfig(
+        total_steps=args.total_episodes,
+        rollout_steps=1,
+        learning_rate=3e-4,
+        minibatches=2,
+        update_epochs=8,
+        hidden=(64, 64),
+        init_log_std=-2.0,
+        seed=args.seed,
+    )
+    ppo = PPO(envs, config, initial_mean=demonstrated_action() if args.imitation else None)
+    checkpoint = args.out_dir / f"{args.regime}.pt"
+    if args.resume:
+        ppo.load(checkpoint)
+    updates = max(1, config.total_steps // args.num_envs)
+    with progress_bar(args.progress, f"PPO fling ({args.regime})", updates) as advance:
+        advance(ppo.updates)
+        ppo.train(on_update=lambda stats: advance(1))
+    args.out_dir.mkdir(parents=True, exist_ok=True)
+    ppo.save(checkpoint)
+    (args.out_dir / f"{args.regime}_history.json").write_text(json.dumps(ppo.history, indent=1))
+    plot_curves(ppo.history, args.out_dir / f"{args.regime}_curves.png", args.regime)
+    tail = ppo.history[-max(1, len(ppo.history) // 10) :]
+    return {
+        "regime": args.regime,
+        "episodes": ppo.steps,
+        "return": float(np.mean([h["return"] for h in tail])),
+        "coverage": float(np.mean([h.get("coverage", np.nan) for h in tail])),
+        "checkpoint": str(checkpoint),
+    }
+
+
+def plot_curves(history: list[dict], path: Path, title: str) -> None:
+    """Return, every reward term and coverage per update."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    keys = ["return", "coverage"] + sorted(k for k in history[0] if k.startswith("reward/"))
+    fig, axes = plt.subplots(1, len(keys), figsize=(2.6 * len(keys), 2.6))
+    episodes = [h["steps"] for h in history]
+    for ax, key in zip(np.atleast_1d(axes), keys, strict=True):
+        ax.plot(episodes, [h.get(key, np.nan) for h in history])
+        ax.set_title(key, fontsize=8)
+        ax.set_xlabel("episodes", fontsize=7)
+        ax.tick_params(labelsize=6)
+    fig.suptitle(f"PPO fling: {title}", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
