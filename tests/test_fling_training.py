@@ -15,7 +15,7 @@ def test_train_fling_smoke_writes_a_resumable_run_that_the_bench_evaluates(tmp_p
     args = TrainFling(total_episodes=8, num_envs=4, out_dir=tmp_path, progress=False)
     summary = train_fling(args)
     assert summary["episodes"] == 8 and np.isfinite(summary["return"])
-    for name in ("full.pt", "full_curves.png", "full_history.json"):
+    for name in ("full.pt", "fling_full.npz", "full_curves.png", "full_history.json"):
         assert (tmp_path / name).is_file(), name
     history = json.loads((tmp_path / "full_history.json").read_text())
     assert len(history) == 2 and "reward/area" in history[0] and "coverage" in history[0]
@@ -27,10 +27,23 @@ def test_train_fling_smoke_writes_a_resumable_run_that_the_bench_evaluates(tmp_p
         )
     )
     assert 0.0 <= result["coverage_mean"] <= 1.2 and 0.0 <= result["frac_over_80"] <= 1.0
+    # The exported numpy policy acts exactly like the torch one.
+    from clothlab.learning.ppo import PPO
+    from clothlab.policies.fling import FlingPolicy
+
+    ppo = PPO.policy_from_checkpoint(make_envs("full", 1), tmp_path / "full.pt")
+    policy = FlingPolicy(tmp_path / "fling_full.npz")
+    obs = np.random.default_rng(0).normal(size=(6, 64))
+    np.testing.assert_allclose(policy(obs), np.clip(ppo.act(obs), -1, 1), atol=1e-6)
+    (tmp_path / "bad.npz").write_bytes(b"not a policy")
+    with pytest.raises(ValueError, match="not a valid clothlab fling policy"):
+        FlingPolicy(tmp_path / "bad.npz")
 
 
 def test_bench_fling_reports_every_term_of_the_seed_tables():
-    result = run_fling_bench(FlingBench(episodes=3, num_envs=3, progress=False))
+    result = run_fling_bench(
+        FlingBench(policy="demonstrated", episodes=3, num_envs=3, progress=False)
+    )
     for key in ("coverage_mean", "coverage_std", "frac_over_80"):
         assert key in result
     for term in ("area", "height", "corner_x", "direction", "action", "total"):
@@ -44,5 +57,5 @@ def test_unknown_regimes_and_missing_checkpoints_are_refused(tmp_path):
         make_envs("sideways", 2)
     with pytest.raises(FileNotFoundError, match="clothlab train"):
         run_fling_bench(FlingBench(checkpoint=tmp_path / "none.pt", episodes=1, progress=False))
-    with pytest.raises(ValueError, match="needs --checkpoint"):
-        run_fling_bench(FlingBench(policy="full", episodes=1, progress=False))
+    with pytest.raises(ValueError, match="unknown fling policy"):
+        run_fling_bench(FlingBench(policy="telepathy", episodes=1, progress=False))

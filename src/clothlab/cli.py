@@ -191,7 +191,8 @@ def _train(args: list[str]) -> None:
         summary = train_fling(config)
         console.print(
             f"{summary['regime']}: {summary['episodes']} episodes, return {summary['return']:.3f}, "
-            f"coverage {summary['coverage']:.3f} -> {summary['checkpoint']}"
+            f"coverage {summary['coverage']:.3f} in {summary['seconds']:.0f} s "
+            f"-> {summary['checkpoint']}"
         )
         return
     summary = train_bc(config)

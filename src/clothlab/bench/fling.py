@@ -11,6 +11,8 @@ import numpy as np
 from clothlab.bench.flatten import git_revision
 from clothlab.progress import progress_bar
 
+ASSETS = Path(__file__).resolve().parents[1] / "assets"
+REGIMES = ("full", "static-start", "single-length")
 TERMS = ("reward/area", "reward/height", "reward/corner_x", "reward/direction", "reward/action")
 
 
@@ -18,13 +20,12 @@ TERMS = ("reward/area", "reward/height", "reward/corner_x", "reward/direction", 
 class FlingBench:
     """Evaluate a fling policy on cloths of unseen sizes in 0.45-0.7 m."""
 
-    policy: str = "demonstrated"
-    """demonstrated (the scripted fling), or a PPO checkpoint given with --checkpoint."""
+    policy: str = "full"
+    """full, static-start or single-length (the shipped PPO policies of those regimes), or
+    demonstrated (the scripted fling they start from)."""
     checkpoint: Path | None = None
-    """A `clothlab train fling` checkpoint (its regime decides the observations)."""
-    regime: str = "full"
-    """Regime of the checkpoint: full, static-start or single-length (static-start policies
-    see zero observations). Evaluation cloths always span 0.45-0.7 m."""
+    """Evaluate this `clothlab train fling` checkpoint instead of the shipped one of --policy
+    (static-start policies see zero observations). Evaluation cloths always span 0.45-0.7 m."""
     episodes: int = 500
     """Episodes; episode k uses seed ``seed + k``."""
     seed: int = 1000
@@ -44,7 +45,7 @@ def run_fling_bench(args: FlingBench) -> dict:
     if args.episodes < 1 or args.num_envs < 1:
         raise ValueError("episodes and num_envs must be >= 1")
     act = _policy(args, demonstrated_action)
-    config = FlingConfig(probing=args.regime != "static-start")
+    config = FlingConfig(probing=args.policy != "static-start")
     num_envs = min(args.num_envs, args.episodes)
     task = FlingTask(config, num_envs)
     rows: dict[str, list[np.ndarray]] = {k: [] for k in (*TERMS, "reward", "coverage")}
@@ -85,13 +86,19 @@ def run_fling_bench(args: FlingBench) -> dict:
 
 
 def _policy(args: FlingBench, demonstrated_action):
-    if args.checkpoint is None:
-        if args.policy != "demonstrated":
-            raise ValueError(f"policy {args.policy!r} needs --checkpoint (a PPO checkpoint)")
+    if args.policy == "demonstrated":
         action = demonstrated_action()
         return lambda obs: np.tile(action, (len(obs), 1))
+    if args.policy not in REGIMES:
+        raise ValueError(
+            f"unknown fling policy {args.policy!r}; choose demonstrated or one of {sorted(REGIMES)}"
+        )
+    if args.checkpoint is None:  # the shipped policy, in numpy
+        from clothlab.policies.fling import FlingPolicy
+
+        return FlingPolicy(ASSETS / f"fling_{args.policy}.npz")
     from clothlab.learning.ppo import PPO
     from clothlab.learning.train_fling import make_envs
 
-    ppo = PPO.policy_from_checkpoint(make_envs(args.regime, 1), args.checkpoint)
+    ppo = PPO.policy_from_checkpoint(make_envs(args.policy, 1), args.checkpoint)
     return lambda obs: np.clip(ppo.act(obs), -1.0, 1.0)

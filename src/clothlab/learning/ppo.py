@@ -305,6 +305,25 @@ class PPO:
             dist = self.agent.distribution(x)
             return (dist.mean if deterministic else dist.sample()).numpy()
 
+    def export_policy(self, path: Path | str, meta: dict | None = None) -> None:
+        """Writes the deterministic policy (observation normalization, mean network, offset)
+        as ``.npz`` arrays for torch-free inference (``clothlab.policies.fling``)."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        linears = [m for m in self.agent.actor_mean if isinstance(m, nn.Linear)]
+        arrays = {
+            f"layer{i}_{kind}": getattr(layer, kind).detach().numpy().astype(np.float64)
+            for i, layer in enumerate(linears)
+            for kind in ("weight", "bias")
+        }
+        arrays["mean_offset"] = self.agent.mean_offset.detach().numpy().astype(np.float64)
+        arrays["obs_mean"], arrays["obs_var"] = self.norm.mean, self.norm.var
+        info = {"format": "clothlab-ppo-policy-1", "config": asdict(self.config), **(meta or {})}
+        arrays["meta"] = np.array(json.dumps(info))
+        tmp = path.with_suffix(".tmp.npz")
+        np.savez(tmp, **arrays)
+        tmp.replace(path)
+
     # -------------------------------------------------------------------- checkpoints
     def save(self, path: Path | str) -> None:
         """Everything needed to resume: networks, optimizer, normalization, random states."""

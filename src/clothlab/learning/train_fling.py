@@ -8,13 +8,16 @@ The training regimes of seed ``000_d62a6d0bedc103ee.txt``:
 
 By default the policy mean starts at the demonstrated fling (``tasks.fling.demonstrated_action``)
 that PPO then refines, as the seed's conclusions suggest; ``--no-imitation`` starts from zero.
-Writes ``<out-dir>/<regime>.pt`` (checkpoint, resumable with ``--resume``),
-``<regime>_curves.png`` and ``<regime>_history.json``.
+Writes ``<out-dir>/<regime>.pt`` (checkpoint, resumable with ``--resume``), the exported
+policy ``fling_<regime>.npz``, ``<regime>_curves.png`` and ``<regime>_history.json``. The
+shipped policies (``src/clothlab/assets/fling_<regime>.npz``) are ``clothlab train fling --regime R
+--total-episodes 3200 --num-envs 32`` (the defaults), copied there.
 """
 
 from __future__ import annotations
 
 import json
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -35,7 +38,7 @@ class TrainFling:
     """full, static-start or single-length."""
     num_envs: int = 32
     """Flings simulated at once (one batched solver call per frame)."""
-    total_episodes: int = 4096
+    total_episodes: int = 3200
     """Episodes (decisions) to train for."""
     seed: int = 0
     """Seed of the run (networks, sampling, cloth sizes)."""
@@ -82,11 +85,13 @@ def train_fling(args: TrainFling) -> dict:
     if args.resume:
         ppo.load(checkpoint)
     updates = max(1, config.total_steps // args.num_envs)
+    start = time.perf_counter()
     with progress_bar(args.progress, f"PPO fling ({args.regime})", updates) as advance:
         advance(ppo.updates)
         ppo.train(on_update=lambda stats: advance(1))
     args.out_dir.mkdir(parents=True, exist_ok=True)
     ppo.save(checkpoint)
+    ppo.export_policy(args.out_dir / f"fling_{args.regime}.npz", {"regime": args.regime})
     (args.out_dir / f"{args.regime}_history.json").write_text(json.dumps(ppo.history, indent=1))
     plot_curves(ppo.history, args.out_dir / f"{args.regime}_curves.png", args.regime)
     tail = ppo.history[-max(1, len(ppo.history) // 10) :]
@@ -96,6 +101,7 @@ def train_fling(args: TrainFling) -> dict:
         "return": float(np.mean([h["return"] for h in tail])),
         "coverage": float(np.mean([h.get("coverage", np.nan) for h in tail])),
         "checkpoint": str(checkpoint),
+        "seconds": time.perf_counter() - start,
     }
 
 
