@@ -12,10 +12,12 @@ from clothlab.cli import main
 def test_demo_unfolds_the_pentagon_and_writes_its_report(tmp_path):
     out = tmp_path / "demo"
     main(["demo", "--out", str(out), "--no-progress"])  # the shipped BC policy
-    for name in ("demo.gif", "coverage.png", "report.html", "metrics.json", "final_rgb.png"):
+    names = ("demo.gif", "steps.png", "coverage.png", "report.html", "metrics.json", "fling.gif")
+    for name in names:
         assert (out / name).is_file(), name
     summary = json.loads((out / "metrics.json").read_text())
     assert summary["final_coverage"] > summary["initial_coverage"] + 0.2
+    assert 0.45 <= summary["fling"]["cloth_length"] <= 0.7 and summary["fling"]["coverage"] > 0.5
     assert "data:image/gif;base64," in (out / "report.html").read_text()
 
 

@@ -41,7 +41,13 @@ def _demo(config) -> None:
         f"{summary['initial_coverage']:.3f} -> [bold]{summary['final_coverage']:.3f}[/bold] in "
         f"{summary['actions']} actions"
     )
-    for name in ("demo.gif", "steps.png", "coverage.png", "report.html", "metrics.json"):
+    if "fling" in summary:
+        console.print(
+            f"the fling policy spread a {summary['fling']['cloth_length']:.2f} m cloth to coverage "
+            f"[bold]{summary['fling']['coverage']:.3f}[/bold]"
+        )
+    names = ["demo.gif", "steps.png", "coverage.png", "report.html", "metrics.json"]
+    for name in names + (["fling.gif"] if "fling" in summary else []):
         console.print(f"  wrote {config.out / name}")
 
 

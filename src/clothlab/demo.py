@@ -34,6 +34,8 @@ class DemoConfig:
     or random."""
     seed: int = 0
     """Episode seed (selects the start)."""
+    fling: bool = True
+    """Also fling a held cloth onto the table with the shipped PPO policy (fling.gif)."""
     fps: int = 20
     """Frame rate of the GIF; the simulation runs at 60 Hz and every third frame is kept."""
     progress: bool = True
@@ -104,9 +106,65 @@ def run_demo(config: DemoConfig) -> dict:
         "steps": steps,
         "config": {k: str(v) for k, v in asdict(config).items()},
     }
+    if config.fling:
+        summary["fling"] = run_fling_segment(config.out, config.seed, config.fps)
     (config.out / "metrics.json").write_text(json.dumps(summary, indent=2))
     (config.out / "report.html").write_text(_report(summary, config.out))
     return summary
+
+
+def fling_camera(width: int = 192, height: int = 144):
+    """An oblique pinhole view of the fling workspace (grippers near x = 0, cloth toward +x)."""
+    from clothlab.render import Camera
+
+    position = np.array([-0.9, -1.9, 1.3])
+    target = np.array([0.35, 0.0, 0.4])
+    forward = (target - position) / np.linalg.norm(target - position)
+    right = np.cross(forward, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    down = np.cross(forward, right)
+    focal = width / (2 * np.tan(np.radians(24)))
+    rotation = np.column_stack([right, down, forward])
+    return Camera(
+        width=width,
+        height=height,
+        fx=focal,
+        fy=focal,
+        cx=width / 2,
+        cy=height / 2,
+        position=tuple(position),
+        rotation=tuple(rotation.ravel()),
+        projection="pinhole",
+    )
+
+
+def run_fling_segment(out: Path, seed: int, fps: int) -> dict:
+    """One fling of the shipped full-regime PPO policy on an unseen cloth size -> fling.gif."""
+    from clothlab.policies.fling import ASSETS, FlingPolicy
+    from clothlab.render import Renderer
+    from clothlab.tasks.fling import FlingConfig, FlingTask
+
+    policy = FlingPolicy(ASSETS / "fling_full.npz")
+    task = FlingTask(FlingConfig(), 1)
+    task.reset(np.array([0]), np.array([1000 + seed]))
+    renderer = Renderer(fling_camera(), task.mesh)
+    frames = []
+    counter = {"frame": 0}
+
+    def record() -> None:
+        counter["frame"] += 1
+        if counter["frame"] % 3 == 0:
+            frames.append(renderer.render(task.sim.positions, scales=task.sim.scales).rgb[0])
+
+    record()
+    result = task.step(policy(task.observation()), on_frame=record)
+    frames += [frames[-1]] * fps
+    iio.imwrite(out / "fling.gif", np.stack(frames), duration=1000 / fps, loop=0)
+    return {
+        "cloth_length": float(task.lengths[0]),
+        "coverage": float(result["coverage"][0]),
+        **{k: float(v[0]) for k, v in result.items() if k.startswith("reward")},
+    }
 
 
 def _plot(steps: list[dict], threshold: float, path: Path) -> None:
@@ -142,6 +200,14 @@ def _report(summary: dict, folder: Path) -> str:
     title = html.escape(
         f"clothlab demo: {summary['policy']} flattens a {summary['init']} {summary['cloth']}"
     )
+    fling = ""
+    if "fling" in summary:
+        f = summary["fling"]
+        fling = (
+            f"<h2>Fling (seed 000): PPO policy, {f['cloth_length']:.2f} m cloth</h2>"
+            f"<p>coverage after the fling: <b>{f['coverage']:.3f}</b></p>"
+            f'<img src="{embed("fling.gif", "image/gif")}" width="384" alt="fling video">'
+        )
     return f"""<!doctype html>
 <html><head><meta charset="utf-8"><title>{title}</title>
 <style>body{{font-family:sans-serif;max-width:900px;margin:2em auto;color:#222}}
@@ -155,5 +221,6 @@ img{{margin:0.5em}} table{{border-collapse:collapse}} td,th{{border:1px solid #c
 <p>Before the first action and after each one:</p>
 <img src="{embed("steps.png", "image/png")}" style="max-width:100%" alt="observations">
 <table><tr><th>action</th><th>coverage</th><th>particles grasped</th></tr>{rows}</table>
+{fling}
 </body></html>
 """

@@ -246,8 +246,11 @@ class FlingTask:
         corners = np.stack(samples_corners, axis=1).reshape(len(ids), -1)
         self._obs[ids] = np.concatenate([pose, corners], axis=1).astype(np.float32)
 
-    def step(self, actions: np.ndarray, active: np.ndarray | None = None) -> dict[str, np.ndarray]:
-        """Runs the placement, release and settling of every active environment."""
+    def step(
+        self, actions: np.ndarray, active: np.ndarray | None = None, on_frame=None
+    ) -> dict[str, np.ndarray]:
+        """Runs the placement, release and settling of every active environment
+        (``on_frame()`` is called after every simulated frame, e.g. to record a video)."""
         config = self.config
         actions = np.asarray(actions, dtype=np.float64)
         if actions.shape != (self.num_envs, ACTION_DIM):
@@ -278,9 +281,14 @@ class FlingTask:
             count = min(len(rollout), frames)
             path[:count, k] = rollout[:count]
             path[count:, k] = rollout[count - 1]
-        speeds = self._follow(path, ids, active)
+        speeds = self._follow(path, ids, active, on_frame=on_frame and (lambda _: on_frame()))
         self.sim.open_grippers()
-        self.sim.step(int(round(config.settle_seconds / frame_dt)), env_mask=active)
+        settle = int(round(config.settle_seconds / frame_dt))
+        if on_frame is None:
+            self.sim.step(settle, env_mask=active)
+        for _ in range(settle if on_frame is not None else 0):
+            self.sim.step(1, env_mask=active)
+            on_frame()
         return self._finish(active, speeds)
 
     def _follow(self, path, ids, run, on_frame=None) -> np.ndarray:
