@@ -105,3 +105,13 @@ def test_the_demonstrated_fling_round_trips_and_spreads_the_cloth():
     # A fixed fling spreads most cloths (it does not adapt to their size; that is PPO's job).
     assert out["coverage"].mean() > 0.7
     assert np.all(out["reward/direction"] > 0.3)  # free corners land beyond the held edge
+
+
+def test_a_diverged_fling_ends_with_the_penalty_and_a_flag_not_nan():
+    config = FlingConfig(**FAST)
+    task = FlingTask(config, 2)
+    task.reset(np.arange(2), np.array([0, 1]))
+    task.sim._status[1] = 1  # as the solver's divergence check would flag it
+    out = task.step(np.zeros((2, ACTION_DIM)))
+    assert out["diverged"].tolist() == [False, True]
+    assert out["reward"][1] == config.divergence_penalty and np.isfinite(out["reward"]).all()
