@@ -17,6 +17,7 @@ def test_train_fling_smoke_writes_a_resumable_run_that_the_bench_evaluates(tmp_p
     assert summary["episodes"] == 8 and np.isfinite(summary["return"])
     for name in ("full.pt", "fling_full.npz", "full_curves.png", "full_history.json"):
         assert (tmp_path / name).is_file(), name
+    assert list((tmp_path / "tensorboard" / "full").glob("events.out.tfevents.*"))
     history = json.loads((tmp_path / "full_history.json").read_text())
     assert len(history) == 2 and "reward/area" in history[0] and "coverage" in history[0]
     resumed = train_fling(TrainFling(**{**vars(args), "resume": True}))

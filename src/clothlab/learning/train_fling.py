@@ -8,7 +8,8 @@ The training regimes of seed ``000_d62a6d0bedc103ee.txt``:
 
 By default the policy mean starts at the demonstrated fling (``tasks.fling.demonstrated_action``)
 that PPO then refines, as the seed's conclusions suggest; ``--no-imitation`` starts from zero.
-Writes ``<out-dir>/<regime>.pt`` (checkpoint, resumable with ``--resume``), the exported
+Writes ``<out-dir>/<regime>.pt`` (checkpoint, resumable with ``--resume``), TensorBoard
+scalars under ``<out-dir>/tensorboard/<regime>`` (every reward term, coverage, losses), the exported
 policy ``fling_<regime>.npz``, ``<regime>_curves.png`` and ``<regime>_history.json``. The
 shipped policies (``src/clothlab/assets/fling_<regime>.npz``) are ``clothlab train fling --regime R
 --total-episodes 3200 --num-envs 32`` (the defaults), copied there.
@@ -86,9 +87,20 @@ def train_fling(args: TrainFling) -> dict:
         ppo.load(checkpoint)
     updates = max(1, config.total_steps // args.num_envs)
     start = time.perf_counter()
+    from torch.utils.tensorboard import SummaryWriter
+
+    writer = SummaryWriter(log_dir=str(args.out_dir / "tensorboard" / args.regime))
+
+    def log(stats: dict) -> None:
+        for key, value in stats.items():
+            if key not in ("update", "steps"):
+                writer.add_scalar(key, value, stats["steps"])
+        advance(1)
+
     with progress_bar(args.progress, f"PPO fling ({args.regime})", updates) as advance:
         advance(ppo.updates)
-        ppo.train(on_update=lambda stats: advance(1))
+        ppo.train(on_update=log)
+    writer.close()
     args.out_dir.mkdir(parents=True, exist_ok=True)
     ppo.save(checkpoint)
     ppo.export_policy(args.out_dir / f"fling_{args.regime}.npz", {"regime": args.regime})
