@@ -17,13 +17,13 @@ The network runs in numpy from the ``.npz`` weights, so no torch is needed at in
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
 
 from clothlab.perception import fabric_features, relative_to_edge
 from clothlab.policies.base import Policy
+from clothlab.policies.networks import StoredNetwork, forward
 
 ASSETS = Path(__file__).resolve().parents[1] / "assets"
 
@@ -36,33 +36,19 @@ class MDNWeights:
     """
 
     def __init__(self, path: Path | str) -> None:
-        path = Path(path)
-        if not path.is_file():
-            raise FileNotFoundError(
-                f"no MDN weights at {path}; train them with `clothlab train bc` (see --help)"
-            )
-        try:
-            with np.load(path, allow_pickle=False) as data:
-                self.meta = json.loads(str(data["meta"]))
-                count = sum(1 for k in data.files if k.endswith("_weight"))
-                self.layers = [
-                    (np.array(data[f"layer{i}_weight"]), np.array(data[f"layer{i}_bias"]))
-                    for i in range(count)
-                ]
-            if self.meta.get("format") != "clothlab-mdn-1" or not self.layers:
-                raise ValueError("unknown format")
-            self.num_components = int(self.meta["model"]["num_components"])
-            self.input_dim = int(self.meta["model"]["input_dim"])
-            if self.layers[0][0].shape[1] != self.input_dim or self.layers[-1][0].shape[0] != (
-                self.num_components * 6
+        def check(meta: dict, layers) -> None:
+            model = meta["model"]
+            if layers[0][0].shape[1] != int(model["input_dim"]) or layers[-1][0].shape[0] != (
+                int(model["num_components"]) * 6
             ):
                 raise ValueError("layer shapes do not match the stored model settings")
-        except Exception as error:
-            raise ValueError(
-                f"{path} is not a valid clothlab MDN weight file ({error}); re-create it with "
-                "`clothlab train bc`"
-            ) from error
-        self.path = path
+
+        stored = StoredNetwork(
+            path, "clothlab-mdn-1", "MDN weight file", "clothlab train bc", check=check
+        )
+        self.path, self.meta, self.layers = stored.path, stored.meta, stored.layers
+        self.num_components = int(self.meta["model"]["num_components"])
+        self.input_dim = int(self.meta["model"]["input_dim"])
 
     def mixture(self, features: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Mixture weights (B, M), means (B, M, 4) and standard deviations (B, M)."""
@@ -72,10 +58,7 @@ class MDNWeights:
         centre = np.zeros((len(x), 2), dtype=np.float32)
         if self.meta["model"].get("relative", False):
             x, centre = relative_to_edge(x)
-        for i, (weight, bias) in enumerate(self.layers):
-            x = x @ weight.T + bias
-            if i < len(self.layers) - 1:
-                x = np.maximum(x, 0.0)
+        x = forward(x, self.layers, lambda h: np.maximum(h, 0.0))
         m = self.num_components
         logits = x[:, :m] - x[:, :m].max(axis=1, keepdims=True)
         alpha = np.exp(logits) / np.exp(logits).sum(axis=1, keepdims=True)
