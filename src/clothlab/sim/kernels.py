@@ -93,48 +93,8 @@ def _check_divergence(x, v, constraints, kinds, rest_length, max_speed, max_stra
 
 
 @nb.njit(cache=True, fastmath=FASTMATH)
-def simulate_env(
-    num_frames,
-    x,
-    v,
-    inv_mass,
-    rest_uv,
-    rest_length,
-    lam,
-    constraints,
-    kinds,
-    num_edges,
-    triangles,
-    attached_to,
-    attach_offset,
-    tether_anchors,
-    tether_lengths,
-    grip0,
-    grip1,
-    col_types,
-    col_shapes,
-    col_pos0,
-    col_pos1,
-    col_rot,
-    col_friction,
-    params,
-    settings,
-    pairs,
-    counters,
-    x_ref,
-    cell_start,
-    cell_items,
-    cell_coords,
-    w,
-    inv_denominator,
-    x_prev,
-    dv,
-    x_backup,
-    v_backup,
-    status,
-    diagnostics,
-):
-    """Advances one environment by ``num_frames`` frames; arguments are that environment's rows.
+def simulate_env(env, num_frames, state, topology, colliders, scratch, settings):
+    """Advances environment ``env`` of the bundles by ``num_frames`` frames.
 
     Each substep: aerodynamic drag (every ``AERO_INTERVAL`` substeps), prediction, contacts
     with friction, one constraint sweep with self-collision, long-range attachments to the
@@ -147,9 +107,35 @@ def simulate_env(
     over the call. A frame that produces non-finite values, a particle faster than
     ``settings[MAX_SPEED_LIMIT]`` or an edge strained beyond ``settings[MAX_STRAIN_LIMIT]`` is
     undone, ``status`` is set and the environment is frozen until it is reset.
+
+    Args:
+        env: Index of the environment in the bundles.
+        num_frames: Frames of ``settings[FRAME_DT]`` seconds.
+        state: :class:`clothlab.sim.bundles.State`.
+        topology: :class:`clothlab.sim.bundles.Topology`.
+        colliders: :class:`clothlab.sim.bundles.Colliders`.
+        scratch: :class:`clothlab.sim.bundles.Scratch`.
+        settings: Solver settings vector (``layout``), shape (NUM_SETTINGS,).
     """
+    status = state.status[env : env + 1]
     if status[0] != OK:
         return
+    x, v, inv_mass = state.x[env], state.v[env], state.inv_mass[env]
+    rest_uv, rest_length = state.rest_uv[env], state.rest_length[env]
+    attached_to, attach_offset = state.attached_to[env], state.attach_offset[env]
+    tether_anchors, tether_lengths = state.tether_anchors[env], state.tether_lengths[env]
+    grip0, grip1 = state.grip0[env], state.grip1[env]
+    params, diagnostics = state.params[env], state.diagnostics[env]
+    constraints, kinds = topology.constraints, topology.kinds
+    num_edges, triangles = topology.num_edges, topology.triangles
+    col_types, col_friction = colliders.types, colliders.friction
+    col_shapes, col_rot = colliders.shapes[env], colliders.rotations[env]
+    col_pos0, col_pos1 = colliders.pos0[env], colliders.pos1[env]
+    lam, pairs, counters = scratch.lam[env], scratch.pairs[env], scratch.counters[env]
+    x_ref, w, x_prev, dv = scratch.x_ref[env], scratch.w[env], scratch.x_prev[env], scratch.dv[env]
+    cell_start, cell_items = scratch.cell_start[env], scratch.cell_items[env]
+    cell_coords, inv_denominator = scratch.cell_coords[env], scratch.inv_denominator[env]
+    x_backup, v_backup = scratch.x_backup[env], scratch.v_backup[env]
     frame_dt = settings[FRAME_DT]
     num_substeps = int(settings[NUM_SUBSTEPS])
     num_iterations = int(settings[NUM_ITERATIONS])

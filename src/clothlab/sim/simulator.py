@@ -10,6 +10,7 @@ from clothlab.cloth.mesh import ClothMesh, build_mesh
 from clothlab.cloth.spec import ClothSpec, Material
 from clothlab.sim import batch
 from clothlab.sim import layout as K
+from clothlab.sim.bundles import Colliders, State, Topology, empty_scratch
 from clothlab.sim.colliders import Collider, pack_colliders
 from clothlab.sim.config import SimConfig
 from clothlab.sim.grippers import GripperSpec, grasp_particles
@@ -123,9 +124,37 @@ class ClothSim:
         self._diagnostics = np.zeros((e, K.NUM_DIAGNOSTICS))
         self._settings = settings_vector(self.config)
         max_pairs = self.config.max_pairs_per_particle * p
-        self._scratch = batch.empty_scratch(e, p, c, max_pairs)
+        self._scratch = empty_scratch(e, p, c, max_pairs)
         self._grasped = np.zeros((e, g), dtype=np.int64)
         self.frame = 0
+        # Views of the arrays above, in the bundles the kernel takes; updates stay in place.
+        self._state = State(
+            self._x,
+            self._v,
+            self._inv_mass,
+            self._rest_uv,
+            self._rest_length,
+            self._attached_to,
+            self._attach_offset,
+            self._tether_anchors,
+            self._tether_lengths,
+            self._grip0,
+            self._grip1,
+            self._params,
+            self._status,
+            self._diagnostics,
+        )
+        self._kernel_topology = Topology(
+            topo.pairs, topo.kinds, int(topo.num_edges), mesh.triangles
+        )
+        self._colliders = Colliders(
+            self._col_types,
+            self._col_shapes,
+            self._col_pos0,
+            self._col_pos1,
+            self._col_rot,
+            self._col_friction,
+        )
 
     # ----------------------------------------------------------------------------- state
     @property
@@ -185,11 +214,6 @@ class ClothSim:
     def peak_strain(self) -> np.ndarray:
         """Largest edge strain at the end of the last frame, shape (num_envs,) [-]."""
         return self._diagnostics[:, K.MAX_STRAIN].copy()
-
-    @property
-    def dropped_collision_pairs(self) -> np.ndarray:
-        """Self-collision pairs beyond the list capacity since reset (0 is healthy)."""
-        return self._scratch["counters"][:, K.PAIRS_DROPPED].copy()
 
     def flat_positions(
         self,
@@ -251,7 +275,7 @@ class ClothSim:
         self._tether_anchors[ids] = -1
         self._status[ids] = K.OK
         self._diagnostics[ids] = 0.0
-        counters = self._scratch["counters"]
+        counters = self._scratch.counters
         counters[ids, K.NEEDS_REBUILD] = 1
         counters[ids, K.PAIRS_DROPPED] = 0
         # grippers wait above the cloth centroid
@@ -424,49 +448,14 @@ class ClothSim:
         )
         if run.shape != (self.num_envs,):
             raise ValueError(f"env_mask must have shape ({self.num_envs},), got {run.shape}")
-        s = self._scratch
-        kernel = batch.simulate_batch if self.num_envs > 1 else batch.simulate_batch_serial
-        kernel(
+        batch.advance(
             run,
             int(frames),
-            self._x,
-            self._v,
-            self._inv_mass,
-            self._rest_uv,
-            self._rest_length,
-            s["lam"],
-            self._topology.pairs,
-            self._topology.kinds,
-            self._topology.num_edges,
-            self.mesh.triangles,
-            self._attached_to,
-            self._attach_offset,
-            self._tether_anchors,
-            self._tether_lengths,
-            self._grip0,
-            self._grip1,
-            self._col_types,
-            self._col_shapes,
-            self._col_pos0,
-            self._col_pos1,
-            self._col_rot,
-            self._col_friction,
-            self._params,
+            self._state,
+            self._kernel_topology,
+            self._colliders,
+            self._scratch,
             self._settings,
-            s["pairs"],
-            s["counters"],
-            s["x_ref"],
-            s["cell_start"],
-            s["cell_items"],
-            s["cell_coords"],
-            s["w"],
-            s["inv_denominator"],
-            s["x_prev"],
-            s["dv"],
-            s["x_backup"],
-            s["v_backup"],
-            self._status,
-            self._diagnostics,
         )
         self._grip0[run] = self._grip1[run]
         self._col_pos0[run] = self._col_pos1[run]
