@@ -18,7 +18,8 @@ from pathlib import Path
 
 import tyro
 
-from clothlab.bench.flatten import FlattenBench, git_revision, run_flatten_bench
+from clothlab.bench import git_revision
+from clothlab.bench.flatten import FlattenBench, run_flatten_bench
 
 #: Seed 002, Table II: coverage [%] mean, std; actions mean, std.
 SEED_TABLE2 = {

@@ -48,7 +48,7 @@ class _Recorder:
         self.frames: list[np.ndarray] = []
         self.count = 0
 
-    def __call__(self, _index: int = 0) -> None:
+    def __call__(self) -> None:
         self.count += 1
         if self.count % self.every == 0:
             self.frames.append(self.renderer.render(self.sim.positions).rgb[0])
@@ -57,7 +57,7 @@ class _Recorder:
     def wait(self, frames: int) -> None:
         for _ in range(frames):
             self.sim.step(1)
-            self(0)
+            self()
 
 
 def _grid_index(nx: int, ix: int, iy: int) -> int:

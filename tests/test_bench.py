@@ -22,18 +22,10 @@ def test_batched_episodes_equal_sequential_episodes():
         FlattenBench(policy="kp", episodes=4, num_envs=3, progress=False), SMALL
     )
     assert sequential["episodes"] == batched["episodes"]
-    for key in (
-        "coverage_mean",
-        "coverage_std",
-        "actions_mean",
-        "actions_std",
-        "success_rate",
-        "initial_coverage_mean",
-        "episodes",
-        "config",
-        "git_revision",
-    ):
-        assert key in sequential
+    coverage = [e["coverage"] for e in sequential["episodes"]]
+    assert sequential["coverage_mean"] == pytest.approx(sum(coverage) / 4)
+    assert [e["seed"] for e in sequential["episodes"]] == [0, 1, 2, 3]
+    assert sequential["success_rate"] == sum(c >= 0.95 for c in coverage) / 4
 
 
 def test_oracle_beats_random():
@@ -47,9 +39,38 @@ def test_oracle_beats_random():
     assert oracle["coverage_mean"] > 0.85
 
 
-def test_unknown_policy_is_refused():
-    with pytest.raises(ValueError, match="unknown policy"):
-        run_flatten_bench(FlattenBench(policy="telepathy", progress=False), SMALL)
+def test_unknown_policy_and_bad_flags_are_refused_before_any_work(tmp_path):
+    with pytest.raises(ValueError, match="--policy must be one of"):
+        FlattenBench(policy="telepathy")
+    with pytest.raises(ValueError, match="--episodes must be >= 1"):
+        FlattenBench(episodes=0)
+    with pytest.raises(ValueError, match="--seed must be >= 0"):
+        FlattenBench(seed=-3)
+    (tmp_path / "a-file").write_text("")
+    with pytest.raises(ValueError, match="--json .* cannot be written"):
+        FlattenBench(json=str(tmp_path / "a-file" / "results.json"))
+    with pytest.raises(ValueError, match="--json .* is a directory"):
+        FlattenBench(json=str(tmp_path))
+
+
+def test_a_far_seed_generates_only_the_starts_it_uses(tmp_path, monkeypatch):
+    monkeypatch.setenv("CLOTHLAB_CACHE", str(tmp_path))
+    far = run_flatten_bench(
+        FlattenBench(policy="kp", episodes=2, seed=7771, num_envs=2, progress=False), SMALL
+    )
+    sidecar = json.loads(next(tmp_path.glob("starts-*.json")).read_text())
+    assert sidecar["indices"] == [7771, 7772]
+    assert [e["seed"] for e in far["episodes"]] == [7771, 7772]
+
+
+def test_bench_dispatch_table_covers_every_task_with_policies():
+    from clothlab.bench import load_suites
+    from clothlab.policies import POLICIES
+
+    suites = load_suites()
+    assert set(suites) == set(POLICIES)
+    for suite in suites.values():
+        assert callable(suite.run) and callable(suite.table)
 
 
 def test_bench_cli_writes_json(tmp_path, capsys):

@@ -34,11 +34,6 @@ def test_help_explains_the_commands(capsys):
     assert all(word in text for word in ("demo", "envs", "bench", "starts", "record", "train"))
 
 
-def test_demo_refuses_unknown_policies(tmp_path):
-    with pytest.raises(ValueError, match="unknown policy"):
-        main(["demo", "--policy", "telepathy", "--out", str(tmp_path), "--no-progress"])
-
-
 def test_starts_command_prints_coverage(tmp_path, capsys):
     main(
         [
@@ -54,3 +49,34 @@ def test_starts_command_prints_coverage(tmp_path, capsys):
         ]
     )
     assert "coverage 1.0" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    "argv, flag",
+    [
+        (["bench", "flatten", "--episodes", "0"], "--episodes"),
+        (["bench", "flatten", "--seed", "-1"], "--seed"),
+        (["bench", "flatten", "--policy", "telepathy"], "--policy"),
+        (["bench", "fling", "--episodes", "0"], "--episodes"),
+        (["demo", "--fps", "0"], "--fps"),
+        (["demo", "--policy", "telepathy"], "--policy"),
+        (["record", "--episodes", "0"], "--episodes"),
+        (["starts", "--count", "0"], "--count"),
+        (["train", "fling", "--total-episodes", "0"], "--total-episodes"),
+        (["train", "fling", "--seed", "-2"], "--seed"),
+    ],
+)
+def test_bad_arguments_end_in_one_line_naming_the_flag(capsys, argv, flag):
+    with pytest.raises(SystemExit) as exit_info:
+        main(argv)
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("clothlab: error: ") and flag in err[0]
+
+
+def test_an_unwritable_json_path_is_refused_before_any_episode(tmp_path, capsys):
+    (tmp_path / "file").write_text("")
+    with pytest.raises(SystemExit) as exit_info:
+        main(["bench", "fling", "--json", str(tmp_path / "file" / "out.json")])
+    assert exit_info.value.code == 2
+    assert "--json" in capsys.readouterr().err

@@ -1,6 +1,8 @@
 """Datasets (format, atomic writes, recorder), marker features and the demonstrator."""
 
 import json
+import os
+import stat
 
 import numpy as np
 import pytest
@@ -12,39 +14,52 @@ from clothlab.perception import fabric_features, feature_dim, feature_visibility
 from clothlab.render import Appearance, Camera, Renderer
 
 
-def _step(rng, frames=5):
+def _episode(rng, steps=2, frames=(5, 7)):
     return {
-        "rgb": rng.integers(0, 255, (8, 8, 3), dtype=np.uint8),
-        "depth": rng.uniform(0.5, 1.0, (8, 8)),
-        "features": rng.normal(size=18),
-        "pick": rng.uniform(-1, 1, 2),
-        "place": rng.uniform(-1, 1, 2),
-        "coverage_before": 0.4,
-        "coverage_after": 0.6,
-        "grasped": 2,
-        "path": rng.normal(size=(frames, 3)),
+        "observation.rgb": rng.integers(0, 255, (steps, 8, 8, 3), dtype=np.uint8),
+        "observation.depth": rng.uniform(0.5, 1.0, (steps, 8, 8)).astype(np.float32),
+        "action": rng.uniform(-1, 1, (steps, 4)).astype(np.float32),
+        "reward": rng.normal(size=steps).astype(np.float32),
+        "info.coverage": rng.uniform(0, 1, steps),
+        "feature.fabric": rng.normal(size=(steps, 18)).astype(np.float32),
+        "frames.gripper": rng.normal(size=(sum(frames), 3)).astype(np.float32),
+        "frame_offsets": np.concatenate([[0], np.cumsum(frames)]),
     }
 
 
 def test_dataset_round_trip_and_partial_files_are_invisible(tmp_path):
     rng = np.random.default_rng(0)
-    writer = DatasetWriter(tmp_path / "d", {"cloth": "pentagon-0.35"})
-    steps = [_step(rng, 5), _step(rng, 7)]
-    writer.write_episode(steps, {"seed": 3})
+    writer = DatasetWriter(tmp_path / "d", {"task": "flatten", "env": {"cloth": "pentagon-0.35"}})
+    arrays = _episode(rng)
+    path = writer.write_episode(arrays, {"seed": 3})
     # A recording killed mid-write leaves only a hidden temporary file behind.
     (tmp_path / "d" / ".episode_000001-x.tmp").write_bytes(b"partial")
     dataset = Dataset(tmp_path / "d")
     assert len(dataset) == 1
     episode = dataset.episode(0)
-    assert episode["info"] == {"seed": 3}
-    np.testing.assert_allclose(episode["pick"], np.stack([s["pick"] for s in steps]), atol=1e-6)
-    offsets = episode["path_offsets"]
-    second = episode["path"][offsets[1] : offsets[2]]
-    np.testing.assert_allclose(second, steps[1]["path"], atol=1e-6)
-    assert dataset.steps()["features"].shape == (2, 18)
-    with pytest.raises(ValueError, match="other settings"):
-        DatasetWriter(tmp_path / "d", {"cloth": "tshirt"})
-    DatasetWriter(tmp_path / "d", {"cloth": "pentagon-0.35"}).write_episode(steps, {"seed": 4})
+    assert episode["episode"] == {"seed": 3} and dataset.episode_meta(0) == {"seed": 3}
+    for key, value in arrays.items():
+        np.testing.assert_array_equal(episode[key], value)
+    offsets = episode["frame_offsets"]
+    np.testing.assert_array_equal(
+        episode["frames.gripper"][offsets[1] : offsets[2]], arrays["frames.gripper"][5:]
+    )
+    assert dataset.steps(("feature.fabric",))["feature.fabric"].shape == (2, 18)
+    # Files are as readable as any other file the user makes (not mkstemp's 0600).
+    umask = os.umask(0)
+    os.umask(umask)
+    assert stat.S_IMODE(path.stat().st_mode) == 0o666 & ~umask
+    assert stat.S_IMODE((tmp_path / "d" / "meta.json").stat().st_mode) == 0o666 & ~umask
+    # Other settings are refused, naming the setting; the same settings need resume.
+    with pytest.raises(ValueError, match=r"other settings: env\.cloth"):
+        DatasetWriter(tmp_path / "d", {"task": "flatten", "env": {"cloth": "tshirt"}})
+    with pytest.raises(ValueError, match="--resume"):
+        DatasetWriter(tmp_path / "d", {"task": "flatten", "env": {"cloth": "pentagon-0.35"}})
+    again = DatasetWriter(
+        tmp_path / "d", {"task": "flatten", "env": {"cloth": "pentagon-0.35"}}, resume=True
+    )
+    assert again.recorded_seeds() == {3}
+    again.write_episode(_episode(rng), {"seed": 4})
     assert len(Dataset(tmp_path / "d")) == 2
     with pytest.raises(FileNotFoundError, match="clothlab record"):
         Dataset(tmp_path / "nothing")
@@ -52,7 +67,7 @@ def test_dataset_round_trip_and_partial_files_are_invisible(tmp_path):
     with pytest.raises(ValueError, match="not a valid episode file"):
         Dataset(tmp_path / "d").episode(2)
     meta = json.loads((tmp_path / "d" / "meta.json").read_text())
-    assert meta["format_version"] == 1
+    assert meta["format_version"] == 2
 
 
 @pytest.mark.parametrize("color", ["white", "purple", "yellow"])
@@ -99,15 +114,29 @@ def test_action_demonstrations_are_noisy_lifts_to_the_place_point():
     np.testing.assert_array_equal(record_action_demos()[0.35][2], demos[0.35][2])
 
 
-def test_recorder_writes_labelled_episodes(tmp_path):
+def test_recorder_writes_labelled_episodes_and_resume_skips_recorded_seeds(tmp_path):
     from clothlab.data.record import RecordConfig, record
 
     config = RecordConfig(out=tmp_path / "demos", episodes=2, num_envs=2, progress=False)
     summary = record(config)
     dataset = Dataset(config.out)
-    assert len(dataset) == 2 and summary["states"] == len(dataset.steps()["pick"])
+    assert len(dataset) == 2 and summary["states"] == len(dataset.steps()["action"])
+    assert dataset.meta["env"]["color"] == "white" and dataset.meta["env"]["markers"] is True
+    assert dataset.meta["policy"] == "demonstrator" and dataset.meta["labeler"] is None
     episode = dataset.episode(0)
-    assert episode["features"].shape[1] == 18
-    assert np.all(np.abs(episode["pick"]) <= 1) and np.all(np.abs(episode["place"]) <= 1)
-    assert episode["path_offsets"][-1] == len(episode["path"]) > 0
-    assert episode["coverage_after"][-1] > episode["coverage_before"][0]
+    assert episode["feature.fabric"].shape[1] == 18
+    assert episode["observation.rgb"].shape[1:] == (128, 128, 3)
+    assert episode["frame_offsets"][-1] == len(episode["frames.gripper"]) > 0
+    assert episode["info.coverage"][-1] > episode["info.initial_coverage"][0]
+    assert sorted(dataset.episode_meta(i)["seed"] for i in range(2)) == [0, 1]
+    # The same command again is refused (it would duplicate the seeds) ...
+    with pytest.raises(ValueError, match="--resume"):
+        record(config)
+    # ... other settings are refused before anything is simulated ...
+    with pytest.raises(ValueError, match="other settings: env.color"):
+        record(RecordConfig(out=config.out, episodes=3, color="purple", progress=False))
+    # ... and --resume records exactly the missing seeds.
+    more = record(RecordConfig(out=config.out, episodes=3, resume=True, progress=False))
+    assert more["episodes"] == 1 and more["skipped"] == 2
+    seeds = sorted(Dataset(config.out).episode_meta(i)["seed"] for i in range(3))
+    assert seeds == [0, 1, 2]

@@ -1,4 +1,4 @@
-"""Contract tests over every registered environment (Gymnasium's env checker and more)."""
+"""Contract tests over every registered environment: they assume nothing task-specific."""
 
 from __future__ import annotations
 
@@ -7,10 +7,12 @@ import warnings
 import gymnasium as gym
 import numpy as np
 import pytest
+from gymnasium.error import ResetNeeded
 from gymnasium.utils.env_checker import check_env
 
 import clothlab
-from clothlab.tasks.registry import ENVS
+from clothlab.tasks.base import MAX_SEED, Task
+from clothlab.tasks.registry import ENV_CLASS, ENVS
 
 IDS = sorted(ENVS)
 
@@ -20,16 +22,24 @@ def _make(env_id: str, **extra):
 
 
 def _view(obs) -> np.ndarray:
-    """What the tests compare: the RGB image of dict observations, else the whole vector."""
-    return obs["rgb"] if isinstance(obs, dict) else obs
+    """What the tests compare: every entry of dict observations, else the array."""
+    if isinstance(obs, dict):
+        return np.concatenate([np.asarray(v, dtype=np.float64).ravel() for v in obs.values()])
+    return np.asarray(obs, dtype=np.float64)
 
 
-def _actions(env_id: str, rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndarray:
-    size = ENV_ACTION_DIMS[env_id]
-    return rng.uniform(-1, 1, shape + (size,)).astype(np.float32)
+def _actions(space: gym.spaces.Box, rng: np.random.Generator, shape=()) -> np.ndarray:
+    return rng.uniform(-1, 1, shape + space.shape).astype(np.float32)
 
 
-ENV_ACTION_DIMS = {env_id: int(_make(env_id).action_space.shape[0]) for env_id in IDS}
+@pytest.mark.parametrize("env_id", IDS)
+def test_registered_with_the_generic_env_and_a_task_of_the_contract(env_id):
+    spec = gym.spec(env_id)
+    assert spec.entry_point == ENV_CLASS and spec.kwargs["task"] == ENVS[env_id].task
+    env = _make(env_id)
+    assert isinstance(env.unwrapped.task, Task)
+    assert isinstance(env.action_space, gym.spaces.Box)
+    assert np.all(env.action_space.low == -1) and np.all(env.action_space.high == 1)
 
 
 @pytest.mark.parametrize("env_id", IDS)
@@ -44,36 +54,37 @@ def test_env_checker_passes_with_warnings_as_errors(env_id):
 
 
 @pytest.mark.parametrize("env_id", IDS)
-def test_observations_stay_inside_their_space(env_id):
+def test_observations_stay_inside_their_space_and_rewards_are_named_terms(env_id):
     env = _make(env_id, **ENVS[env_id].full_observation_kwargs)
-    obs, _ = env.reset(seed=1)
+    obs, info = env.reset(seed=1)
     assert env.observation_space.contains(obs)
     obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
     assert env.observation_space.contains(obs)
-    assert np.isfinite(reward) and any(key.startswith("reward/") for key in info)
+    assert np.isfinite(reward) and np.all(np.isfinite(_view(obs)))
+    assert any(key.startswith("reward/") for key in info)
 
 
 def _rollout(env_id: str, seed: int, steps: int) -> list:
     env = _make(env_id)
     rng = np.random.default_rng(seed)
     obs, _ = env.reset(seed=seed)
-    trace = [_view(obs).copy()]
+    trace = [_view(obs)]
     episode = seed
     for _ in range(steps):
-        action = _actions(env_id, rng, ())
-        obs, reward, terminated, truncated, info = env.step(action)
-        trace.append((_view(obs).copy(), reward, info["coverage"]))
+        obs, reward, terminated, truncated, info = env.step(_actions(env.action_space, rng))
+        terms = {k: v for k, v in info.items() if k.startswith("reward/")}
+        trace.append((_view(obs), reward, terms))
         if terminated or truncated:
             episode += 1
             obs, _ = env.reset(seed=episode)
+            trace.append(_view(obs))
     return trace
 
 
 @pytest.mark.parametrize("env_id", IDS)
-def test_seeded_50_step_rollout_is_identical_twice(env_id):
-    steps = 50 if ENV_ACTION_DIMS[env_id] == 4 else 6  # a fling episode is one long step
-    first = _rollout(env_id, 3, steps)
-    second = _rollout(env_id, 3, steps)
+def test_seeded_rollout_is_identical_twice(env_id):
+    first = _rollout(env_id, 3, 12)
+    second = _rollout(env_id, 3, 12)
     assert len(first) == len(second)
     for a, b in zip(first, second, strict=True):
         if isinstance(a, tuple):
@@ -88,50 +99,111 @@ def test_vector_env_equals_single_envs_for_the_same_seeds(env_id):
     vector = clothlab.make_vec(env_id, 3, **kwargs)
     assert isinstance(vector, gym.vector.VectorEnv)
     obs, _ = vector.reset(seed=5)
-    actions = _actions(env_id, np.random.default_rng(0), (2, 3))
-    vector_trace = [_view(obs).copy()]
+    actions = _actions(vector.single_action_space, np.random.default_rng(0), (2, 3))
+    vector_obs = [obs]
     rewards = []
     for action in actions:
         obs, reward, *_ = vector.step(action)
-        vector_trace.append(_view(obs).copy())
+        vector_obs.append(obs)
         rewards.append(reward.copy())
+
+    def row(obs, i):
+        return _view({k: v[i] for k, v in obs.items()} if isinstance(obs, dict) else obs[i])
+
     for i in range(3):
         single = _make(env_id)
         obs, _ = single.reset(seed=5 + i)
-        assert np.array_equal(_view(obs), vector_trace[0][i])
+        assert np.array_equal(_view(obs), row(vector_obs[0], i))
         obs, reward, terminated, truncated, _ = single.step(actions[0][i])
-        assert np.array_equal(_view(obs), vector_trace[1][i])
+        assert np.array_equal(_view(obs), row(vector_obs[1], i))
         assert reward == rewards[0][i]
         if not (terminated or truncated):  # both continue the same episode
             obs, reward, *_ = single.step(actions[1][i])
-            assert np.array_equal(_view(obs), vector_trace[2][i])
+            assert np.array_equal(_view(obs), row(vector_obs[2], i))
             assert reward == rewards[1][i]
 
 
-def test_next_step_autoreset_restarts_finished_envs():
-    vector = clothlab.make_vec(
-        "clothlab/Flatten-v0", 2, **{**ENVS["clothlab/Flatten-v0"].smoke_kwargs, "max_actions": 1}
-    )
+@pytest.mark.parametrize("env_id", IDS)
+def test_next_step_autoreset_ignores_the_action_of_finished_envs(env_id):
+    vector = clothlab.make_vec(env_id, 2, **ENVS[env_id].smoke_kwargs)
     vector.reset(seed=0)
-    _, _, terminated, truncated, _ = vector.step(np.zeros((2, 4), np.float32))
-    assert np.all(terminated | truncated)
-    _, reward, terminated, truncated, info = vector.step(np.zeros((2, 4), np.float32))
-    assert np.all(reward == 0) and not np.any(terminated | truncated)
-    assert np.all(info["actions"] == 0)
+    rng = np.random.default_rng(1)
+    for _ in range(40):  # until some environment finishes
+        _, _, terminated, truncated, _ = vector.step(
+            _actions(vector.single_action_space, rng, (2,))
+        )
+        if np.any(terminated | truncated):
+            break
+    done = terminated | truncated
+    assert np.any(done), "no episode ended within 40 steps of the smoke settings"
+    _, reward, terminated, truncated, _ = vector.step(
+        _actions(vector.single_action_space, rng, (2,))
+    )
+    assert np.all(reward[done] == 0) and not np.any((terminated | truncated)[done])
 
 
-def test_bad_actions_raise_and_out_of_range_actions_are_clipped():
-    env = _make("clothlab/Flatten-v0")
+@pytest.mark.parametrize("env_id", IDS)
+def test_step_before_reset_raises_reset_needed(env_id):
+    with pytest.raises(ResetNeeded):
+        clothlab.make_vec(env_id, 2, **ENVS[env_id].smoke_kwargs).step(
+            np.zeros((2, *_make(env_id).action_space.shape), np.float32)
+        )
+    with pytest.raises(ResetNeeded):
+        _make(env_id).unwrapped.step(_make(env_id).action_space.sample())
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_bad_actions_raise_and_out_of_range_actions_are_clipped(env_id):
+    env = _make(env_id)
     env.reset(seed=0)
-    with pytest.raises(ValueError, match="NaN or infinite"):
-        env.unwrapped.step(np.array([np.nan, 0, 0, 0]))
+    space = env.action_space
+    dim = space.shape[0]
+    bad = [
+        np.full(space.shape, np.nan),  # NaN
+        np.zeros(dim - 1),  # too short
+        np.zeros((1, dim)),  # a batch of one is not reshaped
+        np.zeros(space.shape, complex),
+        np.array(["0.1"] * dim),
+        None,
+    ]
+    for action in bad:
+        with pytest.raises(ValueError, match="actions"):
+            env.unwrapped.step(action)
+    vector = clothlab.make_vec(env_id, 2, **ENVS[env_id].smoke_kwargs)
+    vector.reset(seed=0)
     with pytest.raises(ValueError, match="shape"):
-        env.unwrapped.step(np.zeros(3))
-    clipped = _make("clothlab/Flatten-v0")
+        vector.step(np.zeros(2 * dim))  # no silent reshape of (2 dim,) into (2, dim)
+    rng = np.random.default_rng(2)
+    action = rng.uniform(-1, 1, space.shape)
+    wild = action.copy()
+    wild[: dim // 2] *= 7.0  # beyond [-1, 1] on these entries
+    clipped = _make(env_id)
     clipped.reset(seed=0)
-    a = env.unwrapped.step(np.array([0.3, 5.0, -7.0, 0.2]))
-    b = clipped.unwrapped.step(np.array([0.3, 1.0, -1.0, 0.2]))
-    assert np.array_equal(a[0]["rgb"], b[0]["rgb"]) and a[1] == b[1]
+    a = env.unwrapped.step(wild)
+    b = clipped.unwrapped.step(np.clip(wild, -1, 1))
+    assert np.array_equal(_view(a[0]), _view(b[0])) and a[1] == b[1]
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_seeds_out_of_range_raise_the_same_error_in_single_and_vector_envs(env_id):
+    single = _make(env_id)
+    vector = clothlab.make_vec(env_id, 2, **ENVS[env_id].smoke_kwargs)
+    for seed in (-1, MAX_SEED + 1, 1.5):
+        with pytest.raises(ValueError, match=r"seed must be an integer in \[0, "):
+            single.reset(seed=seed)
+        with pytest.raises(ValueError, match=r"seed must be an integer in \[0, "):
+            vector.reset(seed=seed)
+    with pytest.raises(ValueError, match=r"seed must be an integer in \[0, "):
+        vector.reset(seed=MAX_SEED)  # the second environment would get MAX_SEED + 1
+
+
+def test_flatten_reports_the_start_it_used():
+    env = _make("clothlab/Flatten-v0")  # smoke settings: a pool of 3 starts
+    _, info = env.reset(seed=7)
+    assert info["start_index"] == 7 % 3
+    vector = clothlab.make_vec("clothlab/Flatten-v0", 2, **ENVS["clothlab/Flatten-v0"].smoke_kwargs)
+    _, info = vector.reset(seed=[4, 5])
+    assert info["start_index"].tolist() == [1, 2]
 
 
 def test_a_pick_that_misses_the_cloth_is_reported():
@@ -149,3 +221,5 @@ def test_unknown_ids_and_bad_configs_raise():
         _make("clothlab/Flatten-v0", init="ironed")
     with pytest.raises(ValueError, match="unknown cloth"):
         _make("clothlab/Flatten-v0", cloth="sock")
+    with pytest.raises(TypeError, match="colour"):
+        _make("clothlab/Flatten-v0", colour="red")  # not a config field

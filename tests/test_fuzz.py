@@ -16,7 +16,7 @@ moves = st.lists(
         st.integers(0, 80),  # particle to grasp
         st.floats(-0.5, 0.5),
         st.floats(-0.5, 0.5),
-        st.floats(-0.1, 0.6),  # target [m]
+        st.floats(0.02, 0.6),  # target height [m]: above the table
         st.integers(1, 20),  # frames to get there
         st.booleans(),  # release afterwards
     ),
@@ -27,22 +27,43 @@ moves = st.lists(
 
 @settings(max_examples=25, deadline=None)
 @given(moves=moves)
-def test_random_gripper_motions_stay_finite_and_bounded(moves):
+def test_robot_speed_gripper_motions_never_diverge_and_keep_edges_near_rest_length(moves):
+    """At speeds a robot arm reaches (at most 3 m/s) the solver must not give up (diverge) and
+    strain limiting must hold every edge within 5 % of its rest length."""
     sim = ClothSim(CLOTH, grippers=1)
-    limit = sim.config.max_strain
+    frame_dt = sim.config.frame_dt
     for particle, tx, ty, tz, frames, release in moves:
         tip = sim.positions[:, [particle]]
         if sim.grasped_counts[0, 0] == 0:
             sim.teleport_grippers(tip)
             sim.close_grippers()
-        sim.set_gripper_targets(np.array([[[tx, ty, tz]]]))
+        target = np.array([[[tx, ty, tz]]])
+        distance = float(np.linalg.norm(target - sim.gripper_positions))
+        frames = max(frames, int(np.ceil(distance / (3.0 * frame_dt))))
+        sim.set_gripper_targets(target)
         sim.step(frames)
-        x = sim.positions
-        assert np.all(np.isfinite(x)) and np.all(np.isfinite(sim.velocities))
-        if not sim.diverged[0]:
-            assert sim.edge_strain()[0] <= limit
+        assert not sim.diverged[0], sim.divergence_reasons[0]
+        assert sim.edge_strain()[0] < 0.05
         if release:
             sim.open_grippers()
+
+
+@settings(max_examples=15, deadline=None)
+@given(moves=moves)
+def test_a_violent_yank_is_flagged_and_rolled_back_not_returned(moves):
+    """A yank far beyond any robot's speed diverges: the state returned is the last good
+    frame and the environment is frozen until reset."""
+    particle, tx, ty, tz, _, _ = moves[0]
+    sim = ClothSim(CLOTH, grippers=1)
+    sim.teleport_grippers(sim.positions[:, [particle]])
+    sim.close_grippers()
+    sim.set_gripper_targets(sim.gripper_positions + np.array([[[tx, ty, 1.0 + tz]]]) * 40)
+    before = sim.positions
+    sim.step(1)  # at least 40 m in one frame: faster than max_speed (60 m/s)
+    assert sim.diverged[0] and sim.divergence_reasons[0]
+    np.testing.assert_array_equal(sim.positions, before)  # rolled back
+    sim.step(3)
+    np.testing.assert_array_equal(sim.positions, before)  # and frozen until reset
 
 
 @settings(max_examples=25, deadline=None)

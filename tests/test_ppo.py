@@ -66,7 +66,7 @@ def test_same_seed_same_curve_and_resume_continues_the_run(tmp_path):
     with pytest.raises(ValueError, match="other PPO settings"):
         PPO(Bandit(), PPOConfig(total_steps=32, hidden=(16,), seed=2)).load(tmp_path / "ckpt.pt")
     (tmp_path / "bad.pt").write_bytes(b"garbage")
-    with pytest.raises(ValueError, match="not a valid PPO checkpoint"):
+    with pytest.raises(ValueError, match=r"bad\.pt is not a clothlab PPO checkpoint"):
         PPO(Bandit(), config).load(tmp_path / "bad.pt")
 
 

@@ -7,7 +7,7 @@ import pytest
 
 from clothlab.cloth import square
 from clothlab.metrics import coverage
-from clothlab.primitives import FlingConfig, fling, pick_and_place, straight_path
+from clothlab.primitives import FlingMotionConfig, fling, pick_and_place, straight_path
 from clothlab.render import Camera, Renderer
 from clothlab.scenes.generators import generate_batch
 from clothlab.sim import ClothSim
@@ -68,7 +68,7 @@ def test_fling_from_crumpled_starts_stays_finite():
     sim = ClothSim(CLOTH, 3, grippers=2)
     sim.reset(states.positions)
     corners = sim.positions[:, sim.mesh.corner_indices[[0, 1]], :2]
-    fling(sim, corners, np.tile([1.0, 0.0], (3, 1)), FlingConfig(lift_height=0.45))
+    fling(sim, corners, np.tile([1.0, 0.0], (3, 1)), FlingMotionConfig(lift_height=0.45))
     assert not np.any(sim.diverged)
     assert np.all(np.isfinite(sim.positions))
 
@@ -81,7 +81,7 @@ def test_fling_validates_its_inputs():
     with pytest.raises(ValueError, match="direction_xy"):
         fling(sim, np.zeros((1, 2, 2)), np.array([[0.0, 0.0]]))
     with pytest.raises(ValueError, match="lift_height"):
-        FlingConfig(lift_height=-1.0)
+        FlingMotionConfig(lift_height=-1.0)
 
 
 def test_a_demonstrated_carry_lifts_the_flap_over_and_lays_it_down():

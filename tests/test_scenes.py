@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import json
+import warnings
+
 import numpy as np
 import pytest
 
@@ -59,12 +62,70 @@ def test_cache_round_trip_and_reuse(tmp_path):
     assert not np.array_equal(other_seed.positions, first.positions[:2])
 
 
-def test_corrupt_cache_file_is_regenerated(tmp_path):
+def _rewrite(path, **changes):
+    """Rewrites a cache file with some arrays changed, keeping its stored checksum."""
+    with np.load(path) as data:
+        arrays = {k: np.array(data[k]) for k in data.files}
+    arrays.update(changes)
+    np.savez_compressed(path, **arrays)
+
+
+def _shifted(path):
+    """The set moved 5 m, with a fresh checksum in the file and the sidecar (a consistent
+    file that is still wrong)."""
+    from clothlab.scenes.starts import _digest
+
+    with np.load(path) as data:
+        arrays = {k: np.array(data[k]) for k in data.files}
+    arrays["positions"][..., 0] += 5.0
+    digest = _digest(arrays["indices"], arrays["positions"], arrays["held_particles"])
+    arrays["sha256"] = np.array(digest)
+    np.savez_compressed(path, **arrays)
+    sidecar = path.with_suffix(".json")
+    side = json.loads(sidecar.read_text())
+    sidecar.write_text(json.dumps({**side, "sha256": digest}))
+
+
+DAMAGE = {
+    "garbage": lambda p: p.write_bytes(b"garbage"),
+    "truncated": lambda p: p.write_bytes(p.read_bytes()[: len(p.read_bytes()) // 2]),
+    "flipped byte": lambda p: p.write_bytes(
+        p.read_bytes()[:200] + bytes([p.read_bytes()[200] ^ 0xFF]) + p.read_bytes()[201:]
+    ),
+    "wrong shape": lambda p: _rewrite(p, positions=np.zeros((2, 5, 3))),
+    "nan": lambda p: _rewrite(p, positions=np.full_like(np.load(p)["positions"], np.nan)),
+    "shifted 5 m": _shifted,
+    "sidecar gone": lambda p: p.with_suffix(".json").unlink(),
+}
+
+
+@pytest.mark.parametrize("damage", sorted(DAMAGE))
+def test_an_untrustworthy_cache_file_is_regenerated_with_a_warning(tmp_path, damage):
     starts = load_starts(SMALL, "flat", 2, seed=4, directory=tmp_path, progress=False)
     cached = next(tmp_path.glob("*.npz"))
-    cached.write_bytes(b"garbage")
-    again = load_starts(SMALL, "flat", 2, seed=4, directory=tmp_path, progress=False)
-    assert np.array_equal(again.positions, starts.positions)
+    DAMAGE[damage](cached)
+    with pytest.warns(RuntimeWarning, match="regenerating"):
+        again = load_starts(SMALL, "flat", 2, seed=4, directory=tmp_path, progress=False)
+    np.testing.assert_array_equal(again.positions, starts.positions)
+    # The regenerated file is trusted again: no warning the next time.
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        third = load_starts(SMALL, "flat", 2, seed=4, directory=tmp_path, progress=False)
+    np.testing.assert_array_equal(third.positions, starts.positions)
+
+
+def test_only_the_requested_start_indices_are_generated_and_cached(tmp_path):
+    from clothlab.scenes import StartCache
+
+    cache = StartCache(SMALL, "flat", 0, directory=tmp_path, progress=False)
+    far = cache.get([7771, 7772])
+    sidecar = json.loads(next(tmp_path.glob("*.json")).read_text())
+    assert sidecar["indices"] == [7771, 7772]
+    near = StartCache(SMALL, "flat", 0, directory=tmp_path, progress=False).get([3, 7772])
+    np.testing.assert_array_equal(near.positions[1], far.positions[1])  # read, not redone
+    alone = generate_starts(SMALL, "flat", indices=[7771])
+    np.testing.assert_array_equal(alone.positions[0], far.positions[0])
+    assert json.loads(next(tmp_path.glob("*.json")).read_text())["indices"] == [3, 7771, 7772]
 
 
 def test_bad_requests_raise():

@@ -7,9 +7,11 @@ from pathlib import Path
 
 import tyro
 
+from clothlab.checks import CommandConfig
+
 
 @dataclass
-class Starts:
+class Starts(CommandConfig):
     """Generate (or load from the cache) a set of initial states and print their coverage."""
 
     kind: str = "wrapped"
@@ -23,10 +25,35 @@ class Starts:
     cache: Path | None = None
     """Cache directory (default: $CLOTHLAB_CACHE or ~/.cache/clothlab)."""
 
+    def validate(self) -> None:
+        from clothlab.checks import require_flag
+        from clothlab.scenes.generators import START_KINDS
+
+        require_flag("kind", self.kind in START_KINDS, f"must be one of {START_KINDS}", self.kind)
+        require_flag("count", self.count >= 1, "must be >= 1", self.count)
+        require_flag("seed", self.seed >= 0, "must be >= 0", self.seed)
+
 
 @dataclass
 class Envs:
     """List the registered environments with their observation and action spaces."""
+
+
+def _parse(commands: dict[str, type], argv: list[str], prog: str, description: str):
+    """The config of the subcommand ``argv[0]``, parsed from the rest of ``argv``.
+
+    The config is validated after parsing, outside the parser, so that a ``ValueError`` from
+    a bad flag reaches :func:`main` and ends in one line.
+    """
+    from clothlab.checks import deferred_validation
+
+    with deferred_validation():
+        config = tyro.extras.subcommand_cli_from_dict(
+            commands, prog=prog, description=description, args=argv
+        )
+    if hasattr(config, "validate"):
+        config.validate()
+    return config
 
 
 def _demo(config) -> None:
@@ -75,57 +102,25 @@ def _bench(args: list[str]) -> None:
     import sys
 
     from rich.console import Console
-    from rich.table import Table
 
-    from clothlab.bench.flatten import FlattenBench, run_flatten_bench
-    from clothlab.bench.fling import FlingBench, run_fling_bench
+    from clothlab.bench import load_suites
 
-    config = tyro.extras.subcommand_cli_from_dict(
-        {"flatten": FlattenBench, "fling": FlingBench},
-        prog="clothlab bench",
-        description="Benchmarks that reproduce the seed documents' tables in simulation.",
-        args=args,
+    suites = load_suites()
+    config = _parse(
+        {name: suite.config for name, suite in suites.items()},
+        args,
+        "clothlab bench",
+        "Benchmarks that reproduce the seed documents' tables in simulation.",
     )
+    suite = next(s for s in suites.values() if isinstance(config, s.config))
     console = Console(stderr=config.json == "-")
-    if isinstance(config, FlingBench):
-        results = run_fling_bench(config)
-        table = Table(
-            title=f"fling: {config.policy} on {config.episodes} cloths of 0.45-0.7 m from seed "
-            f"{config.seed}"
-        )
-        columns = ("coverage", "> 80 %", "r_area", "r_height", "r_corner-x", "r_direction")
-        for column in columns:
-            table.add_column(column)
-        table.add_row(
-            f"{results['coverage_mean']:.3f} ± {results['coverage_std']:.3f}",
-            f"{results['frac_over_80']:.1%}",
-            *(
-                f"{results[f'{k}_mean']:.2f} ± {results[f'{k}_std']:.2f}"
-                for k in ("area", "height", "corner_x", "direction")
-            ),
-        )
-    else:
-        results = run_flatten_bench(config)
-        table = Table(
-            title=f"flatten: {config.policy} on {config.init} {config.cloth}, "
-            f"{config.episodes} episodes from seed {config.seed}"
-        )
-        columns = ("coverage", "actions", "success", "initial coverage", "wall [s]", "env steps/s")
-        for column in columns:
-            table.add_column(column)
-        table.add_row(
-            f"{results['coverage_mean']:.3f} ± {results['coverage_std']:.3f}",
-            f"{results['actions_mean']:.1f} ± {results['actions_std']:.1f}",
-            f"{results['success_rate']:.0%}",
-            f"{results['initial_coverage_mean']:.3f}",
-            f"{results['wall_seconds']:.1f}",
-            f"{results['env_steps_per_second']:.2f}",
-        )
-    console.print(table)
+    results = suite.run(config)
+    console.print(suite.table(config, results))
     if config.json == "-":
         json.dump(results, sys.stdout, indent=2)
         sys.stdout.write("\n")
     elif config.json:
+        Path(config.json).parent.mkdir(parents=True, exist_ok=True)
         Path(config.json).write_text(json.dumps(results, indent=2))
         console.print(f"wrote {config.json}")
 
@@ -166,85 +161,118 @@ def _record(config) -> None:
     )
 
 
-def _train(args: list[str]) -> None:
+def _train_motion(config) -> None:
     from rich.console import Console
 
-    from clothlab.dmp.motion import TrainMotion, train_motion
+    from clothlab.dmp.motion import train_motion
 
-    try:
-        from clothlab.learning.train_bc import TrainBC, train_bc
-        from clothlab.learning.train_fling import TrainFling, train_fling
-    except ImportError as error:  # torch is in the [learn] extra
-        raise SystemExit(
-            f"`clothlab train` needs the learning extra ({error}); install it with "
-            "`pip install -e '.[learn]'`"
-        ) from error
-    config = tyro.extras.subcommand_cli_from_dict(
-        {"bc": TrainBC, "motion": TrainMotion, "fling": TrainFling},
-        prog="clothlab train",
-        description="Train the learned parts of the policies (needs the [learn] extra).",
-        args=args,
+    motion = train_motion(config)
+    Console().print(
+        f"learned {len(motion.tp.dmps)} unfolding DMPs at distances "
+        f"{motion.tp.task_parameters.tolist()} m -> {config.out}"
     )
-    console = Console()
-    if isinstance(config, TrainMotion):
-        motion = train_motion(config)
-        console.print(
-            f"learned {len(motion.tp.dmps)} unfolding DMPs at distances "
-            f"{motion.tp.task_parameters.tolist()} m -> {config.out}"
-        )
-        return
-    if isinstance(config, TrainFling):
-        summary = train_fling(config)
-        console.print(
-            f"{summary['regime']}: {summary['episodes']} episodes, return {summary['return']:.3f}, "
-            f"coverage {summary['coverage']:.3f} in {summary['seconds']:.0f} s "
-            f"-> {summary['checkpoint']}"
-        )
-        return
+
+
+def _train_fling(config) -> None:
+    from rich.console import Console
+
+    from clothlab.learning.train_fling import train_fling
+
+    summary = train_fling(config)
+    Console().print(
+        f"{summary['regime']}: {summary['episodes']} episodes, return {summary['return']:.3f}, "
+        f"coverage {summary['coverage']:.3f} in {summary['seconds']:.0f} s "
+        f"-> {summary['checkpoint']}"
+    )
+
+
+def _train_bc(config) -> None:
+    from rich.console import Console
+
+    from clothlab.learning.train_bc import train_bc
+
     summary = train_bc(config)
     for m, entry in summary["models"].items():
         where = f" -> {entry['weights']}" if "weights" in entry else ""
-        console.print(
+        Console().print(
             f"M={m}: {entry['parameters']} parameters, validation NLL "
             f"{entry['validation_nll']:.3f} ({entry['seconds']:.0f} s){where}"
         )
 
 
+def _train(args: list[str]) -> None:
+    from clothlab.dmp.motion import TrainMotion
+
+    try:
+        from clothlab.learning.train_bc import TrainBC
+        from clothlab.learning.train_fling import TrainFling
+    except ImportError as error:  # torch is in the [learn] extra
+        raise ImportError(
+            f"`clothlab train` needs the learning extra ({error}); install it with "
+            "`pip install -e '.[learn]'`"
+        ) from error
+    commands = {
+        "bc": (TrainBC, _train_bc),
+        "motion": (TrainMotion, _train_motion),
+        "fling": (TrainFling, _train_fling),
+    }
+    config = _parse(
+        {name: command for name, (command, _) in commands.items()},
+        args,
+        "clothlab train",
+        "Train the learned parts of the policies (needs the [learn] extra).",
+    )
+    for command, handler in commands.values():
+        if type(config) is command:
+            handler(config)
+
+
 def main(args: list[str] | None = None) -> None:
-    """Entry point of ``clothlab``."""
+    """Entry point of ``clothlab``: bad input ends in one line, ``clothlab: error: ...``, and
+    exit status 2 (``--debug`` shows the traceback instead)."""
     import sys
 
+    argv = sys.argv[1:] if args is None else list(args)
+    debug = "--debug" in argv
+    argv = [a for a in argv if a != "--debug"]
+    try:
+        _dispatch(argv)
+    except (ValueError, FileNotFoundError, ImportError, PermissionError, IsADirectoryError) as e:
+        if debug:
+            raise
+        message = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        print(f"clothlab: error: {message}", file=sys.stderr)
+        raise SystemExit(2) from None
+
+
+def _dispatch(argv: list[str]) -> None:
     from clothlab.data.record import RecordConfig
     from clothlab.demo import DemoConfig
 
-    argv = sys.argv[1:] if args is None else list(args)
     if argv[:1] == ["bench"]:
         _bench(argv[1:])
         return
     if argv[:1] == ["train"]:
         _train(argv[1:])
         return
-    config = tyro.extras.subcommand_cli_from_dict(
-        {
-            "demo": DemoConfig,
-            "envs": Envs,
-            "bench": _BenchHelp,
-            "starts": Starts,
-            "record": RecordConfig,
-            "train": _TrainHelp,
-        },
-        prog="clothlab",
-        description="clothlab: batched cloth simulation for robotic textile handling.",
-        args=argv,
+    commands = {
+        "demo": (DemoConfig, _demo),
+        "envs": (Envs, _envs),
+        "bench": (_BenchHelp, None),
+        "starts": (Starts, _starts),
+        "record": (RecordConfig, _record),
+        "train": (_TrainHelp, None),
+    }
+    config = _parse(
+        {name: command for name, (command, _) in commands.items()},
+        argv,
+        "clothlab",
+        "clothlab: batched cloth simulation for robotic textile handling "
+        "(add --debug to any command for a traceback instead of a one-line error).",
     )
-    if isinstance(config, DemoConfig):
-        _demo(config)
-    elif isinstance(config, Envs):
-        _envs(config)
-    elif isinstance(config, Starts):
-        _starts(config)
-    elif isinstance(config, RecordConfig):
-        _record(config)
+    for command, handler in commands.values():
+        if type(config) is command and handler is not None:
+            handler(config)
 
 
 @dataclass

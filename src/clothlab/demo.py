@@ -12,13 +12,14 @@ from pathlib import Path
 import imageio.v3 as iio
 import numpy as np
 
-from clothlab.policies import POLICIES, make_policy
+from clothlab.checks import CommandConfig, require_flag
+from clothlab.policies import POLICIES, make_policy, policy_class
 from clothlab.progress import progress_bar
 from clothlab.tasks.flatten import FlattenConfig, FlattenTask
 
 
 @dataclass
-class DemoConfig:
+class DemoConfig(CommandConfig):
     """Unfold a wrapped pentagon with the shipped behaviour-cloning policy of seed 002 (MDN pick
     and place from the marked fabric's corners and edge, DMP carry motion), and write a GIF of
     the top-down view, a coverage-per-action plot and a self-contained HTML report."""
@@ -41,22 +42,26 @@ class DemoConfig:
     progress: bool = True
     """Show a progress bar."""
 
+    def validate(self) -> None:
+        names = sorted(POLICIES["flatten"])
+        require_flag("policy", self.policy in names, f"must be one of {names}", self.policy)
+        require_flag("seed", self.seed >= 0, "must be >= 0", self.seed)
+        require_flag("fps", self.fps > 0, "must be > 0", self.fps)
+
 
 def run_demo(config: DemoConfig) -> dict:
     """Runs the episode; returns the summary also written to ``metrics.json``."""
-    if config.policy not in POLICIES:
-        raise ValueError(f"unknown policy {config.policy!r}; choose one of {sorted(POLICIES)}")
     flatten = FlattenConfig(
         cloth=config.cloth,
         init=config.init,
         obs_mode="rgbd+state",
-        start_pool=max(4, config.seed + 1),
+        start_pool=None,
         markers=True,
-        motion=POLICIES[config.policy].motion,
+        motion=policy_class("flatten", config.policy).motion,
     )
     task = FlattenTask(flatten, 1)
-    task.starts()
-    policy = make_policy(config.policy, task.policy_context())
+    task.prepare_starts([config.seed])
+    policy = make_policy(task, config.policy)
     task.reset(np.array([0]), np.array([config.seed]))
     policy.reset(np.array([0]), np.array([config.seed]))
     frames = [task.observation()["rgb"][0]]
@@ -78,13 +83,13 @@ def run_demo(config: DemoConfig) -> dict:
             snapshots.append(task.observation()["rgb"][0])
             steps.append(
                 {
-                    "action": int(out["actions"][0]),
-                    "coverage": float(out["coverage"][0]),
-                    "grasped": int(out["grasped_particles"][0]),
+                    "action": int(out.info["actions"][0]),
+                    "coverage": float(out.info["coverage"][0]),
+                    "grasped": int(out.info["grasped_particles"][0]),
                 }
             )
             advance(1)
-            if out["terminated"][0] or out["truncated"][0]:
+            if out.done[0]:
                 break
     config.out.mkdir(parents=True, exist_ok=True)
     frames += [frames[-1]] * config.fps  # hold the result for a second
@@ -140,12 +145,11 @@ def fling_camera(width: int = 192, height: int = 144):
 
 def run_fling_segment(out: Path, seed: int, fps: int) -> dict:
     """One fling of the shipped full-regime PPO policy on an unseen cloth size -> fling.gif."""
-    from clothlab.policies.fling import ASSETS, FlingPolicy
     from clothlab.render import Renderer
     from clothlab.tasks.fling import FlingConfig, FlingTask
 
-    policy = FlingPolicy(ASSETS / "fling_full.npz")
     task = FlingTask(FlingConfig(), 1)
+    policy = make_policy(task, "full")
     task.reset(np.array([0]), np.array([1000 + seed]))
     renderer = Renderer(fling_camera(), task.mesh)
     frames = []
@@ -157,13 +161,14 @@ def run_fling_segment(out: Path, seed: int, fps: int) -> dict:
             frames.append(renderer.render(task.sim.positions, scales=task.sim.scales).rgb[0])
 
     record()
-    result = task.step(policy(task.observation()), on_frame=record)
+    result = task.step(policy.act(task.observation(), np.array([0])), on_frame=record)
     frames += [frames[-1]] * fps
     iio.imwrite(out / "fling.gif", np.stack(frames), duration=1000 / fps, loop=0)
     return {
         "cloth_length": float(task.lengths[0]),
-        "coverage": float(result["coverage"][0]),
-        **{k: float(v[0]) for k, v in result.items() if k.startswith("reward")},
+        "coverage": float(result.info["coverage"][0]),
+        "reward": float(result.reward[0]),
+        **{k: float(v[0]) for k, v in result.info.items() if k.startswith("reward/")},
     }
 
 

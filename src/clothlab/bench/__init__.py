@@ -1,1 +1,66 @@
-"""Benchmark suites that reproduce the seed documents' tables in simulation."""
+"""Benchmark suites that reproduce the seed documents' tables in simulation.
+
+:data:`SUITES` maps a task's name to its suite (``clothlab bench <task>`` dispatches through
+it): the suite's config dataclass (its command-line flags), the function that runs it and
+returns JSON-ready results, and the function that formats those results as a table.
+"""
+
+from __future__ import annotations
+
+import importlib
+import subprocess
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+
+@dataclass(frozen=True)
+class Suite:
+    """A benchmark suite.
+
+    Attributes:
+        config: The dataclass of its settings (``json`` and ``progress`` among them).
+        run: ``run(config) -> results`` (JSON-ready dict).
+        table: ``table(config, results) -> rich.table.Table``.
+    """
+
+    config: type
+    run: Callable[[Any], dict]
+    table: Callable[[Any, dict], Any]
+
+
+#: ``clothlab bench <name>``: the module holding each task's ``SUITE``.
+SUITES: dict[str, str] = {
+    "flatten": "clothlab.bench.flatten",
+    "fling": "clothlab.bench.fling",
+}
+
+
+def load_suites() -> dict[str, Suite]:
+    """Every registered suite, by name."""
+    return {name: importlib.import_module(module).SUITE for name, module in SUITES.items()}
+
+
+def git_revision() -> str:
+    """The current commit (with ``-dirty`` for uncommitted changes), or ``unknown``."""
+    root = Path(__file__).resolve().parents[3]
+    try:
+        revision = subprocess.run(
+            ["git", "rev-parse", "HEAD"],
+            cwd=root,
+            capture_output=True,
+            text=True,
+            check=True,
+            timeout=5,
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no"],
+            cwd=root,
+            capture_output=True,
+            text=True,
+            timeout=5,
+        ).stdout.strip()
+        return revision + ("-dirty" if dirty else "")
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"

@@ -2,20 +2,23 @@
 
 from __future__ import annotations
 
-import subprocess
 from dataclasses import asdict, dataclass, replace
-from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from clothlab.policies import POLICIES, make_policy
+from clothlab.bench import Suite, git_revision
+from clothlab.checks import CommandConfig, require_flag, require_writable
+from clothlab.policies import POLICIES
 from clothlab.serialization import jsonable
-from clothlab.tasks.episodes import run_episodes
-from clothlab.tasks.flatten import FlattenConfig, FlattenTask
+
+#: A step counts as a wrong strategy step (seed 002, Table I) when it loses this much coverage
+#: (or misses the cloth).
+WRONG_STEP_LOSS = 0.02
 
 
 @dataclass
-class FlattenBench:
+class FlattenBench(CommandConfig):
     """Run a flattening policy for a number of seeded episodes and report Table II figures."""
 
     policy: str = "oracle"
@@ -27,7 +30,7 @@ class FlattenBench:
     cloth: str = "square-0.5"
     """Registered cloth."""
     seed: int = 0
-    """Seed of the first episode."""
+    """Seed of the first episode; only the starts of the seeds used are generated."""
     num_envs: int = 1
     """Episodes simulated at once (one batched solver call); results do not depend on it."""
     max_actions: int = 20
@@ -42,8 +45,18 @@ class FlattenBench:
     progress: bool = True
     """Show a progress bar."""
 
+    def validate(self) -> None:
+        names = sorted(POLICIES["flatten"])
+        require_flag("policy", self.policy in names, f"must be one of {names}", self.policy)
+        require_flag("episodes", self.episodes >= 1, "must be >= 1", self.episodes)
+        require_flag("seed", self.seed >= 0, "must be >= 0", self.seed)
+        require_flag("num-envs", self.num_envs >= 1, "must be >= 1", self.num_envs)
+        require_flag("max-actions", self.max_actions >= 1, "must be >= 1", self.max_actions)
+        require_flag("cloth-scale", self.cloth_scale > 0, "must be positive", self.cloth_scale)
+        require_writable("json", self.json)
 
-def run_flatten_bench(args: FlattenBench, env_config: FlattenConfig | None = None) -> dict:
+
+def run_flatten_bench(args: FlattenBench, env_config=None) -> dict:
     """Runs the benchmark and returns the JSON-ready results.
 
     Args:
@@ -51,42 +64,59 @@ def run_flatten_bench(args: FlattenBench, env_config: FlattenConfig | None = Non
         env_config: Overrides the environment settings derived from ``args`` (cloth, init and
             max_actions then come from it); for quick checks with a small cloth.
     """
-    if args.policy not in POLICIES:
-        raise ValueError(f"unknown policy {args.policy!r}; choose one of {sorted(POLICIES)}")
-    if args.episodes < 1 or args.num_envs < 1:
-        raise ValueError("episodes and num_envs must be >= 1")
-    policy_type = POLICIES[args.policy]
-    obs_mode = "rgbd+state" if policy_type.needs_state else "rgbd"
+    from clothlab.policies import make_policy, policy_class
+    from clothlab.tasks.flatten import FlattenConfig, FlattenTask
+    from clothlab.tasks.rollout import run_episodes
+
+    policy_type = policy_class("flatten", args.policy)
     if env_config is None:
-        config = FlattenConfig(
+        env_config = FlattenConfig(
             cloth=args.cloth,
             init=args.init,
             max_actions=args.max_actions,
-            start_pool=max(32, args.seed + args.episodes),
             cloth_scale=args.cloth_scale,
             color=args.color,
             view_extent=_unscaled_view(args.cloth) if args.cloth_scale != 1.0 else None,
         )
-    else:
-        config = replace(
-            env_config, start_pool=max(env_config.start_pool, args.seed + args.episodes)
-        )
     # Every policy sees the colour-marked fabric of seed 002 (only the BC policies use the
-    # marks); the carry motion is the policy's.
-    config = replace(config, obs_mode=obs_mode, markers=True, motion=policy_type.motion)
-    num_envs = min(args.num_envs, args.episodes)
-    task = FlattenTask(config, num_envs)
-    task.starts()  # generate or load the starts before timing
-    policy = make_policy(args.policy, task.policy_context())
+    # marks); the carry motion and the observation mode are the policy's. Episode k uses
+    # start seed + k itself (no pool), and only those starts are generated.
+    config = replace(env_config, start_pool=None, obs_mode="rgbd", markers=True)
+    config = replace(config, **policy_type.env_settings())
+    task = FlattenTask(config, min(args.num_envs, args.episodes))
     seeds = list(range(args.seed, args.seed + args.episodes))
-    results, steps, wall = run_episodes(
+    task.prepare_starts(seeds)  # generate or load the starts before timing
+    policy = make_policy(task, args.policy)
+    wrong = np.zeros(len(seeds), dtype=np.int64)
+    previous = np.zeros(len(seeds))
+
+    def count_wrong_steps(step) -> None:
+        before = step.info["initial_coverage"] if step.step == 0 else previous[step.episode]
+        lost = before - step.info["coverage"] > WRONG_STEP_LOSS
+        wrong[step.episode] += bool(lost or step.info["grasped_particles"] == 0)
+        previous[step.episode] = step.info["coverage"]
+
+    result = run_episodes(
         task,
         policy,
         seeds,
         label=f"{args.policy} on {args.init} {args.cloth}",
         progress=args.progress,
+        on_step=count_wrong_steps,
     )
-    return _summary(args, config, results, steps, wall)
+    episodes = [
+        {
+            "seed": r["seed"],
+            "initial_coverage": float(r["initial_coverage"]),
+            "coverage": float(r["coverage"]),
+            "actions": int(r["actions"]),
+            "success": bool(r["coverage"] >= config.success_coverage),
+            "wrong_steps": int(wrong[k]),
+            "diverged": bool(r["diverged"]),
+        }
+        for k, r in enumerate(result.episodes)
+    ]
+    return _summary(args, config, episodes, result.env_steps, result.wall_seconds)
 
 
 def _unscaled_view(cloth: str) -> float:
@@ -117,30 +147,31 @@ def _summary(args, config, results, steps, wall) -> dict:
         "wall_seconds": wall,
         "env_steps_per_second": steps / wall,
         "episodes": results,
-        "config": {"bench": asdict(args), "env": jsonable(asdict(config))},
+        "config": {"bench": jsonable(asdict(args)), "env": jsonable(asdict(config))},
         "git_revision": git_revision(),
     }
 
 
-def git_revision() -> str:
-    """The current commit (with ``-dirty`` for uncommitted changes), or ``unknown``."""
-    root = Path(__file__).resolve().parents[3]
-    try:
-        revision = subprocess.run(
-            ["git", "rev-parse", "HEAD"],
-            cwd=root,
-            capture_output=True,
-            text=True,
-            check=True,
-            timeout=5,
-        ).stdout.strip()
-        dirty = subprocess.run(
-            ["git", "status", "--porcelain", "--untracked-files=no"],
-            cwd=root,
-            capture_output=True,
-            text=True,
-            timeout=5,
-        ).stdout.strip()
-        return revision + ("-dirty" if dirty else "")
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
+def flatten_table(args: FlattenBench, results: dict) -> Any:
+    """The results as a rich table."""
+    from rich.table import Table
+
+    table = Table(
+        title=f"flatten: {args.policy} on {args.init} {args.cloth}, "
+        f"{args.episodes} episodes from seed {args.seed}"
+    )
+    columns = ("coverage", "actions", "success", "initial coverage", "wall [s]", "env steps/s")
+    for column in columns:
+        table.add_column(column)
+    table.add_row(
+        f"{results['coverage_mean']:.3f} ± {results['coverage_std']:.3f}",
+        f"{results['actions_mean']:.1f} ± {results['actions_std']:.1f}",
+        f"{results['success_rate']:.0%}",
+        f"{results['initial_coverage_mean']:.3f}",
+        f"{results['wall_seconds']:.1f}",
+        f"{results['env_steps_per_second']:.2f}",
+    )
+    return table
+
+
+SUITE = Suite(FlattenBench, run_flatten_bench, flatten_table)

@@ -2,30 +2,31 @@
 
 from __future__ import annotations
 
-import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from clothlab.bench.flatten import git_revision
-from clothlab.progress import progress_bar
+from clothlab.bench import Suite, git_revision
+from clothlab.checks import CommandConfig, require_flag, require_writable
+from clothlab.policies import POLICIES
 
-ASSETS = Path(__file__).resolve().parents[1] / "assets"
-REGIMES = ("full", "static-start", "single-length")
 TERMS = ("reward/area", "reward/height", "reward/corner_x", "reward/direction", "reward/action")
+REGIME_NAMES = ("full", "static-start", "single-length")
 
 
 @dataclass
-class FlingBench:
+class FlingBench(CommandConfig):
     """Evaluate a fling policy on cloths of unseen sizes in 0.45-0.7 m."""
 
     policy: str = "full"
-    """full, static-start or single-length (the shipped PPO policies of those regimes), or
-    demonstrated (the scripted fling they start from)."""
+    """full, static-start or single-length (the shipped PPO policies of those regimes);
+    demonstrated (the scripted fling they start from), zero or random (baselines)."""
     checkpoint: Path | None = None
-    """Evaluate this `clothlab train fling` checkpoint instead of the shipped one of --policy
-    (static-start policies see zero observations). Evaluation cloths always span 0.45-0.7 m."""
+    """Evaluate this `clothlab train fling` checkpoint instead of the shipped policy; --policy
+    then names its regime (static-start policies see zero observations). Evaluation cloths
+    always span 0.45-0.7 m."""
     episodes: int = 500
     """Episodes; episode k uses seed ``seed + k``."""
     seed: int = 1000
@@ -37,68 +38,88 @@ class FlingBench:
     progress: bool = True
     """Show a progress bar."""
 
+    def validate(self) -> None:
+        names = sorted(set(POLICIES["fling"]) - {"checkpoint"})
+        require_flag("policy", self.policy in names, f"must be one of {names}", self.policy)
+        if self.checkpoint is not None:
+            require_flag(
+                "policy",
+                self.policy in REGIME_NAMES,
+                f"must name the checkpoint's regime ({', '.join(REGIME_NAMES)})",
+                self.policy,
+            )
+        require_flag("episodes", self.episodes >= 1, "must be >= 1", self.episodes)
+        require_flag("seed", self.seed >= 0, "must be >= 0", self.seed)
+        require_flag("num-envs", self.num_envs >= 1, "must be >= 1", self.num_envs)
+        require_writable("json", self.json)
+
 
 def run_fling_bench(args: FlingBench) -> dict:
     """Runs the evaluation and returns the JSON-ready results."""
-    from clothlab.tasks.fling import FlingConfig, FlingTask, demonstrated_action
+    from clothlab.policies import make_policy, policy_class
+    from clothlab.tasks.fling import FlingConfig, FlingTask
+    from clothlab.tasks.rollout import run_episodes
 
-    if args.episodes < 1 or args.num_envs < 1:
-        raise ValueError("episodes and num_envs must be >= 1")
-    act = _policy(args, demonstrated_action)
-    config = FlingConfig(probing=args.policy != "static-start")
-    num_envs = min(args.num_envs, args.episodes)
-    task = FlingTask(config, num_envs)
-    rows: dict[str, list[np.ndarray]] = {k: [] for k in (*TERMS, "reward", "coverage")}
-    lengths = []
-    wall = time.perf_counter()
-    with progress_bar(args.progress, f"fling: {args.policy}", args.episodes) as advance:
-        for first in range(0, args.episodes, num_envs):
-            count = min(num_envs, args.episodes - first)
-            active = np.arange(num_envs) < count
-            seeds = args.seed + first + np.arange(num_envs)
-            task.reset(np.arange(num_envs), seeds)
-            out = task.step(act(task.observation()), active=active)
-            for key in rows:
-                rows[key].append(out[key][:count])
-            lengths.append(task.lengths[:count].copy())
-            advance(count)
-    wall = time.perf_counter() - wall
-    values = {k: np.concatenate(v) for k, v in rows.items()}
-    cover = values["coverage"]
-    result = {
+    settings = policy_class("fling", args.policy).env_settings()
+    if args.checkpoint is not None and not Path(args.checkpoint).is_file():
+        raise FileNotFoundError(
+            f"--checkpoint {args.checkpoint} does not exist; train one with `clothlab train fling`"
+        )
+    task = FlingTask(FlingConfig(**settings), min(args.num_envs, args.episodes))
+    if args.checkpoint is None:
+        policy = make_policy(task, args.policy)
+    else:
+        policy = make_policy(task, "checkpoint", weights=args.checkpoint)
+    seeds = list(range(args.seed, args.seed + args.episodes))
+    result = run_episodes(
+        task, policy, seeds, label=f"fling: {args.policy}", progress=args.progress
+    )
+    values = {k: np.array([r[k] for r in result.episodes]) for k in TERMS}
+    values["reward"] = np.array([r["return"] for r in result.episodes])
+    cover = np.array([r["coverage"] for r in result.episodes])
+    summary = {
         "policy": args.policy,
         "coverage_mean": float(cover.mean()),
         "coverage_std": float(cover.std()),
         "frac_over_80": float(np.mean(cover > 0.8)),
-        "episodes_per_second": args.episodes / wall,
+        "diverged": int(sum(r["diverged"] for r in result.episodes)),
+        "episodes_per_second": args.episodes / result.wall_seconds,
         "config": {k: str(v) for k, v in asdict(args).items()},
         "git_revision": git_revision(),
         "episodes": [
-            {"seed": args.seed + i, "length": float(length), "coverage": float(c)}
-            for i, (length, c) in enumerate(zip(np.concatenate(lengths), cover, strict=True))
+            {
+                "seed": r["seed"],
+                "length": float(r["cloth_length"]),
+                "coverage": float(r["coverage"]),
+            }
+            for r in result.episodes
         ],
     }
-    for key in (*TERMS, "reward"):
+    for key, array in values.items():
         name = key.split("/")[-1] if key != "reward" else "total"
-        result[f"{name}_mean"] = float(values[key].mean())
-        result[f"{name}_std"] = float(values[key].std())
-    return result
+        summary[f"{name}_mean"] = float(array.mean())
+        summary[f"{name}_std"] = float(array.std())
+    return summary
 
 
-def _policy(args: FlingBench, demonstrated_action):
-    if args.policy == "demonstrated":
-        action = demonstrated_action()
-        return lambda obs: np.tile(action, (len(obs), 1))
-    if args.policy not in REGIMES:
-        raise ValueError(
-            f"unknown fling policy {args.policy!r}; choose demonstrated or one of {sorted(REGIMES)}"
-        )
-    if args.checkpoint is None:  # the shipped policy, in numpy
-        from clothlab.policies.fling import FlingPolicy
+def fling_table(args: FlingBench, results: dict) -> Any:
+    """The results as a rich table."""
+    from rich.table import Table
 
-        return FlingPolicy(ASSETS / f"fling_{args.policy}.npz")
-    from clothlab.learning.ppo import PPO
-    from clothlab.learning.train_fling import make_envs
+    table = Table(
+        title=f"fling: {args.policy} on {args.episodes} cloths of 0.45-0.7 m from seed {args.seed}"
+    )
+    for column in ("coverage", "> 80 %", "r_area", "r_height", "r_corner-x", "r_direction"):
+        table.add_column(column)
+    table.add_row(
+        f"{results['coverage_mean']:.3f} ± {results['coverage_std']:.3f}",
+        f"{results['frac_over_80']:.1%}",
+        *(
+            f"{results[f'{k}_mean']:.2f} ± {results[f'{k}_std']:.2f}"
+            for k in ("area", "height", "corner_x", "direction")
+        ),
+    )
+    return table
 
-    ppo = PPO.policy_from_checkpoint(make_envs(args.policy, 1), args.checkpoint)
-    return lambda obs: np.clip(ppo.act(obs), -1.0, 1.0)
+
+SUITE = Suite(FlingBench, run_fling_bench, fling_table)

@@ -1,33 +1,39 @@
-"""An on-disk dataset of flattening episodes.
+"""An on-disk dataset of episodes of any clothlab task (format 2).
 
 Layout of a dataset directory::
 
-    meta.json                  format version, what was recorded and how (written first)
-    episode_000000.npz         one file per finished episode
+    meta.json                  format version and every setting that changes the data
+    episode_000000.npz         one file per finished episode, numbered in order of completion
     episode_000001.npz
     ...
 
-Each episode file holds, for its T steps (arrays only, loadable without pickle):
+Each episode file holds, for its T steps (arrays only, loadable without pickle; key names
+follow LeRobot's ``observation.*`` / ``action`` convention):
 
-===================  ======================  ===============================================
-key                  shape, dtype            meaning
-===================  ======================  ===============================================
-rgb                  (T, H, W, 3) uint8      the observation each action was chosen from
-depth                (T, H, W) float16       its depth image [m]
-features             (T, F) float32          fabric features (``clothlab.perception``)
-pick                 (T, 2) float32          pick label, normalized pixels in [-1, 1]
-place                (T, 2) float32          place label, normalized pixels in [-1, 1]
-coverage_before      (T,) float32            coverage before the step
-coverage_after       (T,) float32            coverage after it
-grasped              (T,) int32              particles grasped (0: the pick missed)
-path                 (N, 3) float32          gripper positions of every frame [m], all steps
-path_offsets         (T + 1,) int64          step t's frames are ``path[offsets[t]:offsets[t+1]]``
-info                 () str                  JSON: seed, policy, cloth and other metadata
-===================  ======================  ===============================================
+=======================  ==================  ===============================================
+key                      shape               meaning
+=======================  ==================  ===============================================
+observation.<name>       (T, ...)            each observation entry the action was chosen
+                                             from (``observation`` for array observations)
+action                   (T, A) float32      the action executed (clipped to [-1, 1])
+label                    (T, A) float32      a labeler's action for the same state (DAgger),
+                                             only when recorded with a labeler
+reward                   (T,) float32        the step's reward
+info.<name>              (T,)                each scalar info entry after the step
+                                             (``info.coverage``, ``info.reward/<term>``, ...)
+feature.<name>           (T, ...)            features derived from the observation at
+                                             record time (``feature.fabric``: seed 002's)
+frames.<name>            (N, ...) float32    per-frame recordings (``frames.gripper``: the
+                                             gripper's position [m]) of all steps
+frame_offsets            (T + 1,) int64      step t's frames are ``[offsets[t]:offsets[t+1]]``
+episode                  () str              JSON: seed and the recorder's episode metadata
+=======================  ==================  ===============================================
 
 Writes are atomic: an episode is written to a temporary file and renamed when complete, so
-a recording that is killed loses at most the episode in progress, and readers never see a
-partial file.
+readers never see a partial file. A recording that is killed loses only the episodes in
+progress (at most one per simulated environment, ``--num-envs``); ``clothlab record
+--resume`` then records exactly the seeds that are missing. Files get the permissions of any
+other file the user creates (the umask), so a dataset shared with a group is readable by it.
 """
 
 from __future__ import annotations
@@ -39,20 +45,13 @@ from pathlib import Path
 
 import numpy as np
 
-FORMAT_VERSION = 1
-_EPISODE_KEYS = (
-    "rgb",
-    "depth",
-    "features",
-    "pick",
-    "place",
-    "coverage_before",
-    "coverage_after",
-    "grasped",
-    "path",
-    "path_offsets",
-    "info",
-)
+FORMAT_VERSION = 2
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 def _atomic_write(path: Path, write) -> None:
@@ -62,10 +61,24 @@ def _atomic_write(path: Path, write) -> None:
             write(handle)
             handle.flush()
             os.fsync(handle.fileno())
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp creates 0600 files
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def _differences(stored: dict, wanted: dict, prefix: str = "") -> list[str]:
+    """Keys (dotted paths) whose values differ between two JSON-like dicts."""
+    keys = sorted(set(stored) | set(wanted))
+    out = []
+    for key in keys:
+        a, b = stored.get(key), wanted.get(key)
+        if isinstance(a, dict) and isinstance(b, dict):
+            out += _differences(a, b, f"{prefix}{key}.")
+        elif a != b:
+            out.append(f"{prefix}{key} ({a!r} -> {b!r})")
+    return out
 
 
 class DatasetWriter:
@@ -73,59 +86,68 @@ class DatasetWriter:
 
     Args:
         root: The dataset directory.
-        meta: What is being recorded (cloth, policy, settings); stored in ``meta.json``.
-            Appending to an existing dataset requires the same ``meta``.
+        meta: Every setting that changes the recorded data (task, environment config,
+            policy, labeler, weights); stored in ``meta.json``.
+        resume: Continue a dataset recorded with the same ``meta``; without it, a directory
+            that already holds episodes is refused (re-running a recording would duplicate
+            its seeds).
+
+    Raises:
+        ValueError: If ``root`` holds a dataset with other settings (naming them), or holds
+            episodes and ``resume`` is off.
     """
 
-    def __init__(self, root: Path | str, meta: dict) -> None:
+    def __init__(self, root: Path | str, meta: dict, *, resume: bool = False) -> None:
         self.root = Path(root)
-        self.root.mkdir(parents=True, exist_ok=True)
-        meta = {"format_version": FORMAT_VERSION, **meta}
+        meta = json.loads(json.dumps({"format_version": FORMAT_VERSION, **meta}))
         meta_path = self.root / "meta.json"
         if meta_path.is_file():
             existing = json.loads(meta_path.read_text())
-            if existing != json.loads(json.dumps(meta)):
+            changed = _differences(existing, meta)
+            if changed:
                 raise ValueError(
-                    f"{self.root} already holds a dataset recorded with other settings; "
-                    "use a new directory"
+                    f"{self.root} already holds a dataset recorded with other settings: "
+                    f"{'; '.join(changed[:6])}; record into a new directory"
+                )
+            count = len(list(self.root.glob("episode_*.npz")))
+            if count and not resume:
+                raise ValueError(
+                    f"{self.root} already holds {count} episodes; pass --resume to record the "
+                    "missing seeds, or choose a new directory"
                 )
         else:
+            self.root.mkdir(parents=True, exist_ok=True)
             text = json.dumps(meta, indent=2).encode()
             _atomic_write(meta_path, lambda handle: handle.write(text))
-        self._next = len(sorted(self.root.glob("episode_*.npz")))
+        self.meta = meta
+        self._next = 1 + max(
+            (int(p.stem.split("_")[1]) for p in self.root.glob("episode_*.npz")), default=-1
+        )
 
-    def write_episode(self, steps: list[dict], info: dict) -> Path:
+    def recorded_seeds(self) -> set[int]:
+        """Seeds of the episodes already in the dataset."""
+        dataset = Dataset(self.root)
+        return {int(dataset.episode_meta(i)["seed"]) for i in range(len(dataset))}
+
+    def write_episode(self, arrays: dict[str, np.ndarray], episode: dict) -> Path:
         """Writes one finished episode.
 
         Args:
-            steps: Per step: ``rgb``, ``depth``, ``features``, ``pick``, ``place``,
-                ``coverage_before``, ``coverage_after``, ``grasped`` and ``path``
-                (gripper positions of the step's frames, shape (F, 3)).
-            info: Episode metadata (JSON-serializable).
+            arrays: The episode's arrays by key (see the module docstring), each with a
+                leading step dimension T (``frames.*`` and ``frame_offsets`` excepted).
+            episode: Episode metadata (JSON-serializable), with at least ``seed``.
 
         Returns:
             The episode file.
         """
-        if not steps:
-            raise ValueError("an episode needs at least one step")
-        lengths = [len(s["path"]) for s in steps]
-        arrays = {
-            "rgb": np.stack([s["rgb"] for s in steps]).astype(np.uint8),
-            "depth": np.stack([s["depth"] for s in steps]).astype(np.float16),
-            "features": np.stack([s["features"] for s in steps]).astype(np.float32),
-            "pick": np.stack([s["pick"] for s in steps]).astype(np.float32),
-            "place": np.stack([s["place"] for s in steps]).astype(np.float32),
-            "coverage_before": np.array([s["coverage_before"] for s in steps], np.float32),
-            "coverage_after": np.array([s["coverage_after"] for s in steps], np.float32),
-            "grasped": np.array([s["grasped"] for s in steps], np.int32),
-            "path": np.concatenate([np.reshape(s["path"], (-1, 3)) for s in steps]).astype(
-                np.float32
-            ),
-            "path_offsets": np.concatenate([[0], np.cumsum(lengths)]).astype(np.int64),
-            "info": np.array(json.dumps(info)),
-        }
+        if "seed" not in episode:
+            raise ValueError("episode metadata must hold the episode's seed")
+        if "action" not in arrays or len(arrays["action"]) == 0:
+            raise ValueError("an episode needs at least one step with an action")
+        content = {k: np.asarray(v) for k, v in arrays.items()}
+        content["episode"] = np.array(json.dumps(episode))
         path = self.root / f"episode_{self._next:06d}.npz"
-        _atomic_write(path, lambda handle: np.savez_compressed(handle, **arrays))
+        _atomic_write(path, lambda handle: np.savez_compressed(handle, **content))
         self._next += 1
         return path
 
@@ -145,35 +167,53 @@ class Dataset:
                 f"{self.root} is not a clothlab dataset (no meta.json); record one with "
                 "`clothlab record`"
             )
-        self.meta = json.loads(meta_path.read_text())
+        try:
+            self.meta = json.loads(meta_path.read_text())
+        except ValueError as error:
+            raise ValueError(f"{meta_path} is not valid JSON ({error})") from error
         if self.meta.get("format_version") != FORMAT_VERSION:
             raise ValueError(
                 f"{self.root} has dataset format {self.meta.get('format_version')}, this "
-                f"clothlab reads format {FORMAT_VERSION}"
+                f"clothlab reads format {FORMAT_VERSION}; record it again with `clothlab record`"
             )
-        self.files = sorted(self.root.glob("episode_*.npz"))
+        self.files = sorted(
+            self.root.glob("episode_*.npz"), key=lambda p: int(p.stem.split("_")[1])
+        )
 
     def __len__(self) -> int:
         return len(self.files)
 
-    def episode(self, index: int) -> dict[str, np.ndarray]:
-        """All arrays of episode ``index`` (``info`` decoded to a dict)."""
+    def episode(self, index: int) -> dict:
+        """All arrays of episode ``index`` and its metadata under ``"episode"`` (a dict)."""
         path = self.files[index]
         try:
             with np.load(path, allow_pickle=False) as data:
-                episode = {key: data[key] for key in _EPISODE_KEYS}
+                episode = {key: np.array(data[key]) for key in data.files}
+            episode["episode"] = json.loads(str(episode["episode"]))
+            if "action" not in episode:
+                raise KeyError("action")
         except Exception as error:
             raise ValueError(f"{path} is not a valid episode file ({error})") from error
-        episode["info"] = json.loads(str(episode["info"]))
         return episode
 
-    def steps(self, keys: tuple[str, ...] = ("features", "pick", "place")) -> dict:
+    def episode_meta(self, index: int) -> dict:
+        """The metadata of episode ``index`` (reads only that entry)."""
+        path = self.files[index]
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                return json.loads(str(data["episode"]))
+        except Exception as error:
+            raise ValueError(f"{path} is not a valid episode file ({error})") from error
+
+    def steps(self, keys: tuple[str, ...] = ("action",)) -> dict[str, np.ndarray]:
         """The given per-step arrays of all episodes, concatenated along the first axis."""
+        if not self.files:
+            raise ValueError(f"{self.root} holds no episodes")
         parts: dict[str, list[np.ndarray]] = {k: [] for k in keys}
         for i in range(len(self)):
             episode = self.episode(i)
             for key in keys:
+                if key not in episode:
+                    raise KeyError(f"{self.files[i]} has no {key!r}; it holds {sorted(episode)}")
                 parts[key].append(episode[key])
-        if not self.files:
-            raise ValueError(f"{self.root} holds no episodes")
         return {k: np.concatenate(v) for k, v in parts.items()}

@@ -1,32 +1,36 @@
 """``clothlab record``: record flattening demonstrations into a dataset.
 
-The demonstrator (``policies.DemonstratorPolicy``) acts on marked fabric (seed 002's
-colour-marked corners and edges); every step stores the RGB-D observation, the fabric feature
-detected from it, the pick and place pixels, the coverage before and after and the gripper's
-path. With ``--labeler demonstrator`` another policy acts (e.g. ``bc``) while the
-demonstrator labels the states it visits (DAgger-style data aggregation).
+The demonstrator (``policies.flatten.DemonstratorPolicy``) acts on marked fabric (seed 002's
+colour-marked corners and edges); every step stores the RGB-D observation (and the particle
+state), the fabric feature detected from it (``feature.fabric``), the action (pick and place
+pixels), the reward and info terms (coverage, grasped particles) and the gripper's path
+(``frames.gripper``). With ``--labeler demonstrator`` another policy acts (e.g. ``bc``) while
+the demonstrator labels the states it visits (``label``; DAgger-style data aggregation).
+
+Recording is the generic :class:`clothlab.data.recorder.EpisodeRecorder` around the task,
+driven by the generic episode runner; this module only chooses the settings.
 """
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
 
-from clothlab.data.dataset import DatasetWriter
-from clothlab.perception import fabric_features
+from clothlab.checks import CommandConfig, require_flag
 from clothlab.serialization import jsonable
 
 
 @dataclass
-class RecordConfig:
-    """Record flattening episodes (observations, features, pick/place labels, gripper paths)."""
+class RecordConfig(CommandConfig):
+    """Record flattening episodes (observations, features, actions, labels, gripper paths)."""
 
     out: Path = Path("data/pentagon-demos")
-    """Dataset directory (created; appending needs the same settings)."""
+    """Dataset directory (created; adding to it needs the same settings and --resume)."""
     policy: str = "demonstrator"
-    """The policy that acts."""
+    """The policy that acts (a flatten policy: demonstrator, oracle, bc, ...)."""
     weights: Path | None = None
     """Weights of a learned actor (default: the shipped ones)."""
     labeler: str | None = None
@@ -43,123 +47,104 @@ class RecordConfig:
     first_episode: int = 0
     """Seed of the first episode (start ``first_episode`` of the set)."""
     num_envs: int = 8
-    """Episodes simulated at once."""
+    """Episodes simulated at once; a killed recording loses at most this many episodes."""
     color: str | None = "white"
     """Fabric colour (white, purple, yellow)."""
+    resume: bool = False
+    """Continue a recording in --out: record only the seeds it does not hold yet."""
     progress: bool = True
     """Show a progress bar."""
 
+    def validate(self) -> None:
+        require_flag("episodes", self.episodes >= 1, "must be >= 1", self.episodes)
+        require_flag("num-envs", self.num_envs >= 1, "must be >= 1", self.num_envs)
+        require_flag("first-episode", self.first_episode >= 0, "must be >= 0", self.first_episode)
+        require_flag("start-seed", self.start_seed >= 0, "must be >= 0", self.start_seed)
 
-class _LabelingPolicy:
-    """Acts with one policy and remembers another's actions as labels."""
 
-    def __init__(self, actor, labeler) -> None:
-        self.actor, self.labeler = actor, labeler
-        self.labels: dict[int, np.ndarray] = {}
-
-    def reset(self, env_ids, seeds) -> None:
-        self.actor.reset(env_ids, seeds)
-        self.labeler.reset(env_ids, seeds)
-
-    def act(self, observation, env_ids):
-        labels = self.labeler.act(observation, env_ids)
-        for env, label in zip(env_ids, labels, strict=True):
-            self.labels[int(env)] = np.clip(label, -1.0, 1.0)
-        return self.actor.act(observation, env_ids)
+def _file_sha256(path: Path | None) -> str | None:
+    return None if path is None else hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
 def record(config: RecordConfig) -> dict:
-    """Records ``config.episodes`` episodes; returns a summary (states, mean coverage)."""
-    from clothlab.policies import POLICIES, make_policy
-    from clothlab.tasks.episodes import run_episodes
-    from clothlab.tasks.flatten import FlattenConfig, FlattenTask
+    """Records the episodes of ``config``; returns a summary (states, mean coverage).
 
-    for name in filter(None, (config.policy, config.labeler)):
-        if name not in POLICIES:
-            raise ValueError(f"unknown policy {name!r}; choose one of {sorted(POLICIES)}")
-    actor_type = POLICIES[config.policy]
+    Every setting that changes the data (environment config, policy, labeler, weights) is
+    checked against an existing dataset before anything is simulated.
+    """
+    from clothlab.data.dataset import DatasetWriter
+    from clothlab.data.recorder import EpisodeRecorder
+    from clothlab.perception import fabric_features
+    from clothlab.policies import make_policy, policy_class
+    from clothlab.tasks.flatten import FlattenConfig, FlattenTask
+    from clothlab.tasks.rollout import run_episodes
+
+    actor_type = policy_class("flatten", config.policy)
+    if config.labeler is not None:
+        policy_class("flatten", config.labeler)
+    if config.weights is not None and not Path(config.weights).is_file():
+        raise FileNotFoundError(f"--weights {config.weights} does not exist")
     env_config = FlattenConfig(
         cloth=config.cloth,
         init=config.init,
         obs_mode="rgbd+state",
         markers=True,
         color=config.color,
-        motion=getattr(actor_type, "motion", "straight"),
+        motion=actor_type.motion,
         start_seed=config.start_seed,
-        start_pool=config.first_episode + config.episodes,
+        start_pool=None,
     )
-    task = FlattenTask(env_config, min(config.num_envs, config.episodes))
-    task.starts()
-    context = task.policy_context()
-    actor = make_policy(
-        config.policy, context, **({"weights": config.weights} if config.weights else {})
-    )
-    policy = actor
-    if config.labeler is not None:
-        policy = _LabelingPolicy(actor, make_policy(config.labeler, context))
-    num_corners = len(task.mesh.corner_indices)
-    table_depth = task.camera.plane_depth(float(task.sim.table_heights[0]))
     writer = DatasetWriter(
         config.out,
         {
-            "cloth": config.cloth,
-            "init": config.init,
-            "num_corners": num_corners,
-            "image_size": env_config.image_size,
-            "camera": {"extent": task.camera_extent, "resolution": env_config.image_size},
-            "feature_dim": 3 * (num_corners + 1),
+            "task": "flatten",
+            "env": jsonable(asdict(env_config)),
+            "policy": config.policy,
+            "weights_sha256": _file_sha256(config.weights),
+            "labeler": config.labeler,
+            "features": ["fabric"],
         },
+        resume=config.resume,
     )
-    pending: dict[int, list[dict]] = {}
-    states = 0
+    wanted = range(config.first_episode, config.first_episode + config.episodes)
+    done = writer.recorded_seeds() if config.resume else set()
+    seeds = [s for s in wanted if s not in done]
+    if not seeds:
+        return {
+            "episodes": 0,
+            "states": 0,
+            "coverage_mean": float("nan"),
+            "wall_seconds": 0.0,
+            "out": str(config.out),
+            "skipped": len(done),
+        }
+    task = FlattenTask(env_config, min(config.num_envs, len(seeds)))
+    num_corners = len(task.mesh.corner_indices)
+    table_depth = task.camera.plane_depth(float(task.sim.table_heights[0]))
 
-    def on_step(step) -> None:
-        nonlocal states
-        obs = step.observation
-        label = policy.labels[step.env] if config.labeler is not None else step.action
-        pending.setdefault(step.episode, []).append(
-            {
-                "rgb": obs["rgb"],
-                "depth": obs["depth"],
-                "features": fabric_features(
-                    obs["rgb"][None], obs["depth"][None], table_depth, num_corners
-                )[0],
-                "pick": label[:2],
-                "place": label[2:],
-                "coverage_before": step.coverage_before,
-                "coverage_after": step.coverage_after,
-                "grasped": step.grasped,
-                "path": step.gripper_path,
-            }
-        )
-        if step.done:
-            steps = pending.pop(step.episode)
-            seed = config.first_episode + step.episode
-            writer.write_episode(
-                steps,
-                {
-                    "seed": seed,
-                    "start_seed": config.start_seed,
-                    "policy": config.policy,
-                    "labeler": config.labeler,
-                    "config": jsonable(asdict(config)),
-                },
-            )
-            states += len(steps)
+    def features(observation, env_ids) -> dict[str, np.ndarray]:
+        rgb, depth = observation["rgb"][env_ids], observation["depth"][env_ids]
+        return {"fabric": fabric_features(rgb, depth, table_depth, num_corners)}
 
-    seeds = list(range(config.first_episode, config.first_episode + config.episodes))
-    results, _, wall = run_episodes(
+    weights = {"weights": config.weights} if config.weights else {}
+    actor = make_policy(task, config.policy, **weights)
+    labeler = make_policy(task, config.labeler) if config.labeler is not None else None
+    recorder = EpisodeRecorder(
         task,
-        policy,
-        seeds,
-        label=f"recording {config.policy}",
-        progress=config.progress,
-        on_step=on_step,
+        writer,
+        labeler=labeler,
+        features=features,
+        episode_meta={"policy": config.policy, "labeler": config.labeler},
+    )
+    task.prepare_starts(seeds)
+    result = run_episodes(
+        recorder, actor, seeds, label=f"recording {config.policy}", progress=config.progress
     )
     return {
-        "episodes": len(results),
-        "states": states,
-        "coverage_mean": float(np.mean([r["coverage"] for r in results])),
-        "wall_seconds": wall,
+        "episodes": len(result.episodes),
+        "states": recorder.steps_written,
+        "coverage_mean": float(np.mean([r["coverage"] for r in result.episodes])),
+        "wall_seconds": result.wall_seconds,
         "out": str(config.out),
+        "skipped": len(done),
     }

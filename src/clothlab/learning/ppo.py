@@ -23,6 +23,8 @@ import torch
 from torch import nn
 from torch.distributions import Normal
 
+from clothlab.learning.checkpoint import read_checkpoint, write_checkpoint
+
 
 @dataclass(frozen=True)
 class PPOConfig:
@@ -63,6 +65,40 @@ class PPOConfig:
     init_log_std: float = -0.5
     normalize_observations: bool = True
     seed: int = 0
+
+
+def _config_of(state: dict) -> PPOConfig:
+    settings = json.loads(state["config"])
+    settings["hidden"] = tuple(settings["hidden"])
+    return PPOConfig(**settings)
+
+
+def load_policy(path: Path | str) -> Callable[[np.ndarray], np.ndarray]:
+    """The deterministic policy of a checkpoint: observations (B, obs_dim) -> actions
+    (B, action_dim), the policy mean (not clipped)."""
+    state = read_checkpoint(path)
+    try:
+        config = _config_of(state)
+        weights = state["agent"]
+        linear = sorted(k for k in weights if k.startswith("actor_mean.") and k.endswith("weight"))
+        obs_dim = int(weights[linear[0]].shape[1])
+        action_dim = int(weights[linear[-1]].shape[0])
+        agent = Agent(obs_dim, action_dim, config)
+        agent.load_state_dict(weights)
+        norm = RunningNorm(obs_dim)
+        norm.load(state["norm"])
+    except Exception as error:
+        raise ValueError(f"{path} does not hold a usable PPO policy ({error})") from error
+
+    def act(obs: np.ndarray) -> np.ndarray:
+        x = np.asarray(obs, dtype=np.float64).reshape(len(obs), -1)
+        if x.shape[1] != obs_dim:
+            raise ValueError(f"observations must have shape (B, {obs_dim}), got {x.shape}")
+        x = norm(x) if config.normalize_observations else x
+        with torch.no_grad():
+            return agent.mean(torch.from_numpy(np.asarray(x, dtype=np.float32))).numpy()
+
+    return act
 
 
 class RunningNorm:
@@ -326,9 +362,8 @@ class PPO:
 
     # -------------------------------------------------------------------- checkpoints
     def save(self, path: Path | str) -> None:
-        """Everything needed to resume: networks, optimizer, normalization, random states."""
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
+        """Everything needed to resume: networks, optimizer, normalization, random states
+        (:func:`write_checkpoint`: content-hashed, loadable with ``weights_only=True``)."""
         state = {
             "agent": self.agent.state_dict(),
             "optimizer": self.optimizer.state_dict(),
@@ -342,22 +377,15 @@ class PPO:
             "history": self.history,
             "config": json.dumps(asdict(self.config)),
         }
-        tmp = path.with_suffix(".tmp")
-        torch.save(state, tmp)
-        tmp.replace(path)
+        write_checkpoint(path, state)
 
     @classmethod
     def policy_from_checkpoint(cls, envs, path: Path | str) -> PPO:
         """A PPO whose networks and observation normalization come from a checkpoint, for
         acting (``act``); the checkpoint's own settings are used."""
-        path = Path(path)
-        if not path.is_file():
-            raise FileNotFoundError(f"no PPO checkpoint at {path}; train one with `clothlab train`")
+        state = read_checkpoint(path)
         try:
-            state = torch.load(path, weights_only=False)
-            settings = json.loads(state["config"])
-            settings["hidden"] = tuple(settings["hidden"])
-            ppo = cls(envs, PPOConfig(**settings))
+            ppo = cls(envs, _config_of(state))
             ppo.agent.load_state_dict(state["agent"])
             ppo.norm.load(state["norm"])
         except Exception as error:
@@ -370,11 +398,8 @@ class PPO:
         The environments restart their current episodes from the seeds they began with, so a
         run of one-decision episodes (a fling) continues exactly as if never interrupted;
         longer episodes restart from their beginning."""
-        path = Path(path)
-        if not path.is_file():
-            raise FileNotFoundError(f"no PPO checkpoint at {path}")
+        state = read_checkpoint(path)
         try:
-            state = torch.load(path, weights_only=False)
             self.agent.load_state_dict(state["agent"])
             self.optimizer.load_state_dict(state["optimizer"])
         except Exception as error:

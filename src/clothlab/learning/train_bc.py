@@ -16,9 +16,11 @@ from pathlib import Path
 
 import numpy as np
 
+from clothlab.checks import CommandConfig, require_flag
+
 
 @dataclass
-class TrainBC:
+class TrainBC(CommandConfig):
     """Train MDN behaviour cloning (seed 002) from recorded demonstrations."""
 
     data: Path = Path("data/pentagon-demos")
@@ -45,22 +47,46 @@ class TrainBC:
     progress: bool = True
     """Show progress bars."""
 
+    def validate(self) -> None:
+        for flag, value in (
+            ("record-episodes", self.record_episodes),
+            ("dagger-episodes", self.dagger_episodes),
+            ("epochs", self.epochs),
+        ):
+            require_flag(flag, value >= 1, "must be >= 1", value)
+        require_flag("dagger-rounds", self.dagger_rounds >= 0, "must be >= 0", self.dagger_rounds)
+        require_flag("seed", self.seed >= 0, "must be >= 0", self.seed)
+        require_flag(
+            "components",
+            all(m >= 1 for m in self.components) and self.components,
+            "must be >= 1",
+            self.components,
+        )
+
 
 def load_training_data(
     roots: list[Path],
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict]:
-    """Features (N, F), labels (N, 4) and episode ids (N,) of datasets, and the first's meta."""
+    """Features (N, F), labels (N, 4) and episode ids (N,) of datasets, and the first's meta.
+
+    The label of a step is the labeler's action where the dataset has one (DAgger), else the
+    executed action: ``(u_pick, v_pick, u_place, v_place)``.
+    """
     from clothlab.data import Dataset
 
     features, labels, episodes, metas = [], [], [], []
     for root in roots:
         dataset = Dataset(root)
+        if dataset.meta.get("task") != "flatten" or "fabric" not in dataset.meta.get(
+            "features", []
+        ):
+            raise ValueError(f"{root} is not a flattening dataset with fabric features")
         metas.append(dataset.meta)
         for i in range(len(dataset)):
             episode = dataset.episode(i)
-            features.append(episode["features"])
-            labels.append(np.concatenate([episode["pick"], episode["place"]], axis=1))
-            episodes.append(np.full(len(episode["pick"]), len(episodes)))
+            features.append(episode["feature.fabric"])
+            labels.append(episode["label"] if "label" in episode else episode["action"])
+            episodes.append(np.full(len(episode["action"]), len(episodes)))
     if not features:
         raise ValueError(f"{roots} hold no episodes; record some with `clothlab record`")
     return np.concatenate(features), np.concatenate(labels), np.concatenate(episodes), metas[0]
@@ -115,8 +141,9 @@ def _train_models(args: TrainBC, roots: list[Path], components: tuple[int, ...])
     from clothlab.progress import progress_bar
 
     features, labels, episodes, meta = load_training_data(roots)
-    if meta.get("cloth") != args.cloth:
-        raise ValueError(f"{roots[0]} was recorded on {meta.get('cloth')}, not {args.cloth}")
+    cloth = meta.get("env", {}).get("cloth")
+    if cloth != args.cloth:
+        raise ValueError(f"{roots[0]} was recorded on {cloth}, not {args.cloth}")
     args.out_dir.mkdir(parents=True, exist_ok=True)
     train_config = TrainConfig(epochs=args.epochs, seed=args.seed)
     summary: dict = {

@@ -24,15 +24,12 @@ from pathlib import Path
 
 import numpy as np
 
-REGIMES = {
-    "full": {},
-    "static-start": {"probing": False},
-    "single-length": {"fixed_length": 0.7},
-}
+from clothlab.checks import CommandConfig, require_flag
+from clothlab.tasks.fling import REGIMES
 
 
 @dataclass
-class TrainFling:
+class TrainFling(CommandConfig):
     """Train a fling policy with PPO (seed 000)."""
 
     regime: str = "full"
@@ -52,6 +49,15 @@ class TrainFling:
     progress: bool = True
     """Show a progress bar."""
 
+    def validate(self) -> None:
+        names = sorted(REGIMES)
+        require_flag("regime", self.regime in names, f"must be one of {names}", self.regime)
+        require_flag("num-envs", self.num_envs >= 1, "must be >= 1", self.num_envs)
+        require_flag(
+            "total-episodes", self.total_episodes >= 1, "must be >= 1", self.total_episodes
+        )
+        require_flag("seed", self.seed >= 0, "must be >= 0", self.seed)
+
 
 def make_envs(regime: str, num_envs: int):
     """The vector environment of a regime (DISABLED autoreset: PPO resets finished envs)."""
@@ -68,7 +74,7 @@ def train_fling(args: TrainFling) -> dict:
     """Trains (or resumes) one regime; returns a summary of the last updates."""
     from clothlab.learning.ppo import PPO, PPOConfig
     from clothlab.progress import progress_bar
-    from clothlab.tasks.fling import demonstrated_action
+    from clothlab.tasks.fling_action import demonstrated_action
 
     envs = make_envs(args.regime, args.num_envs)
     config = PPOConfig(

@@ -1,33 +1,62 @@
-"""Policies found by name: scripted baselines and the learned behaviour-cloning policies."""
+"""Policies found by task and name: scripted baselines and the learned policies.
+
+:data:`POLICIES` maps a task's name (``Task.name``: ``"flatten"``, ``"fling"``) to its
+registered policies; :func:`make_policy` builds one for a task object.
+"""
 
 from __future__ import annotations
 
-from clothlab.policies.base import Policy, SceneContext
-from clothlab.policies.bc import BCPolicy, BCSinglePolicy, BCStraightPolicy
-from clothlab.policies.flatten import (
-    DemonstratorPolicy,
-    KeypointPolicy,
-    OraclePolicy,
-    RandomPolicy,
-)
+from typing import Any
 
-POLICIES: dict[str, type[Policy]] = {
-    "random": RandomPolicy,
-    "kp": KeypointPolicy,
-    "oracle": OraclePolicy,
-    "demonstrator": DemonstratorPolicy,
-    "bc": BCPolicy,
-    "bc-single": BCSinglePolicy,
-    "bc-straight": BCStraightPolicy,
+from clothlab.policies.base import PerEnvPolicy, Policy
+
+#: Registered policies of each task: ``{task name: {policy name: "module:Class"}}`` (imported
+#: only when used).
+POLICIES: dict[str, dict[str, str]] = {
+    "flatten": {
+        "random": "clothlab.policies.flatten:RandomPolicy",
+        "kp": "clothlab.policies.flatten:KeypointPolicy",
+        "oracle": "clothlab.policies.flatten:OraclePolicy",
+        "demonstrator": "clothlab.policies.flatten:DemonstratorPolicy",
+        "bc": "clothlab.policies.bc:BCPolicy",
+        "bc-single": "clothlab.policies.bc:BCSinglePolicy",
+        "bc-straight": "clothlab.policies.bc:BCStraightPolicy",
+    },
+    "fling": {
+        "full": "clothlab.policies.fling:FlingPPOPolicy",
+        "static-start": "clothlab.policies.fling:FlingStaticStartPolicy",
+        "single-length": "clothlab.policies.fling:FlingSingleLengthPolicy",
+        "demonstrated": "clothlab.policies.fling:FixedActionPolicy",
+        "zero": "clothlab.policies.fling:ZeroActionPolicy",
+        "random": "clothlab.policies.fling:RandomFlingPolicy",
+        "checkpoint": "clothlab.policies.fling:CheckpointPolicy",
+    },
 }
 
 
-def make_policy(name: str, context: SceneContext, **kwargs) -> Policy:
-    """The policy registered as ``name`` (see :data:`POLICIES`); ``kwargs`` go to its
-    constructor (e.g. ``weights=`` for the BC policies)."""
-    if name not in POLICIES:
-        raise ValueError(f"unknown policy {name!r}; choose one of {sorted(POLICIES)}")
-    return POLICIES[name](context, **kwargs)
+def policy_names(task_name: str) -> list[str]:
+    """The policies registered for a task."""
+    if task_name not in POLICIES:
+        raise ValueError(f"no policies for task {task_name!r}; tasks: {sorted(POLICIES)}")
+    return sorted(POLICIES[task_name])
 
 
-__all__ = ["POLICIES", "Policy", "SceneContext", "make_policy"]
+def policy_class(task_name: str, name: str) -> type[Policy]:
+    """The class of policy ``name`` of task ``task_name``."""
+    import importlib
+
+    names = policy_names(task_name)
+    if name not in POLICIES[task_name]:
+        raise ValueError(f"unknown {task_name} policy {name!r}; choose one of {names}")
+    module, _, attribute = POLICIES[task_name][name].partition(":")
+    return getattr(importlib.import_module(module), attribute)
+
+
+def make_policy(task: Any, name: str, **kwargs) -> Policy:
+    """Policy ``name`` of ``task`` (a task object: its name, context and batch size);
+    ``kwargs`` go to its constructor (e.g. ``weights=`` for the learned policies)."""
+    cls = policy_class(task.name, name)
+    return cls(task.policy_context(), task.num_envs, **kwargs)
+
+
+__all__ = ["POLICIES", "PerEnvPolicy", "Policy", "make_policy", "policy_class", "policy_names"]

@@ -1,56 +1,14 @@
-"""The policy interface and what a policy may know about the scene."""
+"""The policy interface shared by every task's policies."""
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
+from typing import Any, ClassVar
 
 import numpy as np
 
-from clothlab.render import Camera
-
-
-@dataclass(frozen=True, eq=False)
-class SceneContext:
-    """What scripted policies may use besides the observation.
-
-    Attributes:
-        camera: The top-down camera that made the images.
-        rest_positions: Flat rest shape per environment [m], shape (E, P, 2).
-        corner_indices: Particles at the cloth's corners, shape (K,).
-        table_heights: Table height per environment [m], shape (E,).
-        thickness: Cloth thickness per environment [m], shape (E,).
-        cloth: Registered name of the cloth (learned policies pick their weights by it).
-    """
-
-    camera: Camera
-    rest_positions: np.ndarray
-    corner_indices: np.ndarray
-    table_heights: np.ndarray
-    thickness: np.ndarray
-    cloth: str | None = None
-
-    def pixels_to_action(self, pixels: np.ndarray) -> np.ndarray:
-        """Pixel coordinates (u, v) to the [-1, 1] action convention."""
-        return np.asarray(pixels, dtype=float) / (self.camera.width - 1) * 2.0 - 1.0
-
-    def keep_in_view(self, shape_xy: np.ndarray, margin: float = 0.04) -> np.ndarray:
-        """Shifts a planar shape [m], shape (P, 2), so that it lies inside the camera's view of
-        the table with ``margin`` [m] to spare (when it fits)."""
-        corners = self.camera.deproject(
-            np.array([[0.0, 0.0], [self.camera.width - 1.0, self.camera.height - 1.0]]),
-            np.full(2, self.camera.position[2] - float(self.table_heights.mean())),
-        )[:, :2]
-        low = corners.min(axis=0) + margin
-        high = corners.max(axis=0) - margin
-        shift = np.maximum(low - shape_xy.min(axis=0), 0.0) + np.minimum(
-            high - shape_xy.max(axis=0), 0.0
-        )
-        return shape_xy + shift
-
-    def world_to_pixels(self, points: np.ndarray) -> np.ndarray:
-        pixels, _ = self.camera.project(points)
-        return pixels
+#: Salt of each environment's random generator (seeded with the episode seed).
+POLICY_SEED_SALT = 7
 
 
 class Policy(ABC):
@@ -58,30 +16,53 @@ class Policy(ABC):
 
     Each environment has its own random generator, reset with the episode seed, so an
     episode's actions do not depend on the other environments of the batch.
+
+    Args:
+        context: What the task lets policies know besides the observation
+            (``task.policy_context()``; ``None`` for most tasks).
+        num_envs: Number of environments the policy acts in.
     """
 
-    name = "policy"
-    needs_state = False
-    motion = "straight"  # the carry motion the policy is evaluated with (FlattenConfig.motion)
+    name: ClassVar[str] = "policy"
 
-    def __init__(self, context: SceneContext) -> None:
+    def __init__(self, context: Any, num_envs: int) -> None:
         self.context = context
-        self._rngs = [np.random.default_rng(0) for _ in range(len(context.table_heights))]
+        self.num_envs = int(num_envs)
+        self._rngs = [np.random.default_rng(0) for _ in range(self.num_envs)]
+
+    @classmethod
+    def env_settings(cls) -> dict[str, Any]:
+        """Settings of the task's config the policy needs (e.g. a state observation)."""
+        return {}
 
     def reset(self, env_ids: np.ndarray, seeds: np.ndarray) -> None:
+        """Called when the episodes of ``env_ids`` start from ``seeds``."""
         for env, seed in zip(env_ids, seeds, strict=True):
-            self._rngs[int(env)] = np.random.default_rng(np.random.SeedSequence([int(seed), 7]))
-
-    def act(self, observation: dict[str, np.ndarray], env_ids: np.ndarray) -> np.ndarray:
-        """Actions for environments ``env_ids`` (rows of the batched observation), shape
-        (len(env_ids), action_dim)."""
-        return np.stack(
-            [self.act_one(int(e), {k: v[e] for k, v in observation.items()}) for e in env_ids]
-        )
+            sequence = np.random.SeedSequence([int(seed), POLICY_SEED_SALT])
+            self._rngs[int(env)] = np.random.default_rng(sequence)
 
     @abstractmethod
-    def act_one(self, env: int, observation: dict[str, np.ndarray]) -> np.ndarray:
-        """The action of environment ``env`` given its own observation."""
+    def act(self, observation: Any, env_ids: np.ndarray) -> np.ndarray:
+        """Actions for environments ``env_ids`` (rows of the batched observation), shape
+        (len(env_ids), action_dim)."""
 
     def rng(self, env: int) -> np.random.Generator:
+        """The random generator of environment ``env``."""
         return self._rngs[env]
+
+
+class PerEnvPolicy(Policy):
+    """A policy that decides for one environment at a time (``act_one``)."""
+
+    def act(self, observation: Any, env_ids: np.ndarray) -> np.ndarray:
+        return np.stack([self.act_one(int(e), _row(observation, int(e))) for e in env_ids])
+
+    @abstractmethod
+    def act_one(self, env: int, observation: Any) -> np.ndarray:
+        """The action of environment ``env`` given its own observation."""
+
+
+def _row(observation: Any, env: int) -> Any:
+    if isinstance(observation, dict):
+        return {k: v[env] for k, v in observation.items()}
+    return observation[env]

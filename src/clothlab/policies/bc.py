@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from clothlab.perception import fabric_features, relative_to_edge
-from clothlab.policies.base import Policy
+from clothlab.policies.flatten import FlattenPolicy
 from clothlab.policies.networks import StoredNetwork, forward
 
 ASSETS = Path(__file__).resolve().parents[1] / "assets"
@@ -36,7 +36,7 @@ class MDNWeights:
     """
 
     def __init__(self, path: Path | str) -> None:
-        def check(meta: dict, layers) -> None:
+        def check(meta: dict, layers, extras) -> None:
             model = meta["model"]
             if layers[0][0].shape[1] != int(model["input_dim"]) or layers[-1][0].shape[0] != (
                 int(model["num_components"]) * 6
@@ -67,7 +67,7 @@ class MDNWeights:
         return alpha, mu, sigma
 
 
-class BCPolicy(Policy):
+class BCPolicy(FlattenPolicy):
     """MDN behaviour cloning from the fabric feature (see the module docstring)."""
 
     name = "bc"
@@ -75,8 +75,8 @@ class BCPolicy(Policy):
     num_components = 7
     sample = False
 
-    def __init__(self, context, weights: Path | str | None = None) -> None:
-        super().__init__(context)
+    def __init__(self, context, num_envs: int, weights: Path | str | None = None) -> None:
+        super().__init__(context, num_envs)
         cloth = context.cloth or "pentagon-0.35"
         self.weights = MDNWeights(weights or ASSETS / f"bc_{cloth}_m{self.num_components}.npz")
         self.num_corners = len(context.corner_indices)
@@ -86,8 +86,8 @@ class BCPolicy(Policy):
                 f"has {self.num_corners} corners; train weights for it with `clothlab train bc "
                 f"--cloth {cloth}`"
             )
-        self._last = [None] * len(context.table_heights)
-        self._attempt = np.zeros(len(context.table_heights), dtype=np.int64)
+        self._last = [None] * self.num_envs
+        self._attempt = np.zeros(self.num_envs, dtype=np.int64)
 
     def reset(self, env_ids, seeds) -> None:
         super().reset(env_ids, seeds)

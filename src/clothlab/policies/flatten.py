@@ -17,7 +17,26 @@ import cv2
 import numpy as np
 
 from clothlab.metrics import mask_corners
-from clothlab.policies.base import Policy
+from clothlab.policies.base import PerEnvPolicy
+
+
+class FlattenPolicy(PerEnvPolicy):
+    """A flattening policy; the context is ``FlattenTask.policy_context()``.
+
+    Attributes:
+        needs_state: It reads the particle state (``obs_mode="rgbd+state"``): privileged.
+        motion: The carry motion it is evaluated with (``FlattenConfig.motion``).
+    """
+
+    needs_state = False
+    motion = "straight"
+
+    @classmethod
+    def env_settings(cls) -> dict:
+        settings = {"motion": cls.motion}
+        if cls.needs_state:
+            settings["obs_mode"] = "rgbd+state"
+        return settings
 
 
 def _visible(
@@ -37,7 +56,7 @@ def _visible(
     return pixels, inside & seen
 
 
-class RandomPolicy(Policy):
+class RandomPolicy(FlattenPolicy):
     name = "random"
 
     def act_one(self, env, observation):
@@ -59,7 +78,7 @@ class RandomPolicy(Policy):
         )
 
 
-class KeypointPolicy(Policy):
+class KeypointPolicy(FlattenPolicy):
     name = "kp"
     needs_state = True
 
@@ -93,7 +112,7 @@ def align_rest_shape(positions_xy: np.ndarray, rest: np.ndarray) -> np.ndarray:
     return (rest - rest_mean) @ rotation.T + current_mean
 
 
-class OraclePolicy(Policy):
+class OraclePolicy(FlattenPolicy):
     """Privileged expert: aligns the flat shape to the cloth, then moves the visible corner
     farthest from where it belongs there (people unfold by the corners), unless some other
     visible particle is more than ``1 / corner_share`` times farther from its place (a folded

@@ -24,7 +24,13 @@ class StoredNetwork:
         what: What the file is, for errors (e.g. ``"MDN weight file"``).
         command: The command that (re-)creates it, for errors.
         extras: Names of further arrays to load.
-        check: Optional validation ``check(meta, layers)`` that raises on a mismatch.
+        check: Optional validation ``check(meta, layers, extras)`` that raises on a mismatch.
+
+    Raises:
+        FileNotFoundError: If there is no file at ``path``.
+        ValueError: Naming the file, if it is not a valid file of this format: unreadable,
+            another format, layer shapes that do not chain, NaN or infinite values, or a
+            failed ``check``.
     """
 
     def __init__(
@@ -34,7 +40,7 @@ class StoredNetwork:
         what: str,
         command: str,
         extras: tuple[str, ...] = (),
-        check: Callable[[dict, Layers], None] | None = None,
+        check: Callable[[dict, Layers, dict], None] | None = None,
     ) -> None:
         self.path = Path(path)
         if not self.path.is_file():
@@ -49,9 +55,13 @@ class StoredNetwork:
                 ]
                 self.extras = {name: np.array(data[name]) for name in extras}
             if self.meta.get("format") != file_format or not self.layers:
-                raise ValueError("unknown format")
+                raise ValueError(f"format {self.meta.get('format')!r}, expected {file_format!r}")
+            _check_layers(self.layers)
+            for name, array in self.extras.items():
+                if not np.all(np.isfinite(array)):
+                    raise ValueError(f"{name} holds NaN or infinite values")
             if check is not None:
-                check(self.meta, self.layers)
+                check(self.meta, self.layers, self.extras)
         except Exception as error:  # zip, key, JSON and shape errors all mean "not valid"
             raise ValueError(
                 f"{self.path} is not a valid clothlab {what} ({error}); re-create it with "
@@ -61,6 +71,20 @@ class StoredNetwork:
     @property
     def input_dim(self) -> int:
         return int(self.layers[0][0].shape[1])
+
+
+def _check_layers(layers: Layers) -> None:
+    """Raises ``ValueError`` unless the layers chain and hold finite numbers."""
+    for i, (weight, bias) in enumerate(layers):
+        if weight.ndim != 2 or bias.shape != (weight.shape[0],):
+            raise ValueError(f"layer {i}: weight {weight.shape} and bias {bias.shape} do not match")
+        if i and weight.shape[1] != layers[i - 1][0].shape[0]:
+            raise ValueError(
+                f"layer {i} takes {weight.shape[1]} inputs but layer {i - 1} gives "
+                f"{layers[i - 1][0].shape[0]}"
+            )
+        if not (np.all(np.isfinite(weight)) and np.all(np.isfinite(bias))):
+            raise ValueError(f"layer {i} holds NaN or infinite weights")
 
 
 def forward(x: np.ndarray, layers: Layers, activation: Callable[[np.ndarray], np.ndarray]):

@@ -1,7 +1,7 @@
 """Action primitives and gripper trajectories."""
 
 from clothlab.primitives.execute import follow
-from clothlab.primitives.fling import FlingConfig, fling
+from clothlab.primitives.fling import FlingMotionConfig, fling
 from clothlab.primitives.pick_place import (
     PickPlaceConfig,
     PickPlaceResult,
@@ -12,7 +12,7 @@ from clothlab.primitives.pick_place import (
 from clothlab.primitives.trajectory import lift_and_place, minimum_jerk
 
 __all__ = [
-    "FlingConfig",
+    "FlingMotionConfig",
     "fling",
     "guarded_descent",
     "PickPlaceConfig",

@@ -12,13 +12,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from clothlab.checks import require_fields
+from clothlab.primitives.execute import follow
 from clothlab.primitives.pick_place import guarded_descent
 from clothlab.primitives.trajectory import minimum_jerk
 from clothlab.sim import ClothSim
 
 
 @dataclass(frozen=True)
-class FlingConfig:
+class FlingMotionConfig:
     """Shape and timing of the fling.
 
     Attributes:
@@ -60,7 +61,7 @@ def fling(
     sim: ClothSim,
     grasp_xy: np.ndarray,
     direction_xy: np.ndarray,
-    config: FlingConfig | None = None,
+    config: FlingMotionConfig | None = None,
     *,
     rest_distance: np.ndarray | None = None,
     on_frame=None,
@@ -78,7 +79,7 @@ def fling(
     Returns:
         Particles grasped per environment and gripper, shape (E, 2); 0 where a grasp missed.
     """
-    config = config or FlingConfig()
+    config = config or FlingMotionConfig()
     grasp_xy = np.asarray(grasp_xy, dtype=float)
     direction = np.asarray(direction_xy, dtype=float)
     num_envs = sim.num_envs
@@ -95,15 +96,7 @@ def fling(
     def frames(seconds: float) -> int:
         return max(1, int(round(seconds / frame_dt)))
 
-    def follow(path: np.ndarray) -> None:
-        for targets in path:
-            positions = sim.gripper_positions
-            positions[:, :2] = targets
-            sim.set_gripper_targets(positions)
-            sim.step(1)
-            if on_frame is not None:
-                on_frame()
-
+    both = [0, 1]
     radius = min(spec.radius for spec in sim.gripper_specs[:2])
     surface = sim.surface_height(grasp_xy, radius)
     approach = sim.gripper_positions
@@ -137,14 +130,14 @@ def fling(
 
     back = -0.5 * config.swing_distance * direction
     lifted = pose(back, table + config.lift_height)
-    follow(minimum_jerk(start, lifted, frames(config.lift_seconds)))
+    follow(sim, minimum_jerk(start, lifted, frames(config.lift_seconds)), both, on_frame=on_frame)
     swung = pose(back + config.swing_distance * direction, table + config.lift_height + 0.05)
-    follow(minimum_jerk(lifted, swung, frames(config.swing_seconds)))
+    follow(sim, minimum_jerk(lifted, swung, frames(config.swing_seconds)), both, on_frame=on_frame)
     laid = pose(
         back + (config.swing_distance - config.lay_distance) * direction,
         table + config.release_height,
     )
-    follow(minimum_jerk(swung, laid, frames(config.lay_seconds)))
+    follow(sim, minimum_jerk(swung, laid, frames(config.lay_seconds)), both, on_frame=on_frame)
     sim.open_grippers([0, 1])
     for _ in range(frames(config.settle_seconds)):
         sim.step(1)

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from clothlab.checks import require_fields
+from clothlab.primitives.execute import follow
 from clothlab.primitives.trajectory import minimum_jerk
 from clothlab.sim import ClothSim
 
@@ -106,8 +107,7 @@ def pick_and_place(
     path: np.ndarray | None = None,
     carry: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
     gripper: int = 0,
-    simulate_idle: bool = False,
-    on_frame=None,
+    on_frame: Callable[[], None] | None = None,
 ) -> PickPlaceResult:
     """Runs one pick-and-place in every environment at once.
 
@@ -116,9 +116,8 @@ def pick_and_place(
         pick_xy: Pick points on the table plane [m], shape (E, 2).
         place_xy: Place points [m], shape (E, 2).
         config: Timing and geometry.
-        active: Environments that act, shape (E,); the others keep their gripper parked.
-        simulate_idle: Also advance the inactive environments (their cloth keeps settling);
-            by default they are not simulated at all.
+        active: Environments that act, shape (E,); the others are not simulated at all and
+            keep their gripper parked.
         path: Optional travel waypoints from above the pick to above the place point [m],
             shape (F, E, 3); default: a straight line at ``lift_height``.
         carry: Optional motion generator that replaces lift, travel and lowering: called
@@ -126,7 +125,7 @@ def pick_and_place(
             grippers have closed; returns waypoints ending at the release points, shape
             (F, E, 3) (e.g. a task-weighted DMP rollout, ``clothlab.dmp``).
         gripper: Index of the gripper to use.
-        on_frame: Optional callback after every simulated frame (for recording).
+        on_frame: Called with no arguments after every simulated frame (recording).
 
     Returns:
         Grasp counts and the actual pick and place points.
@@ -143,16 +142,11 @@ def pick_and_place(
         if path.ndim != 3 or path.shape[1:] != (num_envs, 3) or not np.all(np.isfinite(path)):
             raise ValueError(f"path must be finite with shape (F, {num_envs}, 3), got {path.shape}")
     frames = config.frames(sim.config.frame_dt)
-    run = np.ones(num_envs, dtype=bool) if simulate_idle else active
     radius = sim.gripper_specs[gripper].radius
 
     def move(targets: np.ndarray) -> None:
-        positions = sim.gripper_positions
-        positions[active, gripper] = targets[active]
-        sim.set_gripper_targets(positions)
-        sim.step(1, env_mask=run)
-        if on_frame is not None:
-            on_frame()
+        """Follows ``targets`` [m], shape (F, E, 3), with the working gripper."""
+        follow(sim, targets[:, :, None], [gripper], active=active, on_frame=on_frame)
 
     # Approach: above the pick point, out of contact (free-space motion is not simulated).
     surface = sim.surface_height(pick_xy[:, None, :], radius)[:, 0]
@@ -164,7 +158,7 @@ def pick_and_place(
     approach[active, gripper, 2] = surface[active] + config.pre_pick_height
     sim.teleport_grippers(approach)
     guarded_descent(
-        sim, np.array([gripper]), active, config.descent_speed, frames["descend"], on_frame, run=run
+        sim, np.array([gripper]), active, config.descent_speed, frames["descend"], on_frame
     )
     mask = np.zeros((num_envs, sim.num_grippers), dtype=bool)
     mask[active, gripper] = True
@@ -179,15 +173,13 @@ def pick_and_place(
             )
         if not np.all(np.isfinite(waypoints)):
             raise ValueError("carry returned NaN or infinite waypoints")
-        for target in waypoints:
-            move(target)
+        move(waypoints)
     else:
         _lift_travel_lower(sim, config, frames, pick, place_xy, place_surface, path, move, gripper)
     place = sim.gripper_positions[:, gripper]
     sim.open_grippers(mask)
     retreat = place + np.array([0.0, 0.0, config.pre_pick_height])
-    for target in minimum_jerk(place, retreat, frames["settle"]):
-        move(target)
+    move(minimum_jerk(place, retreat, frames["settle"]))
     parked_back = sim.gripper_positions
     parked_back[active, gripper] = parked[active, gripper]
     sim.teleport_grippers(parked_back)
@@ -200,16 +192,13 @@ def _lift_travel_lower(sim, config, frames, pick, place_xy, place_surface, path,
     table = sim.table_heights
     lifted = pick.copy()
     lifted[:, 2] = table + config.lift_height
-    for target in minimum_jerk(pick, lifted, frames["lift"]):
-        move(target)
+    move(minimum_jerk(pick, lifted, frames["lift"]))
     above_place = np.concatenate([place_xy, lifted[:, 2:]], axis=1)
     travel = path if path is not None else straight_path(lifted, above_place, frames["travel"])
-    for target in travel:
-        move(target)
+    move(travel)
     start = sim.gripper_positions[:, gripper]
     down = np.concatenate([start[:, :2], (place_surface + config.place_height)[:, None]], axis=1)
-    for target in minimum_jerk(start, down, frames["lower"]):
-        move(target)
+    move(minimum_jerk(start, down, frames["lower"]))
 
 
 def guarded_descent(
@@ -218,8 +207,7 @@ def guarded_descent(
     active: np.ndarray,
     speed: float,
     num_frames: int,
-    on_frame=None,
-    run: np.ndarray | None = None,
+    on_frame: Callable[[], None] | None = None,
 ) -> None:
     """Lowers grippers until they touch the cloth or the table, reading the simulation.
 
@@ -233,10 +221,8 @@ def guarded_descent(
         active: Environments whose grippers move, shape (E,).
         speed: Descent speed [m/s].
         num_frames: Frames to spend (the move ends early in place once in contact).
-        on_frame: Optional callback after every frame.
-        run: Environments to simulate; default: ``active``.
+        on_frame: Called with no arguments after every frame.
     """
-    run = active if run is None else run
     step = speed * sim.config.frame_dt
     radius = np.array([sim.gripper_specs[g].radius for g in grippers])
     for _ in range(num_frames):
@@ -248,7 +234,7 @@ def guarded_descent(
         tips[..., 2] = np.where(active[:, None], lowered, tips[..., 2])
         positions[:, grippers] = tips
         sim.set_gripper_targets(positions)
-        sim.step(1, env_mask=run)
+        sim.step(1, env_mask=active)
         if on_frame is not None:
             on_frame()
 

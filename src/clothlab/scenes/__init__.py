@@ -6,12 +6,13 @@ from clothlab.scenes.generators import (
     generate_batch,
     start_config_for,
 )
-from clothlab.scenes.starts import StartSet, cache_dir, generate_starts, load_starts
+from clothlab.scenes.starts import StartCache, StartSet, cache_dir, generate_starts, load_starts
 
 __all__ = [
     "START_KINDS",
     "StartConfig",
     "start_config_for",
+    "StartCache",
     "StartSet",
     "cache_dir",
     "generate_batch",

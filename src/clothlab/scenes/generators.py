@@ -9,7 +9,6 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Literal
 
 import numpy as np
 
@@ -20,7 +19,6 @@ from clothlab.sim import ClothSim, GripperSpec, SimConfig
 # Bump whenever a generator changes what it produces: cached start sets are keyed by it.
 GENERATOR_VERSION = 4
 
-StartKind = Literal["flat", "crumpled", "wrapped", "folded", "hanging"]
 START_KINDS: tuple[str, ...] = ("flat", "crumpled", "wrapped", "folded", "hanging")
 
 

@@ -2,12 +2,14 @@
 
 Version history:
     v0: pick-and-place in normalized top-down pixel coordinates, coverage-change reward.
+        ``info["start_index"]`` is the start actually used (``seed % start_pool``).
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import ClassVar, Literal
 
 import numpy as np
 from gymnasium import spaces
@@ -17,8 +19,9 @@ from clothlab.cloth import build_mesh, make_cloth
 from clothlab.metrics import coverage
 from clothlab.primitives import PickPlaceConfig, pick_and_place
 from clothlab.render import Appearance, Camera, Renderer
-from clothlab.scenes import START_KINDS, StartConfig, load_starts, start_config_for
+from clothlab.scenes import START_KINDS, StartCache, StartConfig, start_config_for
 from clothlab.sim import ClothSim, GripperSpec, SimConfig
+from clothlab.tasks.base import StepResult, active_mask, check_actions
 
 ObsMode = Literal["rgbd", "rgbd+state"]
 Motion = Literal["straight", "demonstrated"]
@@ -42,7 +45,10 @@ class FlattenConfig:
         view_extent: Side of the table area the camera sees [m]; default 2x the cloth's size.
         success_coverage: The episode terminates once coverage reaches this.
         max_actions: The episode is truncated after this many actions.
-        start_pool: Number of cached starts; ``reset(seed=s)`` uses start ``s % start_pool``.
+        start_pool: Number of distinct starts; ``reset(seed=s)`` uses start
+            ``s % start_pool``; ``None``: start ``s`` itself (benchmarks, which generate
+            exactly the starts their seeds name). Starts are generated when first used and
+            cached (``clothlab.scenes.StartCache``).
         start_seed: Seed of the start set.
         start: Settings of the start generator; ``None``: the cloth's preset
             (``scenes.start_config_for``).
@@ -66,7 +72,7 @@ class FlattenConfig:
     view_extent: float | None = None
     success_coverage: float = 0.95
     max_actions: int = 20
-    start_pool: int = 32
+    start_pool: int | None = 32
     start_seed: int = 0
     start: StartConfig | None = None
     motion: Motion = "straight"
@@ -90,16 +96,70 @@ class FlattenConfig:
             raise ValueError(f"success_coverage must lie in (0, 1.5], got {self.success_coverage}")
         if self.motion not in ("straight", "demonstrated"):
             raise ValueError(f"motion must be 'straight' or 'demonstrated', got {self.motion!r}")
-        if self.max_actions < 1 or self.start_pool < 1:
-            raise ValueError("max_actions and start_pool must be >= 1")
+        if self.max_actions < 1:
+            raise ValueError(f"max_actions must be >= 1, got {self.max_actions}")
+        if self.start_pool is not None and self.start_pool < 1:
+            raise ValueError(f"start_pool must be >= 1 or None, got {self.start_pool}")
+
+
+@dataclass(frozen=True, eq=False)
+class SceneContext:
+    """What scripted flattening policies may use besides the observation.
+
+    Attributes:
+        camera: The top-down camera that made the images.
+        rest_positions: Flat rest shape per environment [m], shape (E, P, 2).
+        corner_indices: Particles at the cloth's corners, shape (K,).
+        table_heights: Table height per environment [m], shape (E,).
+        thickness: Cloth thickness per environment [m], shape (E,).
+        cloth: Registered name of the cloth (learned policies pick their weights by it).
+    """
+
+    camera: Camera
+    rest_positions: np.ndarray
+    corner_indices: np.ndarray
+    table_heights: np.ndarray
+    thickness: np.ndarray
+    cloth: str | None = None
+
+    @property
+    def num_envs(self) -> int:
+        return len(self.table_heights)
+
+    def pixels_to_action(self, pixels: np.ndarray) -> np.ndarray:
+        """Pixel coordinates (u, v) to the [-1, 1] action convention."""
+        return np.asarray(pixels, dtype=float) / (self.camera.width - 1) * 2.0 - 1.0
+
+    def keep_in_view(self, shape_xy: np.ndarray, margin: float = 0.04) -> np.ndarray:
+        """Shifts a planar shape [m], shape (P, 2), so that it lies inside the camera's view of
+        the table with ``margin`` [m] to spare (when it fits)."""
+        corners = self.camera.deproject(
+            np.array([[0.0, 0.0], [self.camera.width - 1.0, self.camera.height - 1.0]]),
+            np.full(2, self.camera.position[2] - float(self.table_heights.mean())),
+        )[:, :2]
+        low = corners.min(axis=0) + margin
+        high = corners.max(axis=0) - margin
+        shift = np.maximum(low - shape_xy.min(axis=0), 0.0) + np.minimum(
+            high - shape_xy.max(axis=0), 0.0
+        )
+        return shape_xy + shift
+
+    def world_to_pixels(self, points: np.ndarray) -> np.ndarray:
+        """Pixel coordinates of world points [m], shape (..., 3) -> (..., 2)."""
+        pixels, _ = self.camera.project(points)
+        return pixels
 
 
 class FlattenTask:
-    """``num_envs`` flattening episodes on one batched simulator.
+    """``num_envs`` flattening episodes on one batched simulator (the task contract of
+    :mod:`clothlab.tasks.base`).
 
     The single and vector Gymnasium environments both drive this class; all environments of a
     step run their pick-and-place in the same solver calls.
     """
+
+    name: ClassVar[str] = "flatten"
+    Config: ClassVar[type] = FlattenConfig
 
     def __init__(self, config: FlattenConfig, num_envs: int) -> None:
         self.config = config
@@ -161,24 +221,33 @@ class FlattenTask:
         spec = make_cloth(self.config.cloth)
         return spec if self.config.cloth_scale == 1.0 else spec.scaled(self.config.cloth_scale)
 
-    def starts(self):
-        """The cached start set (generated on first use)."""
+    def start_cache(self) -> StartCache:
+        """The cache of this task's start set (starts are generated when first used)."""
         if self._starts is None:
-            self._starts = load_starts(
+            self._starts = StartCache(
                 self.cloth_spec(),
                 self.config.init,
-                self.config.start_pool,
                 self.config.start_seed,
                 config=self.config.start or start_config_for(self.config.cloth),
                 sim_config=self.config.sim,
             )
         return self._starts
 
-    def reset(self, env_ids: np.ndarray, start_indices: np.ndarray) -> None:
-        """Puts environments ``env_ids`` at starts ``start_indices`` (mod the pool size)."""
+    def start_indices(self, seeds: np.ndarray) -> np.ndarray:
+        """The start each episode seed uses, shape (len(seeds),)."""
+        seeds = np.asarray(seeds, dtype=np.int64)
+        pool = self.config.start_pool
+        return seeds if pool is None else seeds % pool
+
+    def prepare_starts(self, seeds) -> None:
+        """Generates (or loads) the starts of ``seeds`` now, e.g. before timing a benchmark."""
+        self.start_cache().get(np.unique(self.start_indices(np.asarray(seeds))))
+
+    def reset(self, env_ids: np.ndarray, seeds: np.ndarray) -> None:
+        """Puts environments ``env_ids`` at the starts of ``seeds`` (see ``start_pool``)."""
         env_ids = np.asarray(env_ids, dtype=np.int64)
-        indices = np.asarray(start_indices, dtype=np.int64) % self.config.start_pool
-        self.sim.reset(self.starts().positions[indices], env_ids=env_ids)
+        indices = self.start_indices(seeds)
+        self.sim.reset(self.start_cache().get(indices).positions, env_ids=env_ids)
         self.start_index[env_ids] = indices
         self.actions_taken[env_ids] = 0
         self._render()
@@ -186,26 +255,26 @@ class FlattenTask:
         self.initial_coverage[env_ids] = self.coverage[env_ids]
 
     def step(
-        self, actions: np.ndarray, active: np.ndarray | None = None, on_frame=None
-    ) -> dict[str, np.ndarray]:
+        self,
+        actions: np.ndarray,
+        active: np.ndarray | None = None,
+        on_frame: Callable[[], None] | None = None,
+    ) -> StepResult:
         """One pick-and-place per active environment.
 
         Args:
             actions: Normalized pixel coordinates ``(u_pick, v_pick, u_place, v_place)`` in
                 [-1, 1] (values outside are clipped), shape (num_envs, 4).
             active: Environments that act; the others are not simulated.
-            on_frame: Optional callback after every simulated frame (recording).
+            on_frame: Called with no arguments after every simulated frame (recording).
 
         Returns:
-            Per-environment arrays: ``reward``, ``terminated``, ``truncated`` and info terms.
+            Rewards, episode ends and the info terms of every environment.
         """
-        actions = np.asarray(actions, dtype=np.float64)
-        if actions.shape != (self.num_envs, 4):
-            raise ValueError(f"actions must have shape ({self.num_envs}, 4), got {actions.shape}")
-        if not np.all(np.isfinite(actions)):
-            raise ValueError("actions contain NaN or infinite values; expected numbers in [-1, 1]")
-        actions = np.clip(actions, -1.0, 1.0)
-        active = np.ones(self.num_envs, bool) if active is None else np.asarray(active, bool)
+        actions = check_actions(
+            actions, (self.num_envs, 4), "(u_pick, v_pick, u_place, v_place) per environment"
+        )
+        active = active_mask(active, self.num_envs)
         pick = self.action_to_table(actions[:, :2])
         place = self.action_to_table(actions[:, 2:])
         before = self.coverage.copy()
@@ -225,16 +294,14 @@ class FlattenTask:
         reward = np.where(active & ~diverged, self.coverage - before, 0.0)
         terminated = active & ((self.coverage >= self.config.success_coverage) | diverged)
         truncated = active & ~terminated & (self.actions_taken >= self.config.max_actions)
-        return {
-            "reward": reward,
-            "terminated": terminated,
-            "truncated": truncated,
-            "reward/coverage_delta": reward,
+        info = {
+            "reward/coverage_delta": reward.copy(),
             **self.episode_info(),
             "grasp_success": result.grasped > 0,
             "grasped_particles": result.grasped,
             "diverged": diverged,
         }
+        return StepResult(reward, terminated, truncated, info)
 
     def episode_info(self) -> dict[str, np.ndarray]:
         """Episode-level info of every environment (what a reset sets)."""
@@ -242,12 +309,11 @@ class FlattenTask:
             "coverage": self.coverage.copy(),
             "initial_coverage": self.initial_coverage.copy(),
             "actions": self.actions_taken.copy(),
+            "start_index": self.start_index.copy(),
         }
 
-    def policy_context(self):
+    def policy_context(self) -> SceneContext:
         """What scripted policies may know besides the observation."""
-        from clothlab.policies import SceneContext
-
         return SceneContext(
             self.camera,
             self.sim.rest_positions,
@@ -277,13 +343,13 @@ class FlattenTask:
         depth = self.camera.position[2] - self.sim.table_heights
         return self.camera.deproject(pixels, depth)[:, :2]
 
-    def table_to_action(self, points: np.ndarray) -> np.ndarray:
-        """Points [m], shape (..., 2) or (..., 3), to normalized pixel coordinates."""
-        points = np.asarray(points, dtype=float)
-        if points.shape[-1] == 2:
-            points = np.concatenate([points, np.zeros(points.shape[:-1] + (1,))], axis=-1)
-        pixels, _ = self.camera.project(points)
-        return pixels / (self.config.image_size - 1) * 2.0 - 1.0
+    def render(self) -> np.ndarray:
+        """Top-down RGB images of all environments, shape (E, H, W, 3)."""
+        return self._images.rgb.copy()
+
+    def frame_record(self) -> dict[str, np.ndarray]:
+        """The gripper's fingertip position [m], shape (E, 3), recorded every frame."""
+        return {"gripper": self.sim.gripper_positions[:, 0]}
 
     def _render(self) -> None:
         self._images = self.renderer.render(self.sim.positions, self.sim.table_heights)

@@ -22,7 +22,9 @@ final ``coverage``; a diverged simulation ends with ``diverged`` and ``divergenc
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 from gymnasium import spaces
@@ -31,13 +33,47 @@ from clothlab.checks import require_positive
 from clothlab.cloth import build_mesh, square
 from clothlab.dmp import DMPConfig, rollout_batch
 from clothlab.metrics import coverage
+from clothlab.primitives import follow
 from clothlab.primitives.bimanual import from_absolute_relative
 from clothlab.render import Camera, Renderer
 from clothlab.sim import ClothSim, GripperSpec, SimConfig
+from clothlab.tasks.base import StepResult, active_mask, check_actions
+from clothlab.tasks.fling_action import (
+    ACTION_DIM,
+    NUM_BASIS,
+    decode_action,
+)
 
-NUM_BASIS = 25
-ACTION_DIM = 2 + 2 + 2 * NUM_BASIS + 1  # 55
 OBS_SAMPLES = 8
+#: Salt of the per-episode random generator that draws the cloth size from the seed.
+LENGTH_SEED_SALT = 11
+
+
+@dataclass(frozen=True)
+class FlingRewardWeights:
+    """Weights of the named reward terms in the total reward r_T (seed 000).
+
+    Attributes:
+        area: Weight of r_area (corner distances over their flat value).
+        height: Weight of r_height (1 / (1 + mean height [m])).
+        corner_x: Weight of r_corner-x (free corners' x over the side length).
+        direction: Weight of r_direction (free minus held corners' x over the side length).
+        action: Weight of the action penalty (minus the mean squared gripper speed [m^2/s^2]).
+    """
+
+    area: float = 1.0
+    height: float = 1.0
+    corner_x: float = 1.0
+    direction: float = 1.0
+    action: float = 0.01
+
+
+#: The seed's training regimes as settings of :class:`FlingConfig`.
+REGIMES: dict[str, dict] = {
+    "full": {},
+    "static-start": {"probing": False},
+    "single-length": {"fixed_length": 0.7},
+}
 
 
 @dataclass(frozen=True)
@@ -50,6 +86,7 @@ class FlingConfig:
         probing: Run the probing motion and observe it (``False``: the seed's Static-start).
         resolution: Vertices per side of the cloth mesh.
         hold_height: Height of the held edge at the start [m].
+        hang_settle_seconds: Time the hanging cloth settles before probing [s].
         probe_seconds: Duration of the probing phase [s].
         probe_amplitude: Amplitude of the probing swing in x [m].
         place_seconds: Duration of the placement phase [s].
@@ -57,8 +94,7 @@ class FlingConfig:
         max_speed: Largest gripper speed [m/s]; faster targets are rate-limited.
         workspace_x: Reach of the absolute frame in x [m].
         workspace_z: Reach of the absolute frame in z [m].
-        weights: Weights of r_area, r_height, r_corner_x, r_direction and the action penalty
-            in the total reward r_T.
+        weights: Weights of the reward terms in the total reward r_T.
         divergence_penalty: Reward of an episode whose simulation diverged.
         image_size: Side of the top-down coverage image [px].
         sim: Solver settings.
@@ -69,6 +105,7 @@ class FlingConfig:
     probing: bool = True
     resolution: int = 15
     hold_height: float = 0.85
+    hang_settle_seconds: float = 0.5
     probe_seconds: float = 3.0
     probe_amplitude: float = 0.1
     place_seconds: float = 3.0
@@ -76,7 +113,7 @@ class FlingConfig:
     max_speed: float = 3.0
     workspace_x: tuple[float, float] = (-0.3, 1.0)
     workspace_z: tuple[float, float] = (0.03, 1.2)
-    weights: tuple[float, float, float, float, float] = (1.0, 1.0, 1.0, 1.0, 0.01)
+    weights: FlingRewardWeights = field(default_factory=FlingRewardWeights)
     divergence_penalty: float = -1.0
     image_size: int = 64
     sim: SimConfig = field(default_factory=SimConfig)
@@ -89,85 +126,22 @@ class FlingConfig:
             require_positive("fixed_length", self.fixed_length)
         if self.resolution < 3:
             raise ValueError(f"resolution must be >= 3, got {self.resolution}")
-        for name in ("hold_height", "probe_seconds", "place_seconds", "max_speed"):
+        for name in ("hold_height", "hang_settle_seconds", "probe_seconds", "place_seconds"):
             require_positive(name, getattr(self, name))
-        if len(self.weights) != 5:
+        require_positive("max_speed", self.max_speed)
+        if not isinstance(self.weights, FlingRewardWeights):
             raise ValueError(
-                "weights must hold 5 numbers (area, height, corner_x, direction, action)"
+                f"weights must be a FlingRewardWeights (area, height, corner_x, direction, "
+                f"action), got {self.weights!r}"
             )
 
 
-def decode_action(action: np.ndarray, probe_end: np.ndarray) -> dict[str, np.ndarray]:
-    """DMP parameters of normalized actions.
-
-    Args:
-        action: Normalized actions in [-1, 1], shape (E, 55).
-        probe_end: Absolute X-Z pose at the end of probing [m], shape (E, 2).
-
-    Returns:
-        ``start`` (E, 2): within 10 cm of ``probe_end``; ``goal`` (E, 2): x in [0, 0.9] m,
-        z in [0.05, 0.65] m; ``weights`` (E, 2, 25): forcing-term weights in [-300, 300];
-        ``duration`` (E,): in [1, 3] s.
-    """
-    action = np.asarray(action, dtype=float)
-    return {
-        "start": probe_end + 0.1 * action[:, 0:2],
-        "goal": np.column_stack([0.45 + 0.45 * action[:, 2], 0.35 + 0.3 * action[:, 3]]),
-        "weights": 300.0 * action[:, 4:54].reshape(-1, 2, NUM_BASIS),
-        "duration": 2.0 + action[:, 54],
-    }
-
-
-def encode_action(
-    start_offset: np.ndarray, goal: np.ndarray, weights: np.ndarray, duration: float
-) -> np.ndarray:
-    """The normalized action of DMP parameters (inverse of :func:`decode_action`).
-
-    Args:
-        start_offset: DMP start relative to the probing end pose [m], shape (2,).
-        goal: DMP goal (x, z) [m], shape (2,).
-        weights: Forcing-term weights, shape (2, 25).
-        duration: DMP duration [s].
-
-    Returns:
-        The action, shape (55,); values beyond [-1, 1] mean the parameters are out of range.
-    """
-    return np.concatenate(
-        [
-            np.asarray(start_offset, float) / 0.1,
-            [(goal[0] - 0.45) / 0.45, (goal[1] - 0.35) / 0.3],
-            np.asarray(weights, float).reshape(-1) / 300.0,
-            [duration - 2.0],
-        ]
-    )
-
-
-#: A hand-made fling of the absolute frame (x, z) [m] with segment durations [s]: up, forward,
-#: then down and back so the cloth lays itself out beyond the held edge.
-DEMONSTRATED_FLING = (((0.0, 0.85), (0.0, 1.1), (0.4, 1.1), (0.0, 0.05)), (0.5, 0.4, 0.7))
-
-
-def demonstrated_action(frame_dt: float = 1.0 / 60.0) -> np.ndarray:
-    """The normalized action of :data:`DEMONSTRATED_FLING` encoded as a DMP (seed 000's
-    conclusion: start the policy from a demonstrated trajectory), shape (55,). It assumes the
-    probing motion ends where it starts, at (0, hold_height = 0.85)."""
-    from clothlab.dmp import DMP
-    from clothlab.primitives.trajectory import minimum_jerk
-
-    waypoints, seconds = DEMONSTRATED_FLING
-    parts = [np.array([waypoints[0]], dtype=float)]
-    for a, b, duration in zip(waypoints[:-1], waypoints[1:], seconds, strict=True):
-        parts.append(minimum_jerk(np.array(a), np.array(b), int(round(duration / frame_dt))))
-    path = np.concatenate(parts)
-    dmp = DMP.fit(np.arange(len(path)) * frame_dt, path, DMPConfig(num_basis=NUM_BASIS))
-    action = encode_action(np.zeros(2), path[-1], dmp.weights, dmp.duration)
-    if np.any(np.abs(action) > 1.0):
-        raise ValueError("the demonstrated fling does not fit the action bounds")
-    return action
-
-
 class FlingTask:
-    """``num_envs`` fling episodes on one batched simulator (one decision each)."""
+    """``num_envs`` fling episodes on one batched simulator (one decision each; the task
+    contract of :mod:`clothlab.tasks.base`)."""
+
+    name: ClassVar[str] = "fling"
+    Config: ClassVar[type] = FlingConfig
 
     def __init__(self, config: FlingConfig, num_envs: int) -> None:
         self.config = config
@@ -199,7 +173,7 @@ class FlingTask:
         config = self.config
         ids = np.asarray(env_ids, dtype=np.int64)
         for env, seed in zip(ids, seeds, strict=True):
-            rng = np.random.default_rng(np.random.SeedSequence([int(seed), 11]))
+            rng = np.random.default_rng(np.random.SeedSequence([int(seed), LENGTH_SEED_SALT]))
             self.lengths[env] = config.fixed_length or rng.uniform(*config.length_range)
         self.sim.set_scales(self.lengths[ids], env_ids=ids)
         rest = self.sim.rest_positions[ids]  # (n, P, 2), scaled
@@ -215,15 +189,14 @@ class FlingTask:
         mask = np.zeros((self.num_envs, 2), bool)
         mask[ids] = True
         self.sim.close_grippers(mask)
-        run = np.zeros(self.num_envs, bool)
-        run[ids] = True
-        self._follow(np.zeros((30, len(ids), 2)) + self._pose[ids], ids, run)  # settle
+        settle = int(round(config.hang_settle_seconds / self.sim.config.frame_dt))
+        self._follow(np.zeros((settle, len(ids), 2)) + self._pose[ids], ids)
         self._obs[ids] = 0.0
         if config.probing:
-            self._probe(ids, run)
+            self._probe(ids)
         self.coverage[ids] = 0.0
 
-    def _probe(self, ids: np.ndarray, run: np.ndarray) -> None:
+    def _probe(self, ids: np.ndarray) -> None:
         config = self.config
         frame_dt = self.sim.config.frame_dt
         frames = int(round(config.probe_seconds / frame_dt))
@@ -233,35 +206,37 @@ class FlingTask:
         path[..., 0] = swing[:, None]
         path[..., 1] = config.hold_height
         every = int(round(config.probe_seconds / OBS_SAMPLES / frame_dt))
+        poses, _ = self._rate_limited(path, ids)  # (frames, n, 2)
         samples_pose, samples_corners = [], []
+        frame = 0
 
-        def record(frame: int) -> None:
+        def record() -> None:
+            nonlocal frame
             if frame % every == 0 and len(samples_pose) < OBS_SAMPLES:
-                samples_pose.append(self._pose[ids].copy())
+                pose = self._pose[ids] if frame == 0 else poses[frame - 1]
+                samples_pose.append(pose.copy())
                 samples_corners.append(self.sim.positions[ids][:, self.free].reshape(len(ids), 6))
+            frame += 1
 
-        record(0)
-        self._follow(path, ids, run, on_frame=record)
+        record()
+        self._follow(path, ids, on_frame=record)
         pose = np.stack(samples_pose, axis=1).reshape(len(ids), -1)
         corners = np.stack(samples_corners, axis=1).reshape(len(ids), -1)
         self._obs[ids] = np.concatenate([pose, corners], axis=1).astype(np.float32)
 
     def step(
-        self, actions: np.ndarray, active: np.ndarray | None = None, on_frame=None
-    ) -> dict[str, np.ndarray]:
+        self,
+        actions: np.ndarray,
+        active: np.ndarray | None = None,
+        on_frame: Callable[[], None] | None = None,
+    ) -> StepResult:
         """Runs the placement, release and settling of every active environment
         (``on_frame()`` is called after every simulated frame, e.g. to record a video)."""
         config = self.config
-        actions = np.asarray(actions, dtype=np.float64)
-        if actions.shape != (self.num_envs, ACTION_DIM):
-            raise ValueError(
-                f"actions must have shape ({self.num_envs}, {ACTION_DIM}): [y0 (2), g (2), "
-                f"w (50), tau], got {actions.shape}"
-            )
-        if not np.all(np.isfinite(actions)):
-            raise ValueError("actions contain NaN or infinite values; expected numbers in [-1, 1]")
-        actions = np.clip(actions, -1.0, 1.0)
-        active = np.ones(self.num_envs, bool) if active is None else np.asarray(active, bool)
+        actions = check_actions(
+            actions, (self.num_envs, ACTION_DIM), "[y0 (2), g (2), w (50), tau] per environment"
+        )
+        active = active_mask(active, self.num_envs)
         ids = np.nonzero(active)[0]
         frame_dt = self.sim.config.frame_dt
         frames = int(round(config.place_seconds / frame_dt))
@@ -281,7 +256,7 @@ class FlingTask:
             count = min(len(rollout), frames)
             path[:count, k] = rollout[:count]
             path[count:, k] = rollout[count - 1]
-        speeds = self._follow(path, ids, active, on_frame=on_frame and (lambda _: on_frame()))
+        speeds = self._follow(path, ids, on_frame=on_frame)
         self.sim.open_grippers()
         settle = int(round(config.settle_seconds / frame_dt))
         if on_frame is None:
@@ -291,15 +266,16 @@ class FlingTask:
             on_frame()
         return self._finish(active, speeds)
 
-    def _follow(self, path, ids, run, on_frame=None) -> np.ndarray:
-        """Moves the absolute frames of ``ids`` along ``path`` (F, n, 2), rate-limited and
-        clamped; returns the mean squared gripper speed per env of ``ids`` [m^2/s^2]."""
+    def _rate_limited(self, path: np.ndarray, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The absolute X-Z poses that ``ids`` reach following ``path`` (F, n, 2) from their
+        current pose, clamped to the workspace and rate-limited to ``max_speed``, shape
+        (F, n, 2), and the mean squared speed per environment [m^2/s^2], shape (n,)."""
         config = self.config
         frame_dt = self.sim.config.frame_dt
         step = config.max_speed * frame_dt
+        pose = self._pose[ids].copy()
+        poses = np.empty((len(path), len(ids), 2))
         squared = np.zeros(len(ids))
-        relative = np.zeros((len(ids), 3))
-        relative[:, 1] = self.lengths[ids]
         for f, target in enumerate(path):
             target = np.column_stack(
                 [
@@ -307,22 +283,34 @@ class FlingTask:
                     np.clip(target[:, 1], *config.workspace_z),
                 ]
             )
-            delta = target - self._pose[ids]
+            delta = target - pose
             norm = np.linalg.norm(delta, axis=1, keepdims=True)
             delta = np.where(norm > step, delta * step / np.maximum(norm, 1e-12), delta)
-            self._pose[ids] += delta
+            pose += delta
+            poses[f] = pose
             squared += np.sum(delta**2, axis=1) / frame_dt**2
-            absolute = np.column_stack([self._pose[ids, 0], np.zeros(len(ids)), self._pose[ids, 1]])
-            left, right, _, _ = from_absolute_relative(absolute, relative)
-            grippers = self.sim.gripper_positions
-            grippers[ids, 0], grippers[ids, 1] = left, right
-            self.sim.set_gripper_targets(grippers)
-            self.sim.step(1, env_mask=run)
-            if on_frame is not None:
-                on_frame(f + 1)
-        return squared / max(1, len(path))
+        return poses, squared / max(1, len(path))
 
-    def _finish(self, active: np.ndarray, speeds: np.ndarray) -> dict[str, np.ndarray]:
+    def _follow(self, path, ids, on_frame=None) -> np.ndarray:
+        """Moves the absolute frames of ``ids`` along ``path`` (F, n, 2), rate-limited and
+        clamped, the relative posture fixed (the held edge one side length wide); returns the
+        mean squared gripper speed per env of ``ids`` [m^2/s^2]."""
+        poses, speeds = self._rate_limited(path, ids)
+        relative = np.zeros((len(ids), 3))
+        relative[:, 1] = self.lengths[ids]
+        targets = np.zeros((len(path), self.num_envs, 2, 3))
+        for f, pose in enumerate(poses):
+            absolute = np.column_stack([pose[:, 0], np.zeros(len(ids)), pose[:, 1]])
+            left, right, _, _ = from_absolute_relative(absolute, relative)
+            targets[f, ids, 0], targets[f, ids, 1] = left, right
+        moving = np.zeros(self.num_envs, bool)
+        moving[ids] = True
+        follow(self.sim, targets, [0, 1], active=moving, on_frame=on_frame)
+        if len(path):
+            self._pose[ids] = poses[-1]
+        return speeds
+
+    def _finish(self, active: np.ndarray, speeds: np.ndarray) -> StepResult:
         config = self.config
         x = self.sim.positions
         corners = np.concatenate([x[:, self.held], x[:, self.free]], axis=1)  # (E, 4, 3)
@@ -339,18 +327,16 @@ class FlingTask:
         r_action = np.zeros(self.num_envs)
         r_action[active] = -speeds
         w = config.weights
-        total = w[0] * r_area + w[1] * r_height + w[2] * r_corner_x + w[3] * r_direction
-        total = total + w[4] * r_action
+        total = w.area * r_area + w.height * r_height + w.corner_x * r_corner_x
+        total = total + w.direction * r_direction
+        total = total + w.action * r_action
         images = self.renderer.render(x, self.sim.table_heights, scales=self.sim.scales)
         cover = coverage(images.mask, self.sim.flat_areas, camera=self.camera)
         diverged = self.sim.diverged
         self.coverage = np.where(active, cover, self.coverage)
         reward = np.where(diverged, config.divergence_penalty, total)
         reward = np.where(active, reward, 0.0)
-        return {
-            "reward": reward,
-            "terminated": active.copy(),
-            "truncated": np.zeros(self.num_envs, bool),
+        info = {
             "reward/area": r_area,
             "reward/height": r_height,
             "reward/corner_x": r_corner_x,
@@ -360,9 +346,19 @@ class FlingTask:
             "cloth_length": lengths.copy(),
             "diverged": diverged,
         }
+        return StepResult(reward, active.copy(), np.zeros(self.num_envs, bool), info)
 
     def episode_info(self) -> dict[str, np.ndarray]:
+        """Episode-level info of every environment (what a reset sets)."""
         return {"coverage": self.coverage.copy(), "cloth_length": self.lengths.copy()}
+
+    def policy_context(self) -> None:
+        """Fling policies need nothing besides the observation."""
+        return None
+
+    def frame_record(self) -> dict[str, np.ndarray]:
+        """Both grippers' positions [m], shape (E, 2, 3), recorded every frame."""
+        return {"grippers": self.sim.gripper_positions[:, :2]}
 
     def observation(self, env_ids: np.ndarray | None = None) -> np.ndarray:
         """The probing observation, shape (E, 64) (zeros without probing)."""

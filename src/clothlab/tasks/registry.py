@@ -11,28 +11,32 @@ import gymnasium as gym
 class EnvEntry:
     """A registered environment.
 
+    Every id is served by the generic environments of :mod:`clothlab.tasks.gym_env`; the
+    entry names the task class they build.
+
     Attributes:
         env_id: Gymnasium id.
-        entry_point: ``module:function`` building one environment.
-        vector_entry_point: ``module:function`` building the batched vector environment.
+        task: ``module:Class`` of the task (imported only when an environment is made).
         description: One line for ``clothlab envs``.
         smoke_kwargs: Small, fast settings for contract tests.
         full_observation_kwargs: Settings that turn on every observation entry (tests).
     """
 
     env_id: str
-    entry_point: str
-    vector_entry_point: str
+    task: str
     description: str
     smoke_kwargs: dict = field(default_factory=dict)
     full_observation_kwargs: dict = field(default_factory=dict)
 
 
+#: The generic environments every id is registered with.
+ENV_CLASS = "clothlab.tasks.gym_env:ClothEnv"
+VECTOR_ENV_CLASS = "clothlab.tasks.gym_env:ClothVectorEnv"
+
 ENVS: dict[str, EnvEntry] = {
     "clothlab/Flatten-v0": EnvEntry(
         "clothlab/Flatten-v0",
-        "clothlab.tasks.factories:make_flatten",
-        "clothlab.tasks.factories:make_flatten_vec",
+        "clothlab.tasks.flatten:FlattenTask",
         "flatten a wrapped/crumpled cloth by top-down pick-and-place (seed 002)",
         smoke_kwargs={
             "cloth": "square-0.35",
@@ -45,8 +49,7 @@ ENVS: dict[str, EnvEntry] = {
     ),
     "clothlab/Fling-v0": EnvEntry(
         "clothlab/Fling-v0",
-        "clothlab.tasks.factories:make_fling",
-        "clothlab.tasks.factories:make_fling_vec",
+        "clothlab.tasks.fling:FlingTask",
         "bimanual fling of a held square cloth onto the table, 55 DMP parameters (seed 000)",
         smoke_kwargs={
             "resolution": 5,
@@ -65,9 +68,10 @@ def register_envs() -> None:
         if entry.env_id not in gym.registry:
             gym.register(
                 entry.env_id,
-                entry_point=entry.entry_point,
-                vector_entry_point=entry.vector_entry_point,
+                entry_point=ENV_CLASS,
+                vector_entry_point=VECTOR_ENV_CLASS,
                 disable_env_checker=False,
+                kwargs={"task": entry.task},
             )
 
 
