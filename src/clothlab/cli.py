@@ -248,6 +248,7 @@ def main(args: list[str] | None = None) -> None:
 def _dispatch(argv: list[str]) -> None:
     from clothlab.data.record import RecordConfig
     from clothlab.demo import DemoConfig
+    from clothlab.measure import Measure, run_measure
 
     if argv[:1] == ["bench"]:
         _bench(argv[1:])
@@ -261,6 +262,7 @@ def _dispatch(argv: list[str]) -> None:
         "bench": (_BenchHelp, None),
         "starts": (Starts, _starts),
         "record": (RecordConfig, _record),
+        "measure": (Measure, run_measure),
         "train": (_TrainHelp, None),
     }
     config = _parse(

@@ -24,7 +24,9 @@ def projected_area(
 
     Exactly one way to size a pixel is needed: ``pixel_area`` [m^2] for a known scale, or a
     ``camera`` (orthographic: constant pixel area; pinhole: also ``depth`` [m], because a pixel
-    covers ``depth^2 / (fx fy)`` on a surface facing the camera).
+    covers ``depth^2 / (fx fy)`` on a surface facing the camera). Pixels without a depth
+    reading (0 or NaN) are left out of the sum; ``clothlab measure`` sizes them from the
+    fitted table plane instead (:func:`clothlab.perception.real.table_pixel_area`).
     """
     mask = _as_mask(mask)
     if pixel_area is not None:
@@ -40,7 +42,9 @@ def projected_area(
     depth = np.asarray(depth, dtype=float)
     if depth.shape != mask.shape:
         raise ValueError(f"depth shape {depth.shape} must match mask shape {mask.shape}")
-    return np.where(mask, camera.pixel_area(depth), 0.0).sum(axis=(-2, -1))
+    measured = np.isfinite(depth) & (depth > 0)  # 0 / NaN: no reading, excluded (not 0 m^2)
+    safe = np.where(measured, depth, 1.0)
+    return np.where(mask & measured, camera.pixel_area(safe), 0.0).sum(axis=(-2, -1))
 
 
 def coverage(

@@ -38,6 +38,8 @@ class FeatureConfig:
         min_value: Smallest brightness of a corner-marker pixel, in [0, 1].
         edge_max_value: Largest brightness of an edge-marker pixel, in [0, 1].
         min_pixels: Fewest pixels for a region to count as seen.
+        max_background_fraction: A dark region touching the image border and larger than
+            this fraction of the image is background, not the outline band.
     """
 
     hue_tolerance: float = 14.0
@@ -45,6 +47,7 @@ class FeatureConfig:
     min_value: float = 0.2
     edge_max_value: float = 0.12
     min_pixels: int = 4
+    max_background_fraction: float = 0.05
 
 
 def feature_dim(num_corners: int) -> int:
@@ -89,8 +92,42 @@ def detect_regions(rgb: np.ndarray, num_corners: int, config: FeatureConfig | No
             continue
         largest = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
         corners[k] = labels == largest
-    edge = value <= config.edge_max_value
+    edge = _edge_band(value <= config.edge_max_value, config.max_background_fraction)
     return corners, edge
+
+
+def _edge_band(dark: np.ndarray, max_background_fraction: float) -> np.ndarray:
+    """The dark pixels that can be the outline band: a dark region that touches the image
+    border and covers more than ``max_background_fraction`` of it is a dark table or shadow
+    (in a real photo), not a marker, and is dropped; if nothing is left the edge is unseen."""
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(
+        dark.astype(np.uint8), connectivity=8
+    )
+    height, width = dark.shape
+    keep = np.zeros(count, bool)
+    for k in range(1, count):
+        x, y, w, h, area = stats[k]
+        touches = x == 0 or y == 0 or x + w == width or y + h == height
+        keep[k] = not (touches and area > max_background_fraction * dark.size)
+    return keep[labels]
+
+
+def count_markers(
+    rgb: np.ndarray, num_corners: int = 6, max_fraction: float = 0.02, config=None
+) -> int:
+    """How many corner markers an image shows: corner-hue regions no larger than
+    ``max_fraction`` of the image (a cloth that is itself of a marker's colour is not a
+    marker); 0 means "no markers"."""
+    config = config or FeatureConfig()
+    corners, _ = detect_regions(rgb, num_corners, config)
+    sizes = corners.reshape(len(corners), -1).sum(axis=1)
+    return int(np.sum((sizes >= config.min_pixels) & (sizes <= max_fraction * corners[0].size)))
+
+
+def markers_found(features: np.ndarray) -> np.ndarray:
+    """Whether any marked region (corner or edge) was seen, per image: ``False`` means "no
+    markers" (unmarked fabric or a photo without marks), shape (...)."""
+    return feature_visibility(features).any(axis=-1)
 
 
 def fabric_features(
