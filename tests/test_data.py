@@ -9,7 +9,7 @@ import pytest
 
 from clothlab.cloth import build_mesh, make_cloth
 from clothlab.data import Dataset, DatasetWriter
-from clothlab.data.action_demos import DEMO_DISTANCES, record_action_demos
+from clothlab.dmp.action_demos import DEMO_DISTANCES, record_action_demos
 from clothlab.perception import fabric_features, feature_dim, feature_visibility
 from clothlab.render import Appearance, Camera, Renderer
 

@@ -42,7 +42,7 @@ class TrainMotion:
 
 def train_motion(args: TrainMotion) -> UnfoldMotion:
     """Records the action demonstrations, fuses and learns them, saves the motion."""
-    from clothlab.data.action_demos import record_action_demos
+    from clothlab.dmp.action_demos import record_action_demos
 
     motion = UnfoldMotion.from_demonstrations(
         record_action_demos(per_distance=args.per_distance, seed=args.seed)

@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from clothlab.checks import CommandConfig, require_flag
+from clothlab.policies.base import Policy
 from clothlab.tasks.fling import REGIMES
 
 
@@ -142,3 +143,30 @@ def plot_curves(history: list[dict], path: Path, title: str) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+class CheckpointPolicy(Policy):
+    """The deterministic policy of a ``clothlab train fling`` checkpoint (torch).
+
+    Args:
+        weights: The checkpoint (``runs/fling/<regime>.pt``).
+        probing: Whether the policy was trained with probing (static-start: ``False``).
+    """
+
+    name = "checkpoint"
+
+    def __init__(self, context, num_envs: int, weights: Path | str | None = None) -> None:
+        super().__init__(context, num_envs)
+        if weights is None:
+            raise ValueError("the checkpoint policy needs weights=<path of a .pt checkpoint>")
+        try:
+            from clothlab.learning.ppo import load_policy
+        except ImportError as error:  # torch is in the [learn] extra
+            raise ImportError(
+                f"evaluating a PPO checkpoint needs torch ({error}); install the learning "
+                "extra with `pip install -e '.[learn]'`"
+            ) from error
+        self.act_batch = load_policy(weights)
+
+    def act(self, observation, env_ids):
+        return np.clip(self.act_batch(np.asarray(observation)[np.asarray(env_ids)]), -1.0, 1.0)

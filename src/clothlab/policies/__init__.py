@@ -29,7 +29,7 @@ POLICIES: dict[str, dict[str, str]] = {
         "demonstrated": "clothlab.policies.fling:FixedActionPolicy",
         "zero": "clothlab.policies.fling:ZeroActionPolicy",
         "random": "clothlab.policies.fling:RandomFlingPolicy",
-        "checkpoint": "clothlab.policies.fling:CheckpointPolicy",
+        "checkpoint": "clothlab.learning.train_fling:CheckpointPolicy",
     },
 }
 

@@ -8,7 +8,7 @@ fling`` (torch), and the baselines every fling benchmark reports next to them.
 - ``zero``: the all-zero action (DMP parameters at the centre of their ranges);
 - ``random``: uniform random actions in [-1, 1]^55;
 - ``checkpoint``: any ``clothlab train fling`` checkpoint (``weights=`` the ``.pt``; needs
-  the ``[learn]`` extra).
+  the ``[learn]`` extra; ``clothlab.learning.train_fling.CheckpointPolicy``).
 """
 
 from __future__ import annotations
@@ -120,30 +120,3 @@ class RandomFlingPolicy(Policy):
 
     def act(self, observation, env_ids):
         return np.stack([self.rng(int(e)).uniform(-1.0, 1.0, ACTION_DIM) for e in env_ids])
-
-
-class CheckpointPolicy(Policy):
-    """The deterministic policy of a ``clothlab train fling`` checkpoint (torch).
-
-    Args:
-        weights: The checkpoint (``runs/fling/<regime>.pt``).
-        probing: Whether the policy was trained with probing (static-start: ``False``).
-    """
-
-    name = "checkpoint"
-
-    def __init__(self, context, num_envs: int, weights: Path | str | None = None) -> None:
-        super().__init__(context, num_envs)
-        if weights is None:
-            raise ValueError("the checkpoint policy needs weights=<path of a .pt checkpoint>")
-        try:
-            from clothlab.learning.ppo import load_policy
-        except ImportError as error:
-            raise ImportError(
-                f"evaluating a PPO checkpoint needs torch ({error}); install the learning "
-                "extra with `pip install -e '.[learn]'`"
-            ) from error
-        self.act_batch = load_policy(weights)
-
-    def act(self, observation, env_ids):
-        return np.clip(self.act_batch(np.asarray(observation)[np.asarray(env_ids)]), -1.0, 1.0)

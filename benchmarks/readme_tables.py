@@ -1,0 +1,207 @@
+"""Every results table of the README, generated from the JSON files in ``benchmarks/results/``.
+
+Each table sits in the README between ``<!-- table:NAME -->`` and ``<!-- /table:NAME -->``;
+this script rewrites those blocks from the committed results (and nothing else), so a number
+in a table is always one that a benchmark command wrote. ``tests/test_readme.py`` fails when
+the README and the results disagree.
+
+    python benchmarks/readme_tables.py           # rewrite the tables in README.md
+    python benchmarks/readme_tables.py --check   # exit 1 if they are out of date
+
+The commands that write each results file are listed in ``benchmarks/results/README.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "benchmarks" / "results"
+README = ROOT / "README.md"
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from seed002_tables import SEED_NAMES, SEED_TABLE1, SEED_TABLE2  # noqa: E402
+
+SUCCESS_COVERAGE = 0.95  # FlattenConfig.success_coverage of the runs
+#: Seed 000, Tables I-II: coverage mean, std [%], share above 80 % [%], reward terms.
+SEED_FLING = {
+    "static-start": ("92.89 ± 3.17", "99.41", "0.68 ± 0.04; 7.49 ± 0.11; 6.50 ± 0.71; 7.95 ± 1.12"),
+    "single-length": ("65.5 ± 19.7", "27.54", "0.58 ± 0.1; 6.34 ± 1.39; 6.82 ± 1.45; 3.75 ± 3.53"),
+    "full": ("94.77 ± 2.18", "99.61", "0.69 ± 0.04; 7.69 ± 0.14; 8.2 ± 0.59; 8.05 ± 1.13"),
+}
+
+
+def load(name: str) -> dict:
+    path = RESULTS / f"{name}.json"
+    if not path.is_file():
+        raise FileNotFoundError(f"no results file {path}; see benchmarks/results/README.md")
+    return json.loads(path.read_text())
+
+
+def _pm(mean: float, std: float, scale: float = 100.0, digits: int = 1) -> str:
+    return f"{scale * mean:.{digits}f} ± {scale * std:.{digits}f}"
+
+
+def _successes(result: dict) -> tuple[int, int]:
+    """Episodes that end at >= 95 % coverage, and those with no wrong step besides."""
+    episodes = result["episodes"]
+    covered = [e["coverage"] >= SUCCESS_COVERAGE for e in episodes]
+    strategic = [c and e["wrong_steps"] == 0 for c, e in zip(covered, episodes, strict=True)]
+    return sum(covered), sum(strategic)
+
+
+def _revision(*results: dict) -> str:
+    revisions = sorted({r["git_revision"][:7] for r in results})
+    return ", ".join(revisions)
+
+
+def flatten_table2() -> str:
+    table = load("flatten_table2")
+    lines = [
+        "| policy (seed's name) | coverage % | actions | final ≥ 95 % | coverage % (seed 002) "
+        "| actions (seed 002) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in table["rows"]:
+        c, cs, a, a_s = SEED_TABLE2[r["policy"]]
+        covered, _ = _successes(r)
+        lines.append(
+            f"| {r['policy']} ({SEED_NAMES[r['policy']]}) | "
+            f"{_pm(r['coverage_mean'], r['coverage_std'])} | "
+            f"{r['actions_mean']:.1f} ± {r['actions_std']:.1f} | {covered}/{len(r['episodes'])} | "
+            f"{c} ± {cs} | {a} ± {a_s} |"
+        )
+    first = table["rows"][0]
+    lines.append("")
+    lines.append(
+        f"Initial coverage {_pm(first['initial_coverage_mean'], first['initial_coverage_std'])} %"
+        f" (the seed: about 40 %); measured at commit {_revision(table)}."
+    )
+    return "\n".join(lines)
+
+
+def flatten_table1() -> str:
+    table = load("flatten_table1")
+    lines = [
+        "| cloth | colour | size | final ≥ 95 % | and no wrong step | coverage % | actions "
+        "| seed 002 success |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in table["rows"]:
+        covered, strategic = _successes(r)
+        n = len(r["episodes"])
+        seed = SEED_TABLE1.get((r["color"], r["size"])) if r["cloth"] != "tshirt" else None
+        lines.append(
+            f"| {r['cloth']} | {r['color']} | {r['size']} | {covered}/{n} | {strategic}/{n} | "
+            f"{_pm(r['coverage_mean'], r['coverage_std'])} | {r['actions_mean']:.1f} | "
+            f"{f'{seed}/20' if seed else 'Fig. 11 (one shown)'} |"
+        )
+    lines.append("")
+    lines.append(f"Measured at commit {_revision(table)}.")
+    return "\n".join(lines)
+
+
+def flatten_more() -> str:
+    rows = [
+        ("square-0.5", "random", "flatten_towel_random"),
+        ("square-0.5", "kp", "flatten_towel_kp"),
+        ("square-0.5", "oracle", "flatten_towel_oracle"),
+        ("pentagon-0.35", "demonstrator", "flatten_pentagon_demonstrator"),
+    ]
+    lines = [
+        "| cloth | policy | initial coverage % | coverage % | actions | final ≥ 95 % |",
+        "|---|---|---|---|---|---|",
+    ]
+    results = []
+    for cloth, policy, name in rows:
+        r = load(name)
+        results.append(r)
+        covered, _ = _successes(r)
+        lines.append(
+            f"| {cloth} | {policy} | {_pm(r['initial_coverage_mean'], r['initial_coverage_std'])} | "
+            f"{_pm(r['coverage_mean'], r['coverage_std'])} | "
+            f"{r['actions_mean']:.1f} ± {r['actions_std']:.1f} | {covered}/{len(r['episodes'])} |"
+        )
+    lines.append("")
+    lines.append(f"Measured at commit {_revision(*results)}.")
+    return "\n".join(lines)
+
+
+def fling() -> str:
+    rows = [
+        ("Static-start", "fling_static-start", "static-start"),
+        ("Single-length", "fling_single-length", "single-length"),
+        ("Full", "fling_full", "full"),
+        ("Full, seeds 100000–100499", "fling_full_unseen", None),
+        ("demonstrated fling (fixed action, no learning)", "fling_demonstrated", None),
+        ("zero action (fixed)", "fling_zero", None),
+        ("random actions", "fling_random", None),
+    ]
+    lines = [
+        "| policy | episodes | coverage % | > 80 % | r_area | r_height | r_corner-x | r_direction "
+        "| seed coverage % | seed > 80 % | seed r_area; r_height; r_corner-x; r_direction |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    results = []
+    for label, name, seed in rows:
+        r = load(name)
+        results.append(r)
+        terms = " | ".join(
+            _pm(r[f"{k}_mean"], r[f"{k}_std"], 1.0, 2)
+            for k in ("area", "height", "corner_x", "direction")
+        )
+        seed_cells = " | ".join(SEED_FLING[seed]) if seed else " | | "
+        lines.append(
+            f"| {label} | {len(r['episodes'])} | {_pm(r['coverage_mean'], r['coverage_std'])} | "
+            f"{100 * r['frac_over_80']:.1f} | {terms} | {seed_cells} |"
+        )
+    lines.append("")
+    lines.append(f"Measured at commit {_revision(*results)}.")
+    return "\n".join(lines)
+
+
+TABLES: dict[str, Callable[[], str]] = {
+    "flatten-table2": flatten_table2,
+    "flatten-table1": flatten_table1,
+    "flatten-more": flatten_more,
+    "fling": fling,
+}
+
+
+def render(readme: str) -> str:
+    """``readme`` with every table block regenerated from the results."""
+    for name, make in TABLES.items():
+        pattern = re.compile(
+            rf"(<!-- table:{re.escape(name)} -->\n).*?(\n<!-- /table:{re.escape(name)} -->)",
+            re.DOTALL,
+        )
+        if not pattern.search(readme):
+            raise ValueError(f"README.md has no block <!-- table:{name} --> ... <!-- /table -->")
+        readme = pattern.sub(lambda m, body=make(): m.group(1) + body + m.group(2), readme)
+    return readme
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--check", action="store_true", help="only check; exit 1 if stale")
+    args = parser.parse_args()
+    current = README.read_text()
+    fresh = render(current)
+    if args.check:
+        if fresh != current:
+            print("README.md tables differ from benchmarks/results; run benchmarks/readme_tables.py")
+            return 1
+        print("README.md tables match benchmarks/results")
+        return 0
+    README.write_text(fresh)
+    print(f"rewrote {len(TABLES)} tables in {README}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
