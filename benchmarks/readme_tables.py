@@ -56,7 +56,9 @@ def _successes(result: dict) -> tuple[int, int]:
 
 
 def _revision(*results: dict) -> str:
-    revisions = sorted({r["git_revision"][:7] for r in results})
+    revisions = sorted(
+        {r["git_revision"][:7] + ("-dirty" * r["git_revision"].endswith("-dirty")) for r in results}
+    )
     return ", ".join(revisions)
 
 
@@ -123,7 +125,8 @@ def flatten_more() -> str:
         results.append(r)
         covered, _ = _successes(r)
         lines.append(
-            f"| {cloth} | {policy} | {_pm(r['initial_coverage_mean'], r['initial_coverage_std'])} | "
+            f"| {cloth} | {policy} | "
+            f"{_pm(r['initial_coverage_mean'], r['initial_coverage_std'])} | "
             f"{_pm(r['coverage_mean'], r['coverage_std'])} | "
             f"{r['actions_mean']:.1f} ± {r['actions_std']:.1f} | {covered}/{len(r['episodes'])} |"
         )
@@ -165,11 +168,27 @@ def fling() -> str:
     return "\n".join(lines)
 
 
+def bc_sweep() -> str:
+    training = load("bc_training")
+    sweep = training["sweep"]
+    ms = sorted(sweep, key=int)
+    return "\n".join(
+        [
+            "| M | " + " | ".join(ms) + " |",
+            "|---|" + "---|" * len(ms),
+            "| validation NLL | " + " | ".join(f"{sweep[m]:.2f}" for m in ms) + " |",
+            "",
+            f"{training['states']} labelled states; measured at commit {_revision(training)}.",
+        ]
+    )
+
+
 TABLES: dict[str, Callable[[], str]] = {
     "flatten-table2": flatten_table2,
     "flatten-table1": flatten_table1,
     "flatten-more": flatten_more,
     "fling": fling,
+    "bc-sweep": bc_sweep,
 }
 
 
@@ -177,12 +196,13 @@ def render(readme: str) -> str:
     """``readme`` with every table block regenerated from the results."""
     for name, make in TABLES.items():
         pattern = re.compile(
-            rf"(<!-- table:{re.escape(name)} -->\n).*?(\n<!-- /table:{re.escape(name)} -->)",
+            rf"(<!-- table:{re.escape(name)} -->\n)(?:.*?\n)?(<!-- /table:{re.escape(name)} -->)",
             re.DOTALL,
         )
         if not pattern.search(readme):
             raise ValueError(f"README.md has no block <!-- table:{name} --> ... <!-- /table -->")
-        readme = pattern.sub(lambda m, body=make(): m.group(1) + body + m.group(2), readme)
+        body = make()
+        readme = pattern.sub(lambda m, body=body: m.group(1) + body + "\n" + m.group(2), readme)
     return readme
 
 
@@ -194,7 +214,9 @@ def main() -> int:
     fresh = render(current)
     if args.check:
         if fresh != current:
-            print("README.md tables differ from benchmarks/results; run benchmarks/readme_tables.py")
+            print(
+                "README.md tables differ from benchmarks/results; run benchmarks/readme_tables.py"
+            )
             return 1
         print("README.md tables match benchmarks/results")
         return 0

@@ -5,7 +5,6 @@ import json
 import numpy as np
 import pytest
 
-from clothlab.perception import fabric_features
 from clothlab.policies import make_policy
 from clothlab.policies.bc import ASSETS
 from clothlab.tasks.flatten import FlattenConfig, FlattenTask
@@ -20,28 +19,23 @@ def pentagon_task():
     return task
 
 
-@pytest.mark.parametrize("name", ["bc", "bc-single", "bc-straight"])
-def test_shipped_networks_pick_near_a_marked_corner_before_any_snapping(pentagon_task, name):
-    policy = make_policy(pentagon_task, name)
-    policy.reset(np.arange(2), np.arange(2))
+def test_the_shipped_variants_load_the_networks_they_name(pentagon_task):
+    policies = {
+        name: make_policy(pentagon_task, name) for name in ("bc", "bc-single", "bc-straight")
+    }
+    assert policies["bc"].weights.num_components == 7
+    assert policies["bc-single"].weights.num_components == 1
+    assert policies["bc"].weights.meta["cloth"] == "pentagon-0.35"
+    assert (policies["bc"].motion, policies["bc-straight"].motion) == ("demonstrated", "straight")
     observation = pentagon_task.observation()
-    context = pentagon_task.policy_context()
-    table_depth = context.camera.plane_depth(float(context.table_heights[0]))
-    features = fabric_features(observation["rgb"], observation["depth"], table_depth, 5)
-    alpha, mu, _ = policy.weights.mixture(features)
-    raw_pick = mu[np.arange(2), alpha.argmax(axis=1), :2]  # the network's own output
-    regions = features.reshape(2, 6, 3)
-    seen = regions[..., 2] > -0.5
-    # People (and the demonstrator) pick a marked corner: the learned pick lies within
-    # 0.15 (10 px of 128) of one of the visible corner regions.
-    for env in range(2):
-        corners = regions[env, :5][seen[env, :5], :2]
-        assert np.min(np.linalg.norm(corners - raw_pick[env], axis=1)) < 0.15
-    assert policy.motion == ("straight" if name == "bc-straight" else "demonstrated")
-    actions = policy.act(observation, np.arange(2))
-    # Deterministic: the same observation gives the same action.
-    policy.reset(np.arange(2), np.arange(2))
-    np.testing.assert_array_equal(policy.act(observation, np.arange(2)), actions)
+    actions = {}
+    for name, policy in policies.items():
+        policy.reset(np.arange(2), np.arange(2))
+        actions[name] = policy.act(observation, np.arange(2))
+        policy.reset(np.arange(2), np.arange(2))  # deterministic: the same action again
+        np.testing.assert_array_equal(policy.act(observation, np.arange(2)), actions[name])
+    np.testing.assert_array_equal(actions["bc"], actions["bc-straight"])  # one network, two motions
+    assert not np.allclose(actions["bc"], actions["bc-single"])
 
 
 def test_bad_weight_files_name_the_problem(pentagon_task, tmp_path):

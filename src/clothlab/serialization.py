@@ -1,6 +1,10 @@
-"""Turning configs (nested dataclass dicts) into JSON-ready values."""
+"""Turning configs (nested dataclass dicts) into JSON-ready values, and the git revision that
+results record."""
 
 from __future__ import annotations
+
+import subprocess
+from pathlib import Path
 
 
 def jsonable(value):
@@ -12,3 +16,27 @@ def jsonable(value):
     if isinstance(value, float | int | str | bool) or value is None:
         return value
     return str(value)
+
+
+def git_revision() -> str:
+    """The current commit (with ``-dirty`` for uncommitted changes), or ``unknown``."""
+    root = Path(__file__).resolve().parents[2]
+    try:
+        revision = subprocess.run(
+            ["git", "rev-parse", "HEAD"],
+            cwd=root,
+            capture_output=True,
+            text=True,
+            check=True,
+            timeout=5,
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no"],
+            cwd=root,
+            capture_output=True,
+            text=True,
+            timeout=5,
+        ).stdout.strip()
+        return revision + ("-dirty" if dirty else "")
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"

@@ -8,11 +8,13 @@ returns JSON-ready results, and the function that formats those results as a tab
 from __future__ import annotations
 
 import importlib
-import subprocess
 from collections.abc import Callable
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
+
+from clothlab.serialization import git_revision
+
+__all__ = ["SUITES", "Suite", "git_revision", "load_suites"]
 
 
 @dataclass(frozen=True)
@@ -40,27 +42,3 @@ SUITES: dict[str, str] = {
 def load_suites() -> dict[str, Suite]:
     """Every registered suite, by name."""
     return {name: importlib.import_module(module).SUITE for name, module in SUITES.items()}
-
-
-def git_revision() -> str:
-    """The current commit (with ``-dirty`` for uncommitted changes), or ``unknown``."""
-    root = Path(__file__).resolve().parents[3]
-    try:
-        revision = subprocess.run(
-            ["git", "rev-parse", "HEAD"],
-            cwd=root,
-            capture_output=True,
-            text=True,
-            check=True,
-            timeout=5,
-        ).stdout.strip()
-        dirty = subprocess.run(
-            ["git", "status", "--porcelain", "--untracked-files=no"],
-            cwd=root,
-            capture_output=True,
-            text=True,
-            timeout=5,
-        ).stdout.strip()
-        return revision + ("-dirty" if dirty else "")
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"

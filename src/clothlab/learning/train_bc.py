@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from clothlab.checks import CommandConfig, require_flag
+from clothlab.serialization import git_revision
 
 
 @dataclass
@@ -130,6 +131,7 @@ def train_bc(args: TrainBC) -> dict:
         sweep = {m: summary["models"][m]["validation_nll"] for m in sorted(args.sweep)}
         summary["sweep"] = sweep
         _plot_sweep(sweep, args.out_dir / "bc_sweep.png")
+    summary["git_revision"] = git_revision()
     (args.out_dir / "bc_training.json").write_text(json.dumps(summary, indent=2))
     return summary
 
