@@ -4,6 +4,7 @@ import json
 import os
 import stat
 
+import imageio.v3 as iio
 import numpy as np
 import pytest
 
@@ -140,3 +141,35 @@ def test_recorder_writes_labelled_episodes_and_resume_skips_recorded_seeds(tmp_p
     assert more["episodes"] == 1 and more["skipped"] == 2
     seeds = sorted(Dataset(config.out).episode_meta(i)["seed"] for i in range(3))
     assert seeds == [0, 1, 2]
+
+
+def test_export_to_the_lerobot_layout_keeps_every_frame(tmp_path):
+    pq = pytest.importorskip("pyarrow.parquet")
+    from clothlab.cli import main
+    from clothlab.data.record import RecordConfig, record
+
+    record(RecordConfig(out=tmp_path / "demos", episodes=2, num_envs=2, progress=False))
+    main(["export", "lerobot", str(tmp_path / "demos"), str(tmp_path / "lerobot")])
+    root = tmp_path / "lerobot"
+    info = json.loads((root / "meta" / "info.json").read_text())
+    source = Dataset(tmp_path / "demos")
+    total = sum(len(source.episode(i)["action"]) for i in range(2))
+    assert info["codebase_version"] == "v3.0" and info["total_episodes"] == 2
+    assert info["total_frames"] == total
+    assert info["features"]["observation.images.rgb"]["dtype"] == "image"
+    frames = pq.read_table(root / "data" / "chunk-000" / "file-000.parquet").to_pydict()
+    assert frames["index"] == list(range(total))
+    first = source.episode(0)
+    np.testing.assert_allclose(frames["action"][: len(first["action"])], first["action"])
+    png = frames["observation.images.rgb"][0]["bytes"]
+    np.testing.assert_array_equal(iio.imread(png), first["observation.rgb"][0])
+    episodes = pq.read_table(root / "meta" / "episodes" / "chunk-000" / "file-000.parquet")
+    rows = episodes.to_pylist()
+    assert [r["dataset_to_index"] - r["dataset_from_index"] for r in rows] == [
+        len(source.episode(i)["action"]) for i in range(2)
+    ]
+    stats = json.loads((root / "meta" / "stats.json").read_text())
+    assert np.array(stats["observation.images.rgb"]["mean"]).shape == (3, 1, 1)
+    assert stats["action"]["count"] == [total]
+    with pytest.raises(SystemExit):  # the output exists: refused without --overwrite
+        main(["export", "lerobot", str(tmp_path / "demos"), str(root)])

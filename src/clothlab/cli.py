@@ -256,6 +256,9 @@ def _dispatch(argv: list[str]) -> None:
     if argv[:1] == ["train"]:
         _train(argv[1:])
         return
+    if argv[:1] == ["export"]:
+        _export(argv[1:])
+        return
     commands = {
         "demo": (DemoConfig, _demo),
         "envs": (Envs, _envs),
@@ -264,6 +267,7 @@ def _dispatch(argv: list[str]) -> None:
         "record": (RecordConfig, _record),
         "measure": (Measure, run_measure),
         "train": (_TrainHelp, None),
+        "export": (_ExportHelp, None),
     }
     config = _parse(
         {name: command for name, (command, _) in commands.items()},
@@ -275,6 +279,29 @@ def _dispatch(argv: list[str]) -> None:
     for command, handler in commands.values():
         if type(config) is command and handler is not None:
             handler(config)
+
+
+def _export(args: list[str]) -> None:
+    from rich.console import Console
+
+    from clothlab.data.lerobot import ExportLeRobot, export_lerobot
+
+    config = _parse(
+        {"lerobot": ExportLeRobot},
+        args,
+        "clothlab export",
+        "Export a clothlab dataset to another project's layout.",
+    )
+    summary = export_lerobot(config)
+    Console().print(
+        f"exported {summary['episodes']} episodes, {summary['frames']} frames "
+        f"({', '.join(summary['features'])}) -> {config.out}"
+    )
+
+
+@dataclass
+class _ExportHelp:
+    """Export a dataset: `clothlab export lerobot DATASET OUT` (LeRobot v3.0 layout)."""
 
 
 @dataclass
