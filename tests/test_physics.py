@@ -222,3 +222,22 @@ def test_several_iterations_per_substep_use_xpbd_multipliers(towel):
     assert not sim.diverged[0]
     assert sim.edge_strain()[0] < 0.02
     assert sim.positions[0, :, 2].max() < 0.05
+
+
+def test_a_moving_collider_sweeps_the_cloth_along_without_passing_through(towel):
+    """Moving colliders are what arm links will be (the robots layer): a sphere driven across
+    a lying cloth at 0.3 m/s pushes it, and no particle ends up inside the sphere."""
+    from clothlab.sim import Sphere
+
+    ball = Sphere(radius=0.05, position=(-0.35, 0.0, 0.04))
+    sim = ClothSim(towel, grippers=0, colliders=[ball])
+    start = sim.positions
+    for k in range(60):  # 1 s from x = -0.35 to x = -0.05
+        target = np.array([[[-0.35 + 0.3 * (k + 1) / 60, 0.0, 0.04]]])
+        sim.set_collider_targets(target)
+        sim.step(1)
+    x = sim.positions[0]
+    assert not sim.diverged[0]
+    gap = np.linalg.norm(x - np.array([-0.05, 0.0, 0.04]), axis=1)
+    assert gap.min() >= ball.radius + 0.5 * sim.thickness[0] - 1e-4
+    assert x[:, 0].mean() > start[0, :, 0].mean() + 0.02  # swept forward

@@ -98,12 +98,11 @@ def _envs(_: Envs) -> None:
 
 
 def _bench(args: list[str]) -> None:
-    import json
-    import sys
 
     from rich.console import Console
 
     from clothlab.bench import load_suites
+    from clothlab.serialization import write_results
 
     suites = load_suites()
     config = _parse(
@@ -116,13 +115,7 @@ def _bench(args: list[str]) -> None:
     console = Console(stderr=config.json == "-")
     results = suite.run(config)
     console.print(suite.table(config, results))
-    if config.json == "-":
-        json.dump(results, sys.stdout, indent=2)
-        sys.stdout.write("\n")
-    elif config.json:
-        Path(config.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(config.json).write_text(json.dumps(results, indent=2))
-        console.print(f"wrote {config.json}")
+    write_results(results, config.json, console)
 
 
 def _starts(args: Starts) -> None:

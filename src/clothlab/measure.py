@@ -10,8 +10,6 @@ depth), and writes an overlay PNG to look at.
 
 from __future__ import annotations
 
-import json
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -172,6 +170,8 @@ def run_measure(args: Measure) -> dict:
     """``clothlab measure``: measures, prints a summary, writes the JSON."""
     from rich.console import Console
 
+    from clothlab.serialization import write_results
+
     results = measure(args)
     console = Console(stderr=args.json == "-")
     for key in ("coverage", "iou", "rectangularity", "wrinkliness", "area_m2"):
@@ -182,11 +182,5 @@ def run_measure(args: Measure) -> dict:
     markers = results["markers"] or "no markers"
     console.print(f"{'corners':>15}: {len(results['corners'])}; corner markers: {markers}")
     console.print(f"wrote {results['overlay']}")
-    if args.json == "-":
-        json.dump(results, sys.stdout, indent=2)
-        sys.stdout.write("\n")
-    elif args.json:
-        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps(results, indent=2))
-        console.print(f"wrote {args.json}")
+    write_results(results, args.json, console)
     return results

@@ -40,3 +40,19 @@ def git_revision() -> str:
         return revision + ("-dirty" if dirty else "")
     except (OSError, subprocess.SubprocessError):
         return "unknown"
+
+
+def write_results(results: dict, target: str | None, console=None) -> None:
+    """Writes JSON results to ``target``: a file path (folders created), ``"-"`` for standard
+    output, or ``None`` for nowhere; says where on ``console`` (a rich console) if given."""
+    import json
+    import sys
+
+    if target == "-":
+        json.dump(results, sys.stdout, indent=2)
+        sys.stdout.write("\n")
+    elif target:
+        Path(target).parent.mkdir(parents=True, exist_ok=True)
+        Path(target).write_text(json.dumps(results, indent=2))
+        if console is not None:
+            console.print(f"wrote {target}")

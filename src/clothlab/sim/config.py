@@ -80,8 +80,3 @@ class SimConfig:
             raise ValueError("max_pairs_per_particle must be >= 1")
         if not (self.max_speed > 0 and self.max_strain > 0):
             raise ValueError("max_speed and max_strain must be positive")
-
-    @property
-    def substep_dt(self) -> float:
-        """Duration of one substep [s]."""
-        return self.frame_dt / self.substeps
