@@ -56,10 +56,12 @@ def _successes(result: dict) -> tuple[int, int]:
 
 
 def _revision(*results: dict) -> str:
+    """The commits (and, where recorded, the CPUs) the results were measured at."""
     revisions = sorted(
         {r["git_revision"][:7] + ("-dirty" * r["git_revision"].endswith("-dirty")) for r in results}
     )
-    return ", ".join(revisions)
+    machines = sorted({f"{m['cpu']}, {m['simd']}" for r in results if (m := r.get("machine"))})
+    return ", ".join(revisions) + (f" on {'; '.join(machines)}" if machines else "")
 
 
 def flatten_table2() -> str:

@@ -62,3 +62,15 @@ def test_no_module_imports_a_layer_above_its_own():
             if RANK.get(imported, -1) > RANK[own]:
                 violations.append(f"{relative} imports clothlab.{imported}")
     assert not violations, "\n".join(violations)
+
+
+def test_import_clothlab_stays_light():
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, clothlab; heavy = ('torch', 'mujoco', 'numba', 'cv2', 'pyarrow');"
+        "print([m for m in heavy if m in sys.modules])"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"

@@ -56,3 +56,21 @@ def write_results(results: dict, target: str | None, console=None) -> None:
         Path(target).write_text(json.dumps(results, indent=2))
         if console is not None:
             console.print(f"wrote {target}")
+
+
+def machine() -> dict:
+    """The CPU a result was measured on (floating-point results depend on its vector width)."""
+    import os
+    import platform
+
+    model, flags = platform.processor() or "unknown", set()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name") and model in ("unknown", ""):
+                model = line.split(":", 1)[1].strip()
+            elif line.startswith("flags"):
+                flags = set(line.split(":", 1)[1].split())
+    except OSError:
+        pass
+    simd = "avx512" if "avx512f" in flags else "avx2" if "avx2" in flags else platform.machine()
+    return {"cpu": model, "simd": simd, "cores": os.cpu_count(), "system": platform.system()}

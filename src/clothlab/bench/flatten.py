@@ -10,7 +10,7 @@ import numpy as np
 from clothlab.bench import Suite, git_revision
 from clothlab.checks import CommandConfig, require_flag, require_writable
 from clothlab.policies import POLICIES
-from clothlab.serialization import jsonable
+from clothlab.serialization import jsonable, machine
 
 #: A step counts as a wrong strategy step (seed 002, Table I) when it loses this much coverage
 #: (or misses the cloth).
@@ -149,6 +149,7 @@ def _summary(args, config, results, steps, wall) -> dict:
         "episodes": results,
         "config": {"bench": jsonable(asdict(args)), "env": jsonable(asdict(config))},
         "git_revision": git_revision(),
+        "machine": machine(),
     }
 
 

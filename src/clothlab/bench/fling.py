@@ -11,6 +11,7 @@ import numpy as np
 from clothlab.bench import Suite, git_revision
 from clothlab.checks import CommandConfig, require_flag, require_writable
 from clothlab.policies import POLICIES
+from clothlab.serialization import machine
 
 TERMS = ("reward/area", "reward/height", "reward/corner_x", "reward/direction", "reward/action")
 REGIME_NAMES = ("full", "static-start", "single-length")
@@ -86,6 +87,7 @@ def run_fling_bench(args: FlingBench) -> dict:
         "episodes_per_second": args.episodes / result.wall_seconds,
         "config": {k: str(v) for k, v in asdict(args).items()},
         "git_revision": git_revision(),
+        "machine": machine(),
         "episodes": [
             {
                 "seed": r["seed"],
