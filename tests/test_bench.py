@@ -28,6 +28,17 @@ def test_batched_episodes_equal_sequential_episodes():
     assert sequential["success_rate"] == sum(c >= 0.95 for c in coverage) / 4
 
 
+@pytest.mark.parametrize("policy", ["bc", "bc-straight"])
+def test_an_episode_does_not_depend_on_its_batch_with_either_carry_motion(policy):
+    """The learned policy with the demonstrated (task-weighted DMP) carry and with the
+    straight one: the same per-episode results alone and in batches of 2 and 3."""
+    kwargs = dict(policy=policy, cloth="pentagon-0.35", episodes=3, max_actions=3, progress=False)
+    alone = run_flatten_bench(FlattenBench(**kwargs, num_envs=1))
+    for num_envs in (2, 3):
+        batched = run_flatten_bench(FlattenBench(**kwargs, num_envs=num_envs))
+        assert batched["episodes"] == alone["episodes"], num_envs
+
+
 def test_oracle_beats_random():
     oracle = run_flatten_bench(
         FlattenBench(policy="oracle", episodes=3, num_envs=3, progress=False), SMALL

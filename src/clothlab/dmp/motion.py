@@ -83,6 +83,11 @@ class UnfoldMotion:
     def carry(self, grasp: np.ndarray, release: np.ndarray, frame_dt: float) -> np.ndarray:
         """Waypoints from the grasp points to the release points [m], shape (F, E, 3).
 
+        Each move lasts its own task-weighted duration (people take longer for longer moves);
+        every move gets the same number of frames, those of the longest demonstration, and a
+        shorter one waits at its release point for the rest, so that a move's timing never
+        depends on the other environments of the batch.
+
         Args:
             grasp: Grasp points [m], shape (E, 3).
             release: Release points [m], shape (E, 3).
@@ -94,11 +99,17 @@ class UnfoldMotion:
         heading = np.where(distance[:, None] > 1e-9, offset[:, :2], [[1.0, 0.0]])
         heading = heading / np.linalg.norm(heading, axis=1, keepdims=True)
         goal = np.column_stack([distance, np.zeros_like(distance), offset[:, 2]])
-        # The duration follows the task weights too (people take longer for longer moves).
-        weights = task_weights(distance, self.tp.task_parameters, self.tp.epsilon)
-        duration = float(np.max(weights @ self.durations))
-        _, local = self.tp.rollout(np.zeros_like(goal), goal, distance, duration, frame_dt)
-        local = local[1:]  # sample 0 is the grasp itself
+        frames = int(np.ceil(self.durations.max() / frame_dt)) + 1
+        local = np.empty((frames, len(grasp), 3))
+        for e in range(len(grasp)):  # each move alone: no batched BLAS call mixes the rows
+            weights = task_weights(distance[e : e + 1], self.tp.task_parameters, self.tp.epsilon)
+            duration = float((weights @ self.durations)[0])
+            _, path = self.tp.rollout(
+                np.zeros((1, 3)), goal[e : e + 1], distance[e : e + 1], duration, frame_dt
+            )
+            path = path[1 : frames + 1, 0]  # sample 0 is the grasp itself
+            local[: len(path), e] = path
+            local[len(path) :, e] = goal[e]
         x, y = local[..., 0], local[..., 1]
         world = np.empty_like(local)
         world[..., 0] = grasp[:, 0] + heading[:, 0] * x - heading[:, 1] * y
