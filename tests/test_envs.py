@@ -223,3 +223,16 @@ def test_unknown_ids_and_bad_configs_raise():
         _make("clothlab/Flatten-v0", cloth="sock")
     with pytest.raises(TypeError, match="colour"):
         _make("clothlab/Flatten-v0", colour="red")  # not a config field
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_partial_reset_takes_one_seed_per_reset_environment(env_id):
+    vector = clothlab.make_vec(env_id, 3, autoreset_mode="Disabled", **ENVS[env_id].smoke_kwargs)
+    vector.reset(seed=[10, 11, 12])
+    full, _ = vector.reset(seed=[10, 21, 12])
+    vector.reset(seed=[10, 11, 12])
+    partial, _ = vector.reset(seed=[21], options={"reset_mask": np.array([False, True, False])})
+    view = (lambda o: o["rgb"]) if isinstance(full, dict) else (lambda o: o)
+    np.testing.assert_array_equal(view(partial), view(full))
+    with pytest.raises(ValueError, match="one per reset environment"):
+        vector.reset(seed=[1, 2], options={"reset_mask": np.array([True, False, False])})

@@ -145,7 +145,8 @@ class ClothVectorEnv(VectorEnv):
         """Resets all environments, or those in ``options["reset_mask"]``.
 
         Args:
-            seed: One seed (environment ``i`` gets ``seed + i``) or one per environment.
+            seed: One seed (environment ``i`` gets ``seed + i``), one per environment, or one
+                per environment being reset (with ``reset_mask``).
             options: ``{"reset_mask": bool array}`` to reset only some environments.
         """
         mask = np.ones(self.num_envs, dtype=bool)
@@ -160,11 +161,21 @@ class ClothVectorEnv(VectorEnv):
             self._rng = np.random.default_rng(first)
             seeds = [check_seed(first + i) for i in range(self.num_envs)]
         elif isinstance(seed, list | tuple | np.ndarray):
-            seeds = [check_seed(s) for s in seed]
+            given = [check_seed(s) for s in seed]
+            count = int(mask.sum())
+            if len(given) == self.num_envs:
+                seeds = given
+            elif len(given) == count:  # one seed per environment being reset
+                seeds = [None] * self.num_envs
+                for env, value in zip(np.nonzero(mask)[0], given, strict=True):
+                    seeds[env] = value
+            else:
+                raise ValueError(
+                    f"give one seed, {self.num_envs} seeds or one per reset environment "
+                    f"({count}), got {len(given)}"
+                )
         else:
             seeds = [check_seed(seed)]  # raises: not an integer
-            if len(seeds) != self.num_envs:
-                raise ValueError(f"give one seed or {self.num_envs} seeds, got {len(seeds)}")
         ids = np.nonzero(mask)[0]
         starts = [seeds[i] if seeds[i] is not None else _draw_seed(self._rng) for i in ids]
         self.task.reset(ids, np.array(starts, dtype=np.int64))
