@@ -84,7 +84,7 @@ def flatten_table2() -> str:
     lines.append("")
     lines.append(
         f"Initial coverage {_pm(first['initial_coverage_mean'], first['initial_coverage_std'])} %"
-        f" (the seed: about 40 %); measured at commit {_revision(table)}."
+        f" (the seed: about 40 %); measured at commit {_revision(*table['rows'])}."
     )
     return "\n".join(lines)
 
@@ -106,7 +106,7 @@ def flatten_table1() -> str:
             f"{f'{seed}/20' if seed else 'Fig. 11 (one shown)'} |"
         )
     lines.append("")
-    lines.append(f"Measured at commit {_revision(table)}.")
+    lines.append(f"Measured at commit {_revision(*table['rows'])}.")
     return "\n".join(lines)
 
 
@@ -183,6 +183,30 @@ def bc_sweep() -> str:
             f"{training['states']} labelled states; measured at commit {_revision(training)}.",
         ]
     )
+
+
+def sim_speed() -> str:
+    report = load("sim_speed")
+    rows = report["rows"]
+    lines = [
+        "| engine | grid | envs | sim s / CPU s | sim s / wall s | peak edge strain | ratio |",
+        "|---|---:|---:|---:|---:|---:|---|",
+    ]
+    for r in rows:
+        if "speedup_vs_mujoco" in r:
+            ratio = f"**{r['speedup_vs_mujoco']:.0f}× MuJoCo**"
+        elif "wall_throughput_vs_one_core" in r:
+            ratio = f"{r['wall_throughput_vs_one_core']:.2f}× one core"
+        else:
+            ratio = ""
+        lines.append(
+            f"| {'MuJoCo flex' if r['engine'] == 'mujoco' else 'clothlab'} | "
+            f"{r['grid']}×{r['grid']} | {r['num_envs']} | {r['sim_s_per_cpu_s']:.2f} | "
+            f"{r['sim_s_per_wall_s']:.2f} | {100 * r['max_strain']:.2f} % | {ratio} |"
+        )
+    threads = sorted({r["machine"] for r in rows if "machine" in r})
+    lines += ["", f"Measured at commit {_revision(report)} ({'; '.join(threads)})."]
+    return "\n".join(lines)
 
 
 TABLES: dict[str, Callable[[], str]] = {

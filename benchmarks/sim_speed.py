@@ -137,8 +137,11 @@ def main(args: Args) -> list[dict]:
             row["machine"] = machine
             emit(row)
     if args.out:
+        from clothlab.serialization import git_revision, machine
+
         with open(args.out, "w") as handle:
-            json.dump(results, handle, indent=2)
+            report = {"rows": results, "git_revision": git_revision(), "machine": machine()}
+            json.dump(report, handle, indent=2)
     return results
 
 

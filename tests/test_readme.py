@@ -30,7 +30,7 @@ def test_every_results_file_names_its_command_and_revision():
     listing = (ROOT / "benchmarks" / "results" / "README.md").read_text()
     for path in sorted((ROOT / "benchmarks" / "results").glob("*.json")):
         result = json.loads(path.read_text())
-        assert "git_revision" in result or isinstance(result, list), path.name
+        assert "git_revision" in result, path.name
         stem = path.stem
         assert stem in listing or stem.rsplit("_", 1)[0] + "_<" in listing, path.name
 

@@ -68,6 +68,7 @@ def run_flatten_bench(args: FlattenBench, env_config=None) -> dict:
     from clothlab.tasks.flatten import FlattenConfig, FlattenTask
     from clothlab.tasks.rollout import run_episodes
 
+    revision = git_revision()  # the code that runs, before anything can change under it
     policy_type = policy_class("flatten", args.policy)
     if env_config is None:
         env_config = FlattenConfig(
@@ -116,7 +117,7 @@ def run_flatten_bench(args: FlattenBench, env_config=None) -> dict:
         }
         for k, r in enumerate(result.episodes)
     ]
-    return _summary(args, config, episodes, result.env_steps, result.wall_seconds)
+    return _summary(args, config, episodes, result.env_steps, result.wall_seconds, revision)
 
 
 def _unscaled_view(cloth: str) -> float:
@@ -127,7 +128,7 @@ def _unscaled_view(cloth: str) -> float:
     return 2.0 * float(np.max(rest.max(axis=0) - rest.min(axis=0)))
 
 
-def _summary(args, config, results, steps, wall) -> dict:
+def _summary(args, config, results, steps, wall, revision) -> dict:
     coverage = np.array([r["coverage"] for r in results])
     actions = np.array([r["actions"] for r in results])
     initial = np.array([r["initial_coverage"] for r in results])
@@ -148,7 +149,7 @@ def _summary(args, config, results, steps, wall) -> dict:
         "env_steps_per_second": steps / wall,
         "episodes": results,
         "config": {"bench": jsonable(asdict(args)), "env": jsonable(asdict(config))},
-        "git_revision": git_revision(),
+        "git_revision": revision,
         "machine": machine(),
     }
 

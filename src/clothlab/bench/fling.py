@@ -61,6 +61,7 @@ def run_fling_bench(args: FlingBench) -> dict:
     from clothlab.tasks.fling import FlingConfig, FlingTask
     from clothlab.tasks.rollout import run_episodes
 
+    revision = git_revision()  # the code that runs, before anything can change under it
     settings = policy_class("fling", args.policy).env_settings()
     if args.checkpoint is not None and not Path(args.checkpoint).is_file():
         raise FileNotFoundError(
@@ -86,7 +87,7 @@ def run_fling_bench(args: FlingBench) -> dict:
         "diverged": int(sum(r["diverged"] for r in result.episodes)),
         "episodes_per_second": args.episodes / result.wall_seconds,
         "config": {k: str(v) for k, v in asdict(args).items()},
-        "git_revision": git_revision(),
+        "git_revision": revision,
         "machine": machine(),
         "episodes": [
             {

@@ -97,6 +97,7 @@ def train_bc(args: TrainBC) -> dict:
     """Trains one model per ``args.components`` (and the sweep); returns a summary."""
     from clothlab.data.record import RecordConfig, record
 
+    revision = git_revision()  # the code that runs, before anything can change under it
     if not (args.data / "meta.json").is_file():
         record(
             RecordConfig(
@@ -131,7 +132,7 @@ def train_bc(args: TrainBC) -> dict:
         sweep = {m: summary["models"][m]["validation_nll"] for m in sorted(args.sweep)}
         summary["sweep"] = sweep
         _plot_sweep(sweep, args.out_dir / "bc_sweep.png")
-    summary["git_revision"] = git_revision()
+    summary["git_revision"] = revision
     (args.out_dir / "bc_training.json").write_text(json.dumps(summary, indent=2))
     return summary
 
