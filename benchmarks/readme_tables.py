@@ -215,6 +215,7 @@ TABLES: dict[str, Callable[[], str]] = {
     "flatten-more": flatten_more,
     "fling": fling,
     "bc-sweep": bc_sweep,
+    "sim-speed": sim_speed,
 }
 
 
