@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from clothlab.data.dataset import DatasetWriter
+from clothlab.tasks.base import observation_row
 from clothlab.tasks.rollout import stack_frames
 
 Features = Callable[[Any, np.ndarray], dict[str, np.ndarray]]
@@ -84,7 +85,7 @@ class EpisodeRecorder:
         stacked = stack_frames(frames)
         for k, env in enumerate(ids):
             record = {
-                "observation": _row(observation, env),
+                "observation": observation_row(observation, env, copy=True),
                 "action": executed[env],
                 "reward": float(out.reward[env]),
                 "info": {key: value[env] for key, value in out.info.items()},
@@ -126,9 +127,3 @@ class EpisodeRecorder:
         self.writer.write_episode(arrays, {"seed": int(self._seeds[env]), **self.episode_meta})
         self.episodes_written += 1
         self.steps_written += len(steps)
-
-
-def _row(observation: Any, env: int) -> Any:
-    if isinstance(observation, dict):
-        return {k: np.asarray(v[env]).copy() for k, v in observation.items()}
-    return np.asarray(observation[env]).copy()

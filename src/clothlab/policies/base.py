@@ -7,6 +7,8 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from clothlab.tasks.base import observation_row
+
 #: Salt of each environment's random generator (seeded with the episode seed).
 POLICY_SEED_SALT = 7
 
@@ -55,14 +57,10 @@ class PerEnvPolicy(Policy):
     """A policy that decides for one environment at a time (``act_one``)."""
 
     def act(self, observation: Any, env_ids: np.ndarray) -> np.ndarray:
-        return np.stack([self.act_one(int(e), _row(observation, int(e))) for e in env_ids])
+        return np.stack(
+            [self.act_one(int(e), observation_row(observation, int(e))) for e in env_ids]
+        )
 
     @abstractmethod
     def act_one(self, env: int, observation: Any) -> np.ndarray:
         """The action of environment ``env`` given its own observation."""
-
-
-def _row(observation: Any, env: int) -> Any:
-    if isinstance(observation, dict):
-        return {k: v[env] for k, v in observation.items()}
-    return observation[env]

@@ -152,3 +152,18 @@ def active_mask(active: np.ndarray | None, num_envs: int) -> np.ndarray:
     if mask.shape != (num_envs,):
         raise ValueError(f"active must have shape ({num_envs},), got {mask.shape}")
     return mask
+
+
+def observation_row(observation: Any, env: int, copy: bool = False) -> Any:
+    """Environment ``env``'s observation from a batched one (dict or array observations);
+    ``copy=True`` detaches it from the batch's arrays."""
+    if isinstance(observation, dict):
+        return {k: np.array(v[env]) if copy else v[env] for k, v in observation.items()}
+    return np.array(observation[env]) if copy else observation[env]
+
+
+def info_value(value: Any) -> Any:
+    """One environment's info entry as a Python scalar where it is one (arrays stay arrays)."""
+    if isinstance(value, np.generic) or (isinstance(value, np.ndarray) and value.ndim == 0):
+        return value.item()
+    return value

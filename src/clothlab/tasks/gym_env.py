@@ -20,7 +20,14 @@ from gymnasium.error import ResetNeeded
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from clothlab.tasks.base import MAX_SEED, Task, check_actions, check_seed
+from clothlab.tasks.base import (
+    MAX_SEED,
+    Task,
+    check_actions,
+    check_seed,
+    info_value,
+    observation_row,
+)
 
 
 def task_class(task: str | type) -> type:
@@ -75,8 +82,8 @@ class ClothEnv(gym.Env):
         start = seed if seed is not None else _draw_seed(self.np_random)
         self.task.reset(np.array([0]), np.array([start]))
         self._needs_reset = False
-        info = {k: _scalar(v[0]) for k, v in self.task.episode_info().items()}
-        return _first(self.task.observation()), info
+        info = {k: info_value(v[0]) for k, v in self.task.episode_info().items()}
+        return observation_row(self.task.observation(), 0), info
 
     def step(self, action):
         if self._needs_reset:
@@ -84,9 +91,9 @@ class ClothEnv(gym.Env):
         shape = self.action_space.shape
         action = check_actions(action, shape)
         out = self.task.step(action[None])
-        info = {k: _scalar(v[0]) for k, v in out.info.items()}
+        info = {k: info_value(v[0]) for k, v in out.info.items()}
         return (
-            _first(self.task.observation()),
+            observation_row(self.task.observation(), 0),
             float(out.reward[0]),
             bool(out.terminated[0]),
             bool(out.truncated[0]),
@@ -211,12 +218,3 @@ class ClothVectorEnv(VectorEnv):
         if self.render_mode == "rgb_array":
             return self.task.render()
         return None
-
-
-def _first(obs):
-    """The first environment's observation (dict or array observations)."""
-    return {k: v[0] for k, v in obs.items()} if isinstance(obs, dict) else obs[0]
-
-
-def _scalar(value):
-    return value.item() if isinstance(value, np.ndarray | np.generic) else value

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from clothlab.progress import progress_bar
-from clothlab.tasks.base import Task
+from clothlab.tasks.base import Task, info_value, observation_row
 
 
 @dataclass
@@ -148,12 +148,12 @@ def run_episodes(
                             episode=int(slot_episode[slot]),
                             seed=int(seeds[slot_episode[slot]]),
                             step=int(slot_step[slot]),
-                            observation=_row(observation, slot),
+                            observation=observation_row(observation, slot),
                             action=np.clip(actions[slot], -1.0, 1.0),
                             reward=float(out.reward[slot]),
                             terminated=bool(out.terminated[slot]),
                             truncated=bool(out.truncated[slot]),
-                            info={k: _scalar(v[slot]) for k, v in out.info.items()},
+                            info={k: info_value(v[slot]) for k, v in out.info.items()},
                             frames={k: v[:, slot] for k, v in stacked.items()},
                         )
                     )
@@ -167,7 +167,7 @@ def run_episodes(
                     "steps": int(slot_step[slot]),
                     "terminated": bool(out.terminated[slot]),
                     "truncated": bool(out.truncated[slot]),
-                    **{k: _scalar(v[slot]) for k, v in out.info.items()},
+                    **{k: info_value(v[slot]) for k, v in out.info.items()},
                 }
                 slot_episode[slot] = -1
             advance(len(finished))
@@ -178,15 +178,3 @@ def run_episodes(
 def stack_frames(frames: list[dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
     """Per-frame records stacked along a leading frame axis."""
     return {k: np.stack([f[k] for f in frames]) for k in (frames[0] if frames else {})}
-
-
-def _row(observation: Any, env: int) -> Any:
-    if isinstance(observation, dict):
-        return {k: v[env] for k, v in observation.items()}
-    return observation[env]
-
-
-def _scalar(value):
-    if isinstance(value, np.ndarray) and value.ndim == 0 or isinstance(value, np.generic):
-        return value.item()
-    return value
