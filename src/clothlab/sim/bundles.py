@@ -91,6 +91,7 @@ class Scratch(NamedTuple):
 
     lam: np.ndarray
     pairs: np.ndarray
+    sides: np.ndarray
     counters: np.ndarray
     x_ref: np.ndarray
     cell_start: np.ndarray
@@ -110,6 +111,7 @@ def empty_scratch(num_envs: int, num_particles: int, num_constraints: int, max_p
     return Scratch(
         lam=np.zeros((num_envs, num_constraints)),
         pairs=np.zeros((num_envs, max_pairs, 2), dtype=np.int32),
+        sides=np.zeros((num_envs, max_pairs)),
         counters=np.zeros((num_envs, NUM_COUNTERS), dtype=np.int64),
         x_ref=np.zeros((num_envs, num_particles, 3)),
         cell_start=np.zeros((num_envs, table_size + 1), dtype=np.int64),

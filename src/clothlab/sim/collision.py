@@ -120,8 +120,12 @@ def project_self_collisions(x, x_prev, w, pairs, num_pairs, distance, friction):
         num_pairs: Number of valid rows of ``pairs``.
         distance: Contact distance [m].
         friction: Friction coefficient between layers [-].
+
+    Returns:
+        The number of pairs that were in contact.
     """
     distance_sq = distance * distance
+    active = 0
     for k in range(num_pairs):
         i = pairs[k, 0]
         j = pairs[k, 1]
@@ -134,6 +138,7 @@ def project_self_collisions(x, x_prev, w, pairs, num_pairs, distance, friction):
         length_sq = dx * dx + dy * dy + dz * dz
         if length_sq >= distance_sq or length_sq < 1e-20:
             continue
+        active += 1
         length = math.sqrt(length_sq)
         nx, ny, nz = dx / length, dy / length, dz / length
         penetration = distance - length
@@ -162,3 +167,4 @@ def project_self_collisions(x, x_prev, w, pairs, num_pairs, distance, friction):
         x[j, 0] += sj * fraction * tx
         x[j, 1] += sj * fraction * ty
         x[j, 2] += sj * fraction * tz
+    return active

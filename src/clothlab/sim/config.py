@@ -26,16 +26,28 @@ class SimConfig:
             as costly as a constraint sweep.
         gravity: Gravity vector [m/s^2].
         air_density: Density of air for the aerodynamic drag [kg/m^3].
-        self_collision: Whether cloth particles collide with each other.
-        self_collision_factor: Self-collision distance as a fraction of the mean rest edge
-            length. Particle-particle contact only keeps layers apart if a particle cannot slip
-            through the gap between its neighbours in another layer, which needs a distance near
-            the particle spacing rather than the physical thickness (see ``docs`` in
-            :mod:`clothlab.sim.collision`).
-        exclusion_factor: Particles closer than this many self-collision distances in the flat
-            rest shape never collide with each other: they are neighbours in the cloth itself.
-        skin_factor: Verlet-list skin as a fraction of the self-collision distance; the pair list
-            is rebuilt only when particles have moved relative to each other by more than it.
+        self_collision: Whether the cloth collides with itself.
+        self_contact: ``"thin"``: vertex-triangle contact at the material's thickness, layers
+            one thickness apart (:mod:`clothlab.sim.thin_contact`); ``"particles"``: the older
+            particle-particle contact at ``self_collision_factor`` of the particle spacing,
+            layers about that far apart (:mod:`clothlab.sim.collision`).
+        self_collision_factor: Particle contact distance as a fraction of the mean rest edge
+            length (``"particles"`` only). Particle-particle contact only keeps layers apart if
+            a particle cannot slip through the gap between its neighbours in another layer,
+            which needs a distance near the particle spacing.
+        exclusion_factor: ``"particles"``: particles closer than this many contact distances
+            in the flat rest shape never collide (they are neighbours in the cloth itself).
+        skin_factor: ``"particles"``: Verlet-list skin as a fraction of the contact distance.
+        contact_skin: ``"thin"``: Verlet-list skin [m]; vertex-triangle pairs within
+            thickness + skin are listed and the list is rebuilt once vertices have moved
+            relative to each other by more than it. It also bounds how far a vertex may travel
+            in one substep without being able to tunnel through a layer.
+        thin_exclusion: ``"thin"``: a vertex closer than this many mean edge lengths (in the
+            rest shape) to a corner of a triangle never collides with that triangle [-].
+        final_gap_fraction: ``"thin"``: after the constraint sweeps, a last pass keeps every
+            listed vertex at least this fraction of the thickness on its side of its triangle,
+            then pushes particles out of colliders and the table: a stack pressed harder than
+            its thickness allows is compressed, never inverted or pushed through a support.
         max_pairs_per_particle: Capacity of the self-collision pair list.
         max_speed: A particle faster than this [m/s] marks its environment diverged.
         max_strain: An edge stretched by more than this fraction marks its environment diverged.
@@ -50,9 +62,13 @@ class SimConfig:
     gravity: tuple[float, float, float] = (0.0, 0.0, -9.81)
     air_density: float = 1.2
     self_collision: bool = True
+    self_contact: str = "thin"
     self_collision_factor: float = 0.75
     exclusion_factor: float = 2.0
     skin_factor: float = 1.0
+    contact_skin: float = 0.008
+    thin_exclusion: float = 1.5
+    final_gap_fraction: float = 0.25
     max_pairs_per_particle: int = 24
     max_speed: float = 60.0
     max_strain: float = 0.5
@@ -72,7 +88,23 @@ class SimConfig:
             raise ValueError(f"gravity must be three finite numbers, got {self.gravity}")
         if not (math.isfinite(self.strain_tolerance) and 0 <= self.strain_tolerance < 0.5):
             raise ValueError(f"strain_tolerance must lie in [0, 0.5), got {self.strain_tolerance}")
-        for name in ("air_density", "self_collision_factor", "exclusion_factor", "skin_factor"):
+        if self.self_contact not in ("thin", "particles"):
+            raise ValueError(
+                f"self_contact must be 'thin' or 'particles', got {self.self_contact!r}"
+            )
+        if not (math.isfinite(self.contact_skin) and self.contact_skin > 0):
+            raise ValueError(f"contact_skin must be a positive length [m], got {self.contact_skin}")
+        if not (math.isfinite(self.final_gap_fraction) and 0 <= self.final_gap_fraction <= 1):
+            raise ValueError(
+                f"final_gap_fraction must lie in [0, 1], got {self.final_gap_fraction}"
+            )
+        for name in (
+            "air_density",
+            "self_collision_factor",
+            "exclusion_factor",
+            "skin_factor",
+            "thin_exclusion",
+        ):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise ValueError(f"{name} must be non-negative, got {value}")

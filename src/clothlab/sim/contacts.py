@@ -133,3 +133,32 @@ def project_colliders(
                     sdy,
                     sdz,
                 )
+
+
+@nb.njit(cache=True, fastmath=FASTMATH)
+def collider_penetration(x, w, types, shapes, positions, rotations, table_height):
+    """Deepest penetration of a free particle's centre into a collider's body or below the
+    table [m] (0 when none penetrates); the contact offset is not counted."""
+    deepest = 0.0
+    for i in range(x.shape[0]):
+        if w[i] == 0.0:
+            continue
+        deepest = max(deepest, table_height - x[i, 2])
+        for k in range(types.shape[0]):
+            px = x[i, 0] - positions[k, 0]
+            py = x[i, 1] - positions[k, 1]
+            pz = x[i, 2] - positions[k, 2]
+            rot = rotations[k]
+            if types[k] == BOX:
+                depth = 1e30
+                for a in range(3):
+                    local = px * rot[0, a] + py * rot[1, a] + pz * rot[2, a]
+                    depth = min(depth, shapes[k, a] - abs(local))
+            else:
+                if types[k] == CAPSULE:
+                    ax, ay, az = rot[0, 0], rot[1, 0], rot[2, 0]
+                    t = min(max(px * ax + py * ay + pz * az, -shapes[k, 1]), shapes[k, 1])
+                    px, py, pz = px - t * ax, py - t * ay, pz - t * az
+                depth = shapes[k, 0] - math.sqrt(px * px + py * py + pz * pz)
+            deepest = max(deepest, depth)
+    return deepest

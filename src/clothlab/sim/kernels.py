@@ -24,7 +24,7 @@ from clothlab.sim.constraints import (
     project_distances_xpbd,
     project_tethers,
 )
-from clothlab.sim.contacts import project_colliders, project_table
+from clothlab.sim.contacts import collider_penetration, project_colliders, project_table
 from clothlab.sim.layout import (
     AERO_INTERVAL,
     AIR_DENSITY,
@@ -32,15 +32,20 @@ from clothlab.sim.layout import (
     BELT_VY,
     BEND,
     COLLISION_DISTANCE,
+    CONTACT_CELL,
     CONTACT_OFFSET,
     DAMPING,
     DRAG,
     EXCLUSION_DISTANCE,
+    FINAL_GAP,
     FRAME_DT,
     FRICTION,
     GRAVITY_X,
     GRAVITY_Y,
     GRAVITY_Z,
+    INVERSIONS,
+    LAYERS_CROSSED,
+    MAX_PENETRATION,
     MAX_SPEED,
     MAX_SPEED_LIMIT,
     MAX_STRAIN,
@@ -53,16 +58,30 @@ from clothlab.sim.layout import (
     OK,
     OVERSTRETCHED,
     PAIRS_DROPPED,
+    PARTICLE_CONTACT,
+    PENETRATED,
     REBUILDS,
     SELF_COLLISION,
+    SELF_CONTACTS,
     SELF_FRICTION,
     SKIN,
     STRAIN_LIMITING,
     STRAIN_TOLERANCE,
     TABLE_HEIGHT,
     TANGENTIAL_DRAG,
+    THIN_CONTACT,
+    THIN_SKIN,
     TOO_FAST,
 )
+from clothlab.sim.thin_contact import (
+    build_vertex_triangle_pairs,
+    count_inversions,
+    project_vertex_triangle,
+)
+
+# Penetration of a collider deeper than this at the end of a frame is flagged [m]; the table
+# is never penetrated (it has the last word).
+PENETRATION_TOLERANCE = 1e-4
 
 
 @nb.njit(cache=True, fastmath=FASTMATH)
@@ -127,7 +146,7 @@ def simulate_env(env, num_frames, state, topology, colliders, scratch, settings)
     grip0, grip1 = state.grip0[env], state.grip1[env]
     params, diagnostics = state.params[env], state.diagnostics[env]
     constraints, kinds = topology.constraints, topology.kinds
-    num_edges, triangles = topology.num_edges, topology.triangles
+    num_edges = topology.num_edges
     col_types, col_friction = colliders.types, colliders.friction
     col_shapes, col_rot = colliders.shapes[env], colliders.rotations[env]
     col_pos0, col_pos1 = colliders.pos0[env], colliders.pos1[env]
@@ -140,7 +159,9 @@ def simulate_env(env, num_frames, state, topology, colliders, scratch, settings)
     num_substeps = int(settings[NUM_SUBSTEPS])
     num_iterations = int(settings[NUM_ITERATIONS])
     aero_interval = int(settings[AERO_INTERVAL])
-    self_collision = settings[SELF_COLLISION] != 0.0
+    contact_model = int(settings[SELF_COLLISION])
+    self_collision = contact_model != 0
+    thin = contact_model == THIN_CONTACT
     strain_limiting_sweeps = int(settings[STRAIN_LIMITING])
     strain_tolerance = settings[STRAIN_TOLERANCE]
     skin = settings[SKIN]
@@ -150,6 +171,14 @@ def simulate_env(env, num_frames, state, topology, colliders, scratch, settings)
     dt = frame_dt / num_substeps
     damping_factor = math.exp(-params[DAMPING] * dt)
     distance = params[COLLISION_DISTANCE]
+    sides, triangles = scratch.sides[env], topology.triangles
+    if thin:
+        skin_length = settings[THIN_SKIN]
+    else:
+        skin_length = skin * distance
+    reach = distance + skin_length
+    final_gap = settings[FINAL_GAP] * distance
+    table_height = params[TABLE_HEIGHT]
     support_height = params[TABLE_HEIGHT] + params[CONTACT_OFFSET]
     total_substeps = num_frames * num_substeps
     use_drag = params[DRAG] > 0.0 or params[TANGENTIAL_DRAG] > 0.0
@@ -216,16 +245,32 @@ def simulate_env(env, num_frames, state, topology, colliders, scratch, settings)
                     alpha_prev,
                 )
             if self_collision and counters[NEEDS_REBUILD] != 0:
-                n, dropped = build_pair_list(
-                    x,
-                    rest_uv,
-                    distance * (1.0 + skin),
-                    params[EXCLUSION_DISTANCE],
-                    cell_start,
-                    cell_items,
-                    cell_coords,
-                    pairs,
-                )
+                if thin:
+                    n, dropped = build_vertex_triangle_pairs(
+                        x,
+                        x_prev,
+                        triangles,
+                        rest_uv,
+                        reach,
+                        params[EXCLUSION_DISTANCE],
+                        params[CONTACT_CELL],
+                        cell_start,
+                        cell_items,
+                        cell_coords,
+                        pairs,
+                        sides,
+                    )
+                else:
+                    n, dropped = build_pair_list(
+                        x,
+                        rest_uv,
+                        reach,
+                        params[EXCLUSION_DISTANCE],
+                        cell_start,
+                        cell_items,
+                        cell_coords,
+                        pairs,
+                    )
                 counters[NUM_PAIRS] = n
                 counters[PAIRS_DROPPED] = max(counters[PAIRS_DROPPED], dropped)
                 counters[NEEDS_REBUILD] = 0
@@ -251,8 +296,21 @@ def simulate_env(env, num_frames, state, topology, colliders, scratch, settings)
                     project_distances(
                         x, w, constraints, rest_length, inv_denominator, num_constraints, False
                     )
-                if self_collision:
-                    project_self_collisions(
+                if thin:
+                    diagnostics[SELF_CONTACTS] = project_vertex_triangle(
+                        x,
+                        x_prev,
+                        w,
+                        triangles,
+                        pairs,
+                        sides,
+                        counters[NUM_PAIRS],
+                        distance,
+                        reach,
+                        params[SELF_FRICTION],
+                    )
+                elif contact_model == PARTICLE_CONTACT:
+                    diagnostics[SELF_CONTACTS] = project_self_collisions(
                         x, x_prev, w, pairs, counters[NUM_PAIRS], distance, params[SELF_FRICTION]
                     )
             project_tethers(x, w, tether_anchors, tether_lengths)
@@ -268,8 +326,12 @@ def simulate_env(env, num_frames, state, topology, colliders, scratch, settings)
                 )
                 if worst <= 2.0 * strain_tolerance:
                     break
-            # Constraint sweeps may have pushed particles back into supports: the last word
-            # goes to non-penetration (without friction, which acted once above).
+            # Constraint sweeps may have pushed particles back into supports and through
+            # layers: the last word goes to non-penetration (without friction, which acted
+            # once above). First the supports at the cloth's half thickness, then layer order
+            # at a reduced gap, then the bare surfaces of colliders and table, so that a stack
+            # pressed thinner than its thickness is compressed, never inverted or pushed
+            # through a support.
             project_table(x, x_prev, w, support_height, 0.0, 0.0, 0.0)
             if col_types.shape[0] > 0:
                 project_colliders(
@@ -286,6 +348,35 @@ def simulate_env(env, num_frames, state, topology, colliders, scratch, settings)
                     alpha,
                     alpha_prev,
                 )
+            if thin:
+                project_vertex_triangle(
+                    x,
+                    x_prev,
+                    w,
+                    triangles,
+                    pairs,
+                    sides,
+                    counters[NUM_PAIRS],
+                    final_gap,
+                    reach,
+                    0.0,
+                )
+                if col_types.shape[0] > 0:
+                    project_colliders(
+                        x,
+                        x_prev,
+                        w,
+                        0.0,
+                        col_types,
+                        col_shapes,
+                        col_pos0,
+                        col_pos1,
+                        col_rot,
+                        no_friction,
+                        alpha,
+                        alpha_prev,
+                    )
+                project_table(x, x_prev, w, table_height, 0.0, 0.0, 0.0)
             inv_dt = 1.0 / dt
             # Verlet-list validity: relative displacement of any two particles since the list
             # was built is at most twice the largest deviation from any common shift.
@@ -308,7 +399,7 @@ def simulate_env(env, num_frames, state, topology, colliders, scratch, settings)
                 shift_x = sum_x / num_particles
                 shift_y = sum_y / num_particles
                 shift_z = sum_z / num_particles
-                if 2.0 * math.sqrt(deviation_sq) > skin * distance:
+                if 2.0 * math.sqrt(deviation_sq) > skin_length:
                     counters[NEEDS_REBUILD] = 1
         code = _check_divergence(
             x,
@@ -320,6 +411,20 @@ def simulate_env(env, num_frames, state, topology, colliders, scratch, settings)
             settings[MAX_STRAIN_LIMIT],
             diagnostics,
         )
+        if code == OK and col_types.shape[0] > 0:
+            depth = collider_penetration(
+                x, w, col_types, col_shapes, col_pos1, col_rot, table_height
+            )
+            diagnostics[MAX_PENETRATION] = depth
+            if depth > PENETRATION_TOLERANCE:
+                code = PENETRATED
+        if code == OK and thin:
+            crossed = count_inversions(
+                x, triangles, pairs, sides, counters[NUM_PAIRS], 0.5 * final_gap, reach
+            )
+            diagnostics[INVERSIONS] = crossed
+            if crossed > 0:
+                code = LAYERS_CROSSED
         if code != OK:
             x[:] = x_backup
             v[:] = v_backup

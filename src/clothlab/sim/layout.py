@@ -10,26 +10,32 @@ STRETCH_COMPLIANCE, SHEAR_COMPLIANCE, BEND_COMPLIANCE = 0, 1, 2
 DAMPING, FRICTION, SELF_FRICTION = 3, 4, 5
 DRAG, TANGENTIAL_DRAG = 6, 7
 CONTACT_OFFSET, TABLE_HEIGHT, BELT_VX, BELT_VY = 8, 9, 10, 11
-COLLISION_DISTANCE, EXCLUSION_DISTANCE = 12, 13
-NUM_PARAMS = 14
+COLLISION_DISTANCE, EXCLUSION_DISTANCE, CONTACT_CELL = 12, 13, 14
+NUM_PARAMS = 15
 
 # Columns of the per-environment integer bookkeeping, shape (num_envs, NUM_COUNTERS).
 NUM_PAIRS, PAIRS_DROPPED, NEEDS_REBUILD, REBUILDS = 0, 1, 2, 3
 NUM_COUNTERS = 4
 
 # Divergence codes in ``status``.
-OK, NOT_FINITE, TOO_FAST, OVERSTRETCHED = 0, 1, 2, 3
+OK, NOT_FINITE, TOO_FAST, OVERSTRETCHED, PENETRATED, LAYERS_CROSSED = 0, 1, 2, 3, 4, 5
 
-# Columns of the per-environment diagnostics, shape (num_envs, NUM_DIAGNOSTICS).
-MAX_STRAIN, MAX_SPEED = 0, 1
-NUM_DIAGNOSTICS = 2
+# Columns of the per-environment diagnostics, shape (num_envs, NUM_DIAGNOSTICS): the last
+# frame's peak edge strain [-] and speed [m/s], self-contact pairs in contact in its last
+# substep, listed vertices found behind their triangle, and the deepest penetration of the
+# table or a collider [m].
+MAX_STRAIN, MAX_SPEED, SELF_CONTACTS, INVERSIONS, MAX_PENETRATION = 0, 1, 2, 3, 4
+NUM_DIAGNOSTICS = 5
 
 # Entries of the solver settings vector shared by all environments, shape (NUM_SETTINGS,).
 FRAME_DT, NUM_SUBSTEPS, NUM_ITERATIONS, AERO_INTERVAL = 0, 1, 2, 3
 GRAVITY_X, GRAVITY_Y, GRAVITY_Z, AIR_DENSITY = 4, 5, 6, 7
 SELF_COLLISION, SKIN, STRAIN_LIMITING, MAX_SPEED_LIMIT, MAX_STRAIN_LIMIT = 8, 9, 10, 11, 12
-STRAIN_TOLERANCE = 13
-NUM_SETTINGS = 14
+STRAIN_TOLERANCE, THIN_SKIN, FINAL_GAP = 13, 14, 15
+NUM_SETTINGS = 16
+
+# Self-contact models (the ``SELF_COLLISION`` setting).
+NO_SELF_CONTACT, PARTICLE_CONTACT, THIN_CONTACT = 0, 1, 2
 
 # Constraint kinds (rows of the compliance columns above).
 STRETCH, SHEAR, BEND = 0, 1, 2

@@ -43,11 +43,16 @@ def pack_materials(
         row[K.DRAG] = material.drag
         row[K.TANGENTIAL_DRAG] = material.tangential_drag
         row[K.CONTACT_OFFSET] = 0.5 * material.thickness
-        distance = max(
-            material.thickness, config.self_collision_factor * mesh.mean_edge_length * scale
-        )
-        row[K.COLLISION_DISTANCE] = distance
-        row[K.EXCLUSION_DISTANCE] = config.exclusion_factor * distance
+        edge = mesh.mean_edge_length * scale
+        if config.self_contact == "thin":
+            row[K.COLLISION_DISTANCE] = material.thickness
+            row[K.EXCLUSION_DISTANCE] = config.thin_exclusion * edge
+            row[K.CONTACT_CELL] = max(material.thickness + config.contact_skin, edge)
+        else:
+            distance = max(material.thickness, config.self_collision_factor * edge)
+            row[K.COLLISION_DISTANCE] = distance
+            row[K.EXCLUSION_DISTANCE] = config.exclusion_factor * distance
+            row[K.CONTACT_CELL] = distance * (1.0 + config.skin_factor)
     return inv_mass, params
 
 
@@ -60,7 +65,14 @@ def settings_vector(config: SimConfig) -> np.ndarray:
     settings[K.AERO_INTERVAL] = config.aero_interval
     settings[[K.GRAVITY_X, K.GRAVITY_Y, K.GRAVITY_Z]] = config.gravity
     settings[K.AIR_DENSITY] = config.air_density
-    settings[K.SELF_COLLISION] = float(config.self_collision)
+    if not config.self_collision:
+        settings[K.SELF_COLLISION] = K.NO_SELF_CONTACT
+    elif config.self_contact == "thin":
+        settings[K.SELF_COLLISION] = K.THIN_CONTACT
+    else:
+        settings[K.SELF_COLLISION] = K.PARTICLE_CONTACT
+    settings[K.THIN_SKIN] = config.contact_skin
+    settings[K.FINAL_GAP] = config.final_gap_fraction
     settings[K.SKIN] = config.skin_factor
     settings[K.STRAIN_LIMITING] = float(config.strain_limiting)
     settings[K.STRAIN_TOLERANCE] = config.strain_tolerance

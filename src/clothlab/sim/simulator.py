@@ -23,6 +23,8 @@ DIVERGENCE_REASONS = {
     K.NOT_FINITE: "non-finite positions or velocities",
     K.TOO_FAST: "a particle exceeded max_speed",
     K.OVERSTRETCHED: "an edge exceeded max_strain",
+    K.PENETRATED: "a particle ended a frame below the table or inside a collider",
+    K.LAYERS_CROSSED: "cloth layers passed through each other",
 }
 
 
@@ -304,7 +306,7 @@ class ClothSim:
         inv_mass, params = pack_materials(self.mesh, self._materials, values, self.config)
         self._scales = values
         self._inv_mass[ids] = inv_mass[ids]
-        for column in (K.COLLISION_DISTANCE, K.EXCLUSION_DISTANCE):
+        for column in (K.COLLISION_DISTANCE, K.EXCLUSION_DISTANCE, K.CONTACT_CELL):
             self._params[ids, column] = params[ids, column]
         self._rest_uv[ids] = self.mesh.rest_positions[None] * values[ids, None, None]
         self._rest_length[ids] = self._topology.rest_lengths[None] * values[ids, None]

@@ -1,0 +1,321 @@
+"""Thin-layer self-contact: vertex-triangle proximity at the cloth's thickness (compiled).
+
+Why vertex-triangle contact: particle-particle contact only keeps layers apart at a distance
+near the particle spacing (a particle slips through the gaps of a sparser one), so a folded
+cloth stacks ~2 cm per layer. Here a vertex is kept ``thickness`` away from the *surface* of
+every nearby triangle that is not its neighbour in the cloth (Bridson et al., "Robust
+Treatment of Collisions, Contact and Friction for Cloth Animation", SIGGRAPH 2002), so layers
+rest one thickness apart, whatever the mesh resolution.
+
+Why the side is remembered: a pair is listed together with the side of the triangle the vertex
+was on when the list was built (the list is rebuilt before any vertex can move farther than
+the skin, so that side is the side it came from). The constraint pushes the vertex back to
+that side even if a substep carried it through the triangle, which is what keeps layer order
+when a collider presses a stack or a crumple moves fast: no continuous collision detection is
+needed at the motions a substep allows (speed * dt < skin).
+
+A vertex whose projection falls outside the triangle is handled by the neighbouring triangle
+that contains it; only at the cloth's border, where there is none, is the contact made with
+the closest point of the triangle's edges, without a side.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+
+from clothlab.sim.collision import FASTMATH, _cell_hash
+
+
+@nb.njit(cache=True, fastmath=FASTMATH, inline="always")
+def _barycentric(x, a, b, c, px, py, pz):
+    """Barycentric coordinates ``(u, v, w)`` of p's projection on triangle abc, the unit
+    normal and the signed distance of p from the triangle's plane; ``twice_area`` is 0 for a
+    degenerate triangle."""
+    e1x, e1y, e1z = x[b, 0] - x[a, 0], x[b, 1] - x[a, 1], x[b, 2] - x[a, 2]
+    e2x, e2y, e2z = x[c, 0] - x[a, 0], x[c, 1] - x[a, 1], x[c, 2] - x[a, 2]
+    epx, epy, epz = px - x[a, 0], py - x[a, 1], pz - x[a, 2]
+    nx = e1y * e2z - e1z * e2y
+    ny = e1z * e2x - e1x * e2z
+    nz = e1x * e2y - e1y * e2x
+    twice_area = math.sqrt(nx * nx + ny * ny + nz * nz)
+    if twice_area < 1e-14:
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    nx, ny, nz = nx / twice_area, ny / twice_area, nz / twice_area
+    d00 = e1x * e1x + e1y * e1y + e1z * e1z
+    d01 = e1x * e2x + e1y * e2y + e1z * e2z
+    d11 = e2x * e2x + e2y * e2y + e2z * e2z
+    d20 = epx * e1x + epy * e1y + epz * e1z
+    d21 = epx * e2x + epy * e2y + epz * e2z
+    inv = 1.0 / (d00 * d11 - d01 * d01)
+    v = (d11 * d20 - d01 * d21) * inv
+    w = (d00 * d21 - d01 * d20) * inv
+    signed = epx * nx + epy * ny + epz * nz
+    return 1.0 - v - w, v, w, nx, ny, nz, signed, twice_area
+
+
+@nb.njit(cache=True, fastmath=FASTMATH, inline="always")
+def _closest_on_segment(x, i, j, px, py, pz):
+    """Parameter ``t`` in [0, 1] of the point of segment ij closest to p, and its squared
+    distance."""
+    ex, ey, ez = x[j, 0] - x[i, 0], x[j, 1] - x[i, 1], x[j, 2] - x[i, 2]
+    length_sq = ex * ex + ey * ey + ez * ez
+    t = 0.0
+    if length_sq > 0.0:
+        t = ((px - x[i, 0]) * ex + (py - x[i, 1]) * ey + (pz - x[i, 2]) * ez) / length_sq
+        t = min(max(t, 0.0), 1.0)
+    qx, qy, qz = x[i, 0] + t * ex, x[i, 1] + t * ey, x[i, 2] + t * ez
+    return t, (px - qx) ** 2 + (py - qy) ** 2 + (pz - qz) ** 2
+
+
+@nb.njit(cache=True, fastmath=FASTMATH)
+def build_vertex_triangle_pairs(
+    x,
+    x_prev,
+    triangles,
+    rest_uv,
+    radius,
+    exclusion,
+    cell_size,
+    cell_start,
+    cell_items,
+    cell_coords,
+    pairs,
+    sides,
+):
+    """Lists the vertex-triangle pairs closer than ``radius``, with the vertex's side.
+
+    Vertices are bucketed by a hash of their grid cell; each triangle scans the cells its
+    bounding box (grown by ``radius``) overlaps. A vertex lies in exactly one cell and is
+    accepted only from the cell being scanned, so pairs are unique.
+
+    Args:
+        x: Particle positions [m], shape (P, 3).
+        x_prev: Positions at the start of the substep [m], shape (P, 3): the last state the
+            final projection left consistent, which decides each vertex's side (the current
+            positions may already have been pushed through a layer by a collider).
+        triangles: Mesh triangles, shape (T, 3).
+        rest_uv: Flat rest positions [m], shape (P, 2).
+        radius: Listing radius (thickness plus skin) [m].
+        exclusion: Vertices closer than this in the rest shape to a triangle's corner are its
+            neighbours in the cloth and never collide with it [m].
+        cell_size: Hash cell size [m], at least ``radius``.
+        cell_start: Scratch, shape (H + 1,) with H a power of two.
+        cell_items: Scratch, shape (P,).
+        cell_coords: Scratch for integer cell coordinates, shape (P, 3).
+        pairs: Output ``(vertex, triangle)`` rows, shape (max_pairs, 2).
+        sides: Output side of each pair's vertex, +1 (front) or -1 (back), shape (max_pairs,).
+
+    Returns:
+        ``(num_pairs, num_dropped)``; pairs beyond the capacity are dropped and counted.
+    """
+    num_particles = x.shape[0]
+    table_size = cell_start.shape[0] - 1
+    mask = table_size - 1
+    inv_cell = 1.0 / cell_size
+    cell_start[:] = 0
+    for i in range(num_particles):
+        for k in range(3):
+            cell_coords[i, k] = int(math.floor(x[i, k] * inv_cell))
+        h = _cell_hash(cell_coords[i, 0], cell_coords[i, 1], cell_coords[i, 2], mask)
+        cell_start[h + 1] += 1
+    for k in range(1, table_size + 1):
+        cell_start[k] += cell_start[k - 1]
+    for i in range(num_particles):
+        h = _cell_hash(cell_coords[i, 0], cell_coords[i, 1], cell_coords[i, 2], mask)
+        cell_items[cell_start[h]] = i
+        cell_start[h] += 1
+    for k in range(table_size, 0, -1):
+        cell_start[k] = cell_start[k - 1]
+    cell_start[0] = 0
+
+    radius_sq = radius * radius
+    exclusion_sq = exclusion * exclusion
+    max_pairs = pairs.shape[0]
+    num_pairs = 0
+    num_dropped = 0
+    for t in range(triangles.shape[0]):
+        a, b, c = triangles[t, 0], triangles[t, 1], triangles[t, 2]
+        low_x = min(x[a, 0], x[b, 0], x[c, 0]) - radius
+        low_y = min(x[a, 1], x[b, 1], x[c, 1]) - radius
+        low_z = min(x[a, 2], x[b, 2], x[c, 2]) - radius
+        high_x = max(x[a, 0], x[b, 0], x[c, 0]) + radius
+        high_y = max(x[a, 1], x[b, 1], x[c, 1]) + radius
+        high_z = max(x[a, 2], x[b, 2], x[c, 2]) + radius
+        for cx in range(int(math.floor(low_x * inv_cell)), int(math.floor(high_x * inv_cell)) + 1):
+            for cy in range(
+                int(math.floor(low_y * inv_cell)), int(math.floor(high_y * inv_cell)) + 1
+            ):
+                for cz in range(
+                    int(math.floor(low_z * inv_cell)), int(math.floor(high_z * inv_cell)) + 1
+                ):
+                    h = _cell_hash(cx, cy, cz, mask)
+                    for k in range(cell_start[h], cell_start[h + 1]):
+                        p = cell_items[k]
+                        if (
+                            cell_coords[p, 0] != cx
+                            or cell_coords[p, 1] != cy
+                            or cell_coords[p, 2] != cz
+                        ):
+                            continue
+                        if p == a or p == b or p == c:
+                            continue
+                        px, py, pz = x[p, 0], x[p, 1], x[p, 2]
+                        if (
+                            px < low_x
+                            or px > high_x
+                            or py < low_y
+                            or py > high_y
+                            or pz < low_z
+                            or pz > high_z
+                        ):
+                            continue
+                        near = False
+                        for q in (a, b, c):
+                            du = rest_uv[p, 0] - rest_uv[q, 0]
+                            dv = rest_uv[p, 1] - rest_uv[q, 1]
+                            if du * du + dv * dv < exclusion_sq:
+                                near = True
+                        if near:
+                            continue
+                        u, v, w, _, _, _, signed, area = _barycentric(x, a, b, c, px, py, pz)
+                        if area == 0.0:
+                            continue
+                        if u >= 0.0 and v >= 0.0 and w >= 0.0:
+                            distance_sq = signed * signed
+                        else:
+                            _, d1 = _closest_on_segment(x, a, b, px, py, pz)
+                            _, d2 = _closest_on_segment(x, b, c, px, py, pz)
+                            _, d3 = _closest_on_segment(x, c, a, px, py, pz)
+                            distance_sq = min(d1, d2, d3)
+                        if distance_sq >= radius_sq:
+                            continue
+                        if num_pairs < max_pairs:
+                            side = _barycentric(
+                                x_prev, a, b, c, x_prev[p, 0], x_prev[p, 1], x_prev[p, 2]
+                            )[6]
+                            pairs[num_pairs, 0] = p
+                            pairs[num_pairs, 1] = t
+                            sides[num_pairs] = 1.0 if side >= 0.0 else -1.0
+                            num_pairs += 1
+                        else:
+                            num_dropped += 1
+    return num_pairs, num_dropped
+
+
+@nb.njit(cache=True, fastmath=FASTMATH, inline="always")
+def _push(x, w, p, a, b, c, u, v, wc, nx, ny, nz, depth, denominator):
+    """Moves vertex p by ``+depth`` along n and the triangle's corners against it, by the
+    PBD weights of the barycentric constraint gradient."""
+    s = depth / denominator
+    x[p, 0] += w[p] * s * nx
+    x[p, 1] += w[p] * s * ny
+    x[p, 2] += w[p] * s * nz
+    for q, beta in ((a, u), (b, v), (c, wc)):
+        f = w[q] * beta * s
+        x[q, 0] -= f * nx
+        x[q, 1] -= f * ny
+        x[q, 2] -= f * nz
+
+
+@nb.njit(cache=True, fastmath=FASTMATH)
+def project_vertex_triangle(
+    x, x_prev, w, triangles, pairs, sides, num_pairs, thickness, reach, friction
+):
+    """Keeps each listed vertex ``thickness`` away from its triangle, on its listed side.
+
+    Args:
+        x: Positions being solved [m], shape (P, 3), modified in place.
+        x_prev: Positions at the start of the substep [m], shape (P, 3) (for friction).
+        w: Effective inverse masses [1/kg], shape (P,); 0 for kinematic particles.
+        triangles: Mesh triangles, shape (T, 3).
+        pairs: ``(vertex, triangle)`` rows, shape (max_pairs, 2).
+        sides: Listed side per pair (+1 / -1), shape (max_pairs,).
+        num_pairs: Valid rows of ``pairs``.
+        thickness: Gap to keep [m].
+        reach: A vertex more than this behind its triangle is left alone: it was not in
+            contact when listed and has legitimately gone round an edge [m].
+        friction: Coulomb friction coefficient between layers [-]; 0 skips friction.
+
+    Returns:
+        The number of pairs that were in contact.
+    """
+    active = 0
+    for k in range(num_pairs):
+        p, t = pairs[k, 0], pairs[k, 1]
+        a, b, c = triangles[t, 0], triangles[t, 1], triangles[t, 2]
+        if w[p] + w[a] + w[b] + w[c] == 0.0:
+            continue
+        px, py, pz = x[p, 0], x[p, 1], x[p, 2]
+        u, v, wc, nx, ny, nz, signed, area = _barycentric(x, a, b, c, px, py, pz)
+        if area == 0.0:
+            continue
+        if u >= 0.0 and v >= 0.0 and wc >= 0.0:
+            side = sides[k]
+            gap = side * signed
+            if gap >= thickness or gap < -reach:
+                continue
+            nx, ny, nz = side * nx, side * ny, side * nz
+        else:
+            # Outside the triangle: contact with its nearest edge point, along the separation.
+            t1, d1 = _closest_on_segment(x, a, b, px, py, pz)
+            t2, d2 = _closest_on_segment(x, b, c, px, py, pz)
+            t3, d3 = _closest_on_segment(x, c, a, px, py, pz)
+            if d1 <= d2 and d1 <= d3:
+                u, v, wc, distance_sq = 1.0 - t1, t1, 0.0, d1
+            elif d2 <= d3:
+                u, v, wc, distance_sq = 0.0, 1.0 - t2, t2, d2
+            else:
+                u, v, wc, distance_sq = t3, 0.0, 1.0 - t3, d3
+            if distance_sq >= thickness * thickness or distance_sq < 1e-20:
+                continue
+            gap = math.sqrt(distance_sq)
+            qx = u * x[a, 0] + v * x[b, 0] + wc * x[c, 0]
+            qy = u * x[a, 1] + v * x[b, 1] + wc * x[c, 1]
+            qz = u * x[a, 2] + v * x[b, 2] + wc * x[c, 2]
+            nx, ny, nz = (px - qx) / gap, (py - qy) / gap, (pz - qz) / gap
+        denominator = w[p] + u * u * w[a] + v * v * w[b] + wc * wc * w[c]
+        if denominator <= 0.0:
+            continue
+        active += 1
+        depth = thickness - gap
+        _push(x, w, p, a, b, c, u, v, wc, nx, ny, nz, depth, denominator)
+        if friction <= 0.0:
+            continue
+        # Relative tangential motion of the vertex against the triangle point this substep.
+        rx, ry, rz = x[p, 0] - x_prev[p, 0], x[p, 1] - x_prev[p, 1], x[p, 2] - x_prev[p, 2]
+        for q, beta in ((a, u), (b, v), (c, wc)):
+            rx -= beta * (x[q, 0] - x_prev[q, 0])
+            ry -= beta * (x[q, 1] - x_prev[q, 1])
+            rz -= beta * (x[q, 2] - x_prev[q, 2])
+        rn = rx * nx + ry * ny + rz * nz
+        tx, ty, tz = rx - rn * nx, ry - rn * ny, rz - rn * nz
+        tangential = math.sqrt(tx * tx + ty * ty + tz * tz)
+        if tangential <= 0.0:
+            continue
+        fraction = min(friction * depth / tangential, 1.0)
+        s = fraction / denominator
+        for q, beta in ((p, -1.0), (a, u), (b, v), (c, wc)):
+            f = w[q] * beta * s
+            x[q, 0] += f * tx
+            x[q, 1] += f * ty
+            x[q, 2] += f * tz
+    return active
+
+
+@nb.njit(cache=True, fastmath=FASTMATH)
+def count_inversions(x, triangles, pairs, sides, num_pairs, tolerance, reach):
+    """Listed vertices found between ``tolerance`` and ``reach`` [m] behind their triangle,
+    inside its outline: layers that passed through each other."""
+    count = 0
+    for k in range(num_pairs):
+        p, t = pairs[k, 0], pairs[k, 1]
+        a, b, c = triangles[t, 0], triangles[t, 1], triangles[t, 2]
+        u, v, wc, _, _, _, signed, area = _barycentric(x, a, b, c, x[p, 0], x[p, 1], x[p, 2])
+        if area == 0.0 or u < 0.0 or v < 0.0 or wc < 0.0:
+            continue
+        gap = sides[k] * signed
+        if -reach < gap < -tolerance:
+            count += 1
+    return count
