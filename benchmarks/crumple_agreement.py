@@ -16,9 +16,9 @@ from dataclasses import dataclass
 import numpy as np
 import tyro
 
-from clothlab.cloth import Material, build_mesh, square
+from clothlab.cloth import build_mesh, square
 from clothlab.metrics import coverage
-from clothlab.reference.mujoco_flex import FlexCloth, FlexClothConfig
+from clothlab.reference.mujoco_flex import FlexCloth, FlexClothConfig, flex_material
 from clothlab.render import Camera, Renderer
 from clothlab.scenes import StartConfig, generate_starts
 from clothlab.sim import ClothSim
@@ -39,7 +39,7 @@ class Args:
 
 
 def compare(args: Args) -> list[dict]:
-    spec = square(0.5, 20, Material(total_mass=0.1, drag=0.0, tangential_drag=0.0))
+    spec = square(0.5, 20, flex_material(FlexClothConfig(resolution=20)))
     mesh = build_mesh(spec)
     starts = generate_starts(
         spec,

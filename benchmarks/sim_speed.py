@@ -45,7 +45,7 @@ class Args:
 
 
 def run_clothlab(grid: int, num_envs: int, seconds: float) -> dict:
-    spec = square(0.5, grid, Material(total_mass=0.1, drag=0.0, tangential_drag=0.0))
+    spec = square(0.5, grid, Material(total_mass=0.1, normal_coefficient=0.0, skin_friction=0.0))
     config = SimConfig(self_collision=True)
     sim = ClothSim(spec, num_envs, config=config, grippers=0)
     start = np.repeat(tilted_drop(sim.mesh.rest_positions)[None], num_envs, axis=0)

@@ -30,4 +30,4 @@ def towel():
 @pytest.fixture
 def vacuum_towel():
     """The same towel without air drag or damping, for analytic checks."""
-    return square(0.4, 15, Material(drag=0.0, tangential_drag=0.0, damping=0.0))
+    return square(0.4, 15, Material(normal_coefficient=0.0, skin_friction=0.0, damping=0.0))

@@ -65,7 +65,7 @@ def test_total_mass_overrides_density():
         (lambda: Polygon(((0, 0), (1, 0))), "vertices"),
         (lambda: Polygon(((0, 0), (1, 0), (0, 1)), edge_length=-1), "edge_length"),
         (lambda: Polygon(((0, 0), (1, 0), (float("nan"), 1))), "finite"),
-        (lambda: Material(stretch_compliance=-1.0), "stretch_compliance"),
+        (lambda: Material(stretch_stiffness=-1.0), "stretch_stiffness"),
         (lambda: Material(thickness=0.0), "thickness"),
         (lambda: regular_polygon(2, 0.3), "num_sides"),
     ],

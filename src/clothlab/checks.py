@@ -17,6 +17,12 @@ def require_non_negative(name: str, value: float) -> None:
         raise ValueError(f"{name} must be a non-negative finite number, got {value!r}")
 
 
+def require_range(name: str, value: float, low: float, high: float, unit: str) -> None:
+    """Raises ``ValueError`` naming the field and its unit unless ``low <= value <= high``."""
+    if not (isinstance(value, int | float) and math.isfinite(value) and low <= value <= high):
+        raise ValueError(f"{name} must lie in [{low:g}, {high:g}] {unit}, got {value!r}")
+
+
 def require_fields(
     obj, *, positive: tuple[str, ...] = (), non_negative: tuple[str, ...] = ()
 ) -> None:

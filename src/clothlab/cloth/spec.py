@@ -12,62 +12,126 @@ from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
-from clothlab.checks import require_fields, require_non_negative, require_positive
+from clothlab.checks import require_positive, require_range
+
+# Physical ranges a material field must lie in: (low, high, unit). A value outside is refused
+# with a ValueError naming the field; nothing is clamped.
+MATERIAL_RANGES: dict[str, tuple[float, float, str]] = {
+    "areal_density": (1e-3, 10.0, "kg/m^2"),
+    "stretch_stiffness": (1.0, 1e9, "N/m"),
+    "shear_stiffness": (1e-2, 1e9, "N/m"),
+    "bending_stiffness": (0.0, 1e-1, "N*m"),
+    "damping": (0.0, 100.0, "1/s"),
+    "friction": (0.0, 5.0, "(coefficient)"),
+    "self_friction": (0.0, 5.0, "(coefficient)"),
+    "thickness": (1e-5, 0.05, "m"),
+    "normal_coefficient": (0.0, 3.0, "(coefficient)"),
+    "lift_slope": (0.0, 2.0 * math.pi, "1/rad"),
+    "skin_friction": (0.0, 0.5, "(coefficient)"),
+}
 
 
 @dataclass(frozen=True)
 class Material:
-    """Physical parameters of a cloth; the defaults behave like a cotton towel.
+    """Physical parameters of a cloth in SI units; the defaults are the ``cotton-towel`` preset.
 
-    Compliances are XPBD compliances of distance constraints (inverse stiffness) [m/N]; zero is
-    perfectly stiff. The towel defaults keep edge strain under 2 % when the cloth hangs from two
-    corners, while bending is soft enough for the cloth to drape.
+    Membrane stiffnesses are per unit width (force per unit strain of a 1 m wide strip), as a
+    tensile tester reports them; bending stiffness is the flexural rigidity per unit width, the
+    ``B`` of the cantilever test (ASTM D1388: bending length ``c = (B / (rho * g))^(1/3)``).
 
     Attributes:
         areal_density: Mass per rest area [kg/m^2]. Ignored when ``total_mass`` is set.
         total_mass: Total mass [kg], or ``None`` to derive it from ``areal_density``.
-        stretch_compliance: Compliance of the mesh edges along the weave [m/N].
-        shear_compliance: Compliance of the diagonal (shear) edges of grid meshes [m/N].
-        bend_compliance: Compliance of the distance constraints across adjacent triangles [m/N].
+        stretch_stiffness: Membrane stiffness along the weave [N/m].
+        shear_stiffness: In-plane shear stiffness [N/m] (grid diagonals; outline meshes have
+            none).
+        bending_stiffness: Flexural rigidity [N*m]; 0 bends freely. Discretized with the
+            quadratic (isometric) bending energy of Bergou et al., "A Quadratic Bending Model
+            for Inextensible Surfaces" (SGP 2006), which converges with mesh refinement.
         damping: Velocity damping rate [1/s]; velocities decay as ``exp(-damping * t)``.
         friction: Coulomb friction coefficient against the table and colliders [-].
         self_friction: Coulomb friction coefficient between touching cloth layers [-].
-        thickness: Cloth thickness [m]; particles rest ``thickness / 2`` above a support.
-        drag: Aerodynamic drag coefficient of each triangle, normal to its surface [-]; 0 disables
-            air drag. Flinging depends on it.
-        tangential_drag: Aerodynamic drag coefficient along the triangle's surface [-].
+        thickness: Cloth thickness [m]: particles rest ``thickness / 2`` above a support and
+            layers rest one thickness apart.
+        normal_coefficient: Normal-force coefficient of a flat plate broadside to the flow
+            [-] (Hoerner, "Fluid-Dynamic Drag", 1965: 1.17 for a square plate); 0 disables air.
+        lift_slope: Slope of the normal-force coefficient at zero angle of attack [1/rad]
+            (slender-wing theory: ``pi * AR / 2`` = 1.57 for a square, aspect ratio 1).
+        skin_friction: Tangential (skin-friction) force coefficient, both sides [-] (laminar
+            flat plate at Re ~ 1e5: ~0.01).
     """
 
     areal_density: float = 0.4
     total_mass: float | None = None
-    stretch_compliance: float = 1e-9
-    shear_compliance: float = 1e-6
-    bend_compliance: float = 5.0
+    stretch_stiffness: float = 1e4
+    shear_stiffness: float = 1e3
+    bending_stiffness: float = 4e-5
     damping: float = 0.2
     friction: float = 0.5
     self_friction: float = 0.4
     thickness: float = 0.003
-    drag: float = 1.0
-    tangential_drag: float = 0.05
+    normal_coefficient: float = 1.17
+    lift_slope: float = 1.57
+    skin_friction: float = 0.01
 
     def __post_init__(self) -> None:
-        require_positive("areal_density", self.areal_density)
         if self.total_mass is not None:
             require_positive("total_mass", self.total_mass)
-        require_fields(
-            self,
-            non_negative=(
-                "stretch_compliance",
-                "shear_compliance",
-                "bend_compliance",
-                "damping",
-                "friction",
-                "self_friction",
-                "drag",
-                "tangential_drag",
-            ),
-        )
-        require_positive("thickness", self.thickness)
+        for name, (low, high, unit) in MATERIAL_RANGES.items():
+            require_range(name, getattr(self, name), low, high, unit)
+
+    @property
+    def bending_length(self) -> float:
+        """Peirce's bending length ``(B / (areal_density * g))^(1/3)`` [m] (ASTM D1388)."""
+        return (self.bending_stiffness / (self.areal_density * 9.81)) ** (1.0 / 3.0)
+
+    def without_air(self) -> Material:
+        """The same material in vacuum (no aerodynamic forces)."""
+        return replace(self, normal_coefficient=0.0, skin_friction=0.0)
+
+
+# Named presets. Areal densities are typical commercial weights (g/m^2 / 1000); bending
+# rigidities are typical of the fabric class in KES-FB2 / cantilever measurements (about
+# 0.05 gf*cm^2/cm for shirting to ~1 gf*cm^2/cm for heavy denim; 1 gf*cm^2/cm = 9.81e-5 N*m);
+# membrane stiffnesses are of the order tensile tests give at small strain. They describe a
+# fabric class, not one measured fabric.
+MATERIALS: dict[str, Material] = {
+    "cotton-towel": Material(),
+    "cotton-shirt": Material(
+        areal_density=0.13,
+        stretch_stiffness=2e4,
+        shear_stiffness=5e2,
+        bending_stiffness=6e-6,
+        thickness=0.0004,
+        friction=0.4,
+        self_friction=0.3,
+    ),
+    "denim": Material(
+        areal_density=0.40,
+        stretch_stiffness=5e4,
+        shear_stiffness=2e3,
+        bending_stiffness=1.2e-4,
+        thickness=0.0008,
+        friction=0.5,
+        self_friction=0.4,
+    ),
+    "polyester": Material(
+        areal_density=0.10,
+        stretch_stiffness=3e4,
+        shear_stiffness=5e2,
+        bending_stiffness=4e-6,
+        thickness=0.0002,
+        friction=0.3,
+        self_friction=0.2,
+    ),
+}
+
+
+def material(name: str) -> Material:
+    """A named material preset (``MATERIALS``)."""
+    if name not in MATERIALS:
+        raise ValueError(f"unknown material {name!r}; choose one of {sorted(MATERIALS)}")
+    return MATERIALS[name]
 
 
 @dataclass(frozen=True)
@@ -75,15 +139,15 @@ class MaterialRanges:
     """Uniform ranges for domain randomization of a :class:`Material`.
 
     Each attribute is a ``(low, high)`` pair, or ``None`` to keep the base material's value.
-    Compliances are sampled log-uniformly because they span orders of magnitude.
+    Stiffnesses are sampled log-uniformly because they span orders of magnitude.
     """
 
     areal_density: tuple[float, float] | None = (0.25, 0.6)
-    bend_compliance: tuple[float, float] | None = (1.0, 20.0)
+    bending_stiffness: tuple[float, float] | None = (1e-5, 1e-4)
     damping: tuple[float, float] | None = (0.05, 0.5)
     friction: tuple[float, float] | None = (0.3, 0.8)
     self_friction: tuple[float, float] | None = (0.2, 0.6)
-    drag: tuple[float, float] | None = (0.5, 1.5)
+    normal_coefficient: tuple[float, float] | None = (0.9, 1.3)
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -91,8 +155,9 @@ class MaterialRanges:
             if bounds is None:
                 continue
             low, high = bounds
-            require_non_negative(f"{f.name}[0]", low)
-            require_non_negative(f"{f.name}[1]", high)
+            allowed_low, allowed_high, unit = MATERIAL_RANGES[f.name]
+            require_range(f"{f.name}[0]", low, allowed_low, allowed_high, unit)
+            require_range(f"{f.name}[1]", high, allowed_low, allowed_high, unit)
             if low > high:
                 raise ValueError(f"{f.name} range must have low <= high, got {bounds}")
 
@@ -112,7 +177,7 @@ class MaterialRanges:
             if bounds is None:
                 continue
             low, high = bounds
-            if f.name.endswith("compliance") and low > 0.0:
+            if f.name.endswith("stiffness") and low > 0.0:
                 changes[f.name] = float(math.exp(rng.uniform(math.log(low), math.log(high))))
             else:
                 changes[f.name] = float(rng.uniform(low, high))

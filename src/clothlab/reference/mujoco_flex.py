@@ -72,6 +72,30 @@ class FlexClothConfig:
 </mujoco>"""
 
 
+def flex_material(config: FlexClothConfig):
+    """The clothlab material with the flex's physical parameters, for like-for-like checks.
+
+    Bending stiffness is the plate rigidity ``E t^3 / (12 (1 - nu^2))`` of the flex's elastic
+    shell and the membrane stiffness ``E t``; thickness (the contact gap) is twice the flex's
+    contact radius. Air is off (MuJoCo's flex has no aerodynamics).
+    """
+    from clothlab.cloth import Material
+
+    young, t, nu = config.young, config.thickness, config.poisson
+    return Material(
+        total_mass=config.mass,
+        stretch_stiffness=young * t,
+        shear_stiffness=young * t / (2.0 * (1.0 + nu)),
+        bending_stiffness=young * t**3 / (12.0 * (1.0 - nu**2)),
+        thickness=2.0 * config.radius,
+        friction=config.friction,
+        self_friction=config.friction,
+        damping=0.0,
+        normal_coefficient=0.0,
+        skin_friction=0.0,
+    )
+
+
 class FlexCloth:
     """A MuJoCo flex cloth whose vertices are exchanged in clothlab's grid order
     (particle ``iy * n + ix`` of :func:`clothlab.cloth.square`)."""

@@ -55,15 +55,23 @@ class Topology(NamedTuple):
 
     Attributes:
         constraints: Particle pairs of the distance constraints, shape (C, 2).
-        kinds: ``STRETCH``, ``SHEAR`` or ``BEND`` per constraint, shape (C,).
-        num_edges: The first ``num_edges`` constraints are mesh edges (strain limited).
+        kinds: ``STRETCH`` or ``SHEAR`` per constraint, shape (C,).
+        num_edges: The first ``num_edges`` constraints are strain limited.
         triangles: Mesh triangles, shape (T, 3).
+        bend_quads: Bending stencils (edge and opposite vertices), shape (B, 4).
+        bend_weights: Their curvature weights on the unscaled mesh [1/m], shape (B, 4).
+        bend_order: Particle of each row of the banded bending system, shape (P,).
+        bend_band: Bending Hessian in lower band storage, shape (P, D + 1) [1/m^2].
     """
 
     constraints: np.ndarray
     kinds: np.ndarray
     num_edges: int
     triangles: np.ndarray
+    bend_quads: np.ndarray
+    bend_weights: np.ndarray
+    bend_order: np.ndarray
+    bend_band: np.ndarray
 
 
 class Colliders(NamedTuple):
@@ -103,9 +111,14 @@ class Scratch(NamedTuple):
     dv: np.ndarray
     x_backup: np.ndarray
     v_backup: np.ndarray
+    bend_factor: np.ndarray
+    w_factored: np.ndarray
+    factored_for: np.ndarray
 
 
-def empty_scratch(num_envs: int, num_particles: int, num_constraints: int, max_pairs: int):
+def empty_scratch(
+    num_envs: int, num_particles: int, num_constraints: int, max_pairs: int, band_width: int
+):
     """Scratch arrays for ``num_envs`` environments."""
     table_size = 1 << max(4, int(np.ceil(np.log2(2 * num_particles))))
     return Scratch(
@@ -123,4 +136,7 @@ def empty_scratch(num_envs: int, num_particles: int, num_constraints: int, max_p
         dv=np.zeros((num_envs, num_particles, 3)),
         x_backup=np.zeros((num_envs, num_particles, 3)),
         v_backup=np.zeros((num_envs, num_particles, 3)),
+        bend_factor=np.zeros((num_envs, num_particles, band_width)),
+        w_factored=np.full((num_envs, num_particles), -1.0),
+        factored_for=np.zeros((num_envs, 2)),
     )

@@ -48,6 +48,9 @@ class SimConfig:
             listed vertex at least this fraction of the thickness on its side of its triangle,
             then pushes particles out of colliders and the table: a stack pressed harder than
             its thickness allows is compressed, never inverted or pushed through a support.
+        crossing_patience: ``"thin"``: frames a layer crossing (a listed vertex found behind
+            its triangle, well inside its outline) may last before the environment is flagged
+            diverged; brief crossings at sharp creases are pushed back by the contact.
         max_pairs_per_particle: Capacity of the self-collision pair list.
         max_speed: A particle faster than this [m/s] marks its environment diverged.
         max_strain: An edge stretched by more than this fraction marks its environment diverged.
@@ -69,6 +72,7 @@ class SimConfig:
     contact_skin: float = 0.008
     thin_exclusion: float = 1.5
     final_gap_fraction: float = 0.25
+    crossing_patience: int = 30
     max_pairs_per_particle: int = 24
     max_speed: float = 60.0
     max_strain: float = 0.5
@@ -108,6 +112,10 @@ class SimConfig:
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise ValueError(f"{name} must be non-negative, got {value}")
+        if int(self.crossing_patience) != self.crossing_patience or self.crossing_patience < 0:
+            raise ValueError(
+                f"crossing_patience must be an integer >= 0 [frames], got {self.crossing_patience}"
+            )
         if self.max_pairs_per_particle < 1:
             raise ValueError("max_pairs_per_particle must be >= 1")
         if not (self.max_speed > 0 and self.max_strain > 0):

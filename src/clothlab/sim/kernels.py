@@ -15,7 +15,8 @@ import math
 import numba as nb
 import numpy as np
 
-from clothlab.sim.aero import apply_drag
+from clothlab.sim.aero import apply_air
+from clothlab.sim.bending import factorize, solve_bending
 from clothlab.sim.collision import FASTMATH, build_pair_list, project_self_collisions
 from clothlab.sim.constraints import (
     limit_strain,
@@ -28,14 +29,18 @@ from clothlab.sim.contacts import collider_penetration, project_colliders, proje
 from clothlab.sim.layout import (
     AERO_INTERVAL,
     AIR_DENSITY,
+    AIR_VX,
+    AIR_VY,
+    AIR_VZ,
     BELT_VX,
     BELT_VY,
-    BEND,
+    BEND_STIFFNESS,
     COLLISION_DISTANCE,
     CONTACT_CELL,
     CONTACT_OFFSET,
+    CROSSED_FRAMES,
+    CROSSING_PATIENCE,
     DAMPING,
-    DRAG,
     EXCLUSION_DISTANCE,
     FINAL_GAP,
     FRAME_DT,
@@ -45,12 +50,14 @@ from clothlab.sim.layout import (
     GRAVITY_Z,
     INVERSIONS,
     LAYERS_CROSSED,
+    LIFT_SLOPE,
     MAX_PENETRATION,
     MAX_SPEED,
     MAX_SPEED_LIMIT,
     MAX_STRAIN,
     MAX_STRAIN_LIMIT,
     NEEDS_REBUILD,
+    NORMAL_COEFFICIENT,
     NOT_FINITE,
     NUM_ITERATIONS,
     NUM_PAIRS,
@@ -65,10 +72,10 @@ from clothlab.sim.layout import (
     SELF_CONTACTS,
     SELF_FRICTION,
     SKIN,
+    SKIN_FRICTION,
     STRAIN_LIMITING,
     STRAIN_TOLERANCE,
     TABLE_HEIGHT,
-    TANGENTIAL_DRAG,
     THIN_CONTACT,
     THIN_SKIN,
     TOO_FAST,
@@ -85,7 +92,7 @@ PENETRATION_TOLERANCE = 1e-4
 
 
 @nb.njit(cache=True, fastmath=FASTMATH)
-def _check_divergence(x, v, constraints, kinds, rest_length, max_speed, max_strain, diagnostics):
+def _check_divergence(x, v, constraints, rest_length, max_speed, max_strain, diagnostics):
     """Returns a divergence code and records the frame's peak edge strain and speed."""
     peak_speed_sq = 0.0
     for i in range(x.shape[0]):
@@ -95,8 +102,6 @@ def _check_divergence(x, v, constraints, kinds, rest_length, max_speed, max_stra
         peak_speed_sq = max(peak_speed_sq, v[i, 0] ** 2 + v[i, 1] ** 2 + v[i, 2] ** 2)
     peak_strain = 0.0
     for c in range(constraints.shape[0]):
-        if kinds[c] == BEND:
-            continue
         i, j = constraints[c, 0], constraints[c, 1]
         length = math.sqrt(
             (x[i, 0] - x[j, 0]) ** 2 + (x[i, 1] - x[j, 1]) ** 2 + (x[i, 2] - x[j, 2]) ** 2
@@ -109,6 +114,24 @@ def _check_divergence(x, v, constraints, kinds, rest_length, max_speed, max_stra
     if peak_strain > max_strain:
         return OVERSTRETCHED
     return OK
+
+
+@nb.njit(cache=True, fastmath=FASTMATH)
+def _refactorize_if_changed(w, stiffness, dt, band, order, factor, scratch, env):
+    """Factorizes the implicit bending system again if the held particles, the stiffness or
+    the substep changed since the last factorization of this environment."""
+    w_factored, key = scratch.w_factored[env], scratch.factored_for[env]
+    changed = key[0] != stiffness or key[1] != dt
+    for i in range(w.shape[0]):
+        if w[i] != w_factored[i]:
+            changed = True
+            break
+    if not changed:
+        return
+    factorize(band, order, w, stiffness, dt, factor)
+    w_factored[:] = w
+    key[0] = stiffness
+    key[1] = dt
 
 
 @nb.njit(cache=True, fastmath=FASTMATH)
@@ -181,10 +204,17 @@ def simulate_env(env, num_frames, state, topology, colliders, scratch, settings)
     table_height = params[TABLE_HEIGHT]
     support_height = params[TABLE_HEIGHT] + params[CONTACT_OFFSET]
     total_substeps = num_frames * num_substeps
-    use_drag = params[DRAG] > 0.0 or params[TANGENTIAL_DRAG] > 0.0
+    use_air = params[NORMAL_COEFFICIENT] > 0.0 or params[SKIN_FRICTION] > 0.0
+    bend_quads, bend_weights = topology.bend_quads, topology.bend_weights
+    bend_stiffness = params[BEND_STIFFNESS]
+    bend_order, bend_factor = topology.bend_order, scratch.bend_factor[env]
     for i in range(num_particles):
         w[i] = 0.0 if attached_to[i] >= 0 else inv_mass[i]
     prepare_denominators(w, constraints, kinds, params, dt, inv_denominator)
+    if bend_stiffness > 0.0:
+        _refactorize_if_changed(
+            w, bend_stiffness, dt, topology.bend_band, bend_order, bend_factor, scratch, env
+        )
     shift_x, shift_y, shift_z = 0.0, 0.0, 0.0
     no_friction = np.zeros_like(col_friction)
     for frame in range(num_frames):
@@ -194,15 +224,19 @@ def simulate_env(env, num_frames, state, topology, colliders, scratch, settings)
             step_index = frame * num_substeps + sub
             alpha = (step_index + 1) / total_substeps
             alpha_prev = step_index / total_substeps
-            if use_drag and sub % aero_interval == 0:
-                apply_drag(
+            if use_air and sub % aero_interval == 0:
+                apply_air(
                     x,
                     v,
                     w,
                     triangles,
                     settings[AIR_DENSITY],
-                    params[DRAG],
-                    params[TANGENTIAL_DRAG],
+                    params[NORMAL_COEFFICIENT],
+                    params[LIFT_SLOPE],
+                    params[SKIN_FRICTION],
+                    params[AIR_VX],
+                    params[AIR_VY],
+                    params[AIR_VZ],
                     dt * min(aero_interval, num_substeps - sub),
                     dv,
                 )
@@ -220,6 +254,10 @@ def simulate_env(env, num_frames, state, topology, colliders, scratch, settings)
                     v[i, 2] = (v[i, 2] + gravity_z * dt) * damping_factor
                     for k in range(3):
                         x[i, k] += v[i, k] * dt
+            if bend_stiffness > 0.0:
+                solve_bending(
+                    x, w, bend_quads, bend_weights, bend_stiffness, bend_order, bend_factor, dv
+                )
             project_table(
                 x,
                 x_prev,
@@ -308,6 +346,7 @@ def simulate_env(env, num_frames, state, topology, colliders, scratch, settings)
                         distance,
                         reach,
                         params[SELF_FRICTION],
+                        False,
                     )
                 elif contact_model == PARTICLE_CONTACT:
                     diagnostics[SELF_CONTACTS] = project_self_collisions(
@@ -360,6 +399,7 @@ def simulate_env(env, num_frames, state, topology, colliders, scratch, settings)
                     final_gap,
                     reach,
                     0.0,
+                    True,
                 )
                 if col_types.shape[0] > 0:
                     project_colliders(
@@ -405,7 +445,6 @@ def simulate_env(env, num_frames, state, topology, colliders, scratch, settings)
             x,
             v,
             constraints,
-            kinds,
             rest_length,
             settings[MAX_SPEED_LIMIT],
             settings[MAX_STRAIN_LIMIT],
@@ -423,7 +462,10 @@ def simulate_env(env, num_frames, state, topology, colliders, scratch, settings)
                 x, triangles, pairs, sides, counters[NUM_PAIRS], 0.5 * final_gap, reach
             )
             diagnostics[INVERSIONS] = crossed
-            if crossed > 0:
+            # A crossing the contact has not undone within the patience is flagged: brief
+            # crossings at sharp creases and corners are pushed back within a few frames.
+            counters[CROSSED_FRAMES] = counters[CROSSED_FRAMES] + 1 if crossed > 0 else 0
+            if counters[CROSSED_FRAMES] > settings[CROSSING_PATIENCE]:
                 code = LAYERS_CROSSED
         if code != OK:
             x[:] = x_backup

@@ -34,14 +34,19 @@ def pack_materials(
         total = material.total_mass or material.areal_density * mesh.area * scale**2
         inv_mass[k] = 1.0 / (total * mass_fraction)
         row = params[k]
-        row[K.STRETCH_COMPLIANCE] = material.stretch_compliance
-        row[K.SHEAR_COMPLIANCE] = material.shear_compliance
-        row[K.BEND_COMPLIANCE] = material.bend_compliance
+        # A mesh edge stands for a strip as wide as it is long, so its spring constant is the
+        # membrane stiffness per unit width and its XPBD compliance the inverse of that.
+        row[K.STRETCH_COMPLIANCE] = 1.0 / material.stretch_stiffness
+        row[K.SHEAR_COMPLIANCE] = 1.0 / material.shear_stiffness
+        # The bending weights are those of the unscaled mesh (1/length): at size factor s the
+        # energy is (B / s^2) / 2 * |y|^2.
+        row[K.BEND_STIFFNESS] = material.bending_stiffness / scale**2
         row[K.DAMPING] = material.damping
         row[K.FRICTION] = material.friction
         row[K.SELF_FRICTION] = material.self_friction
-        row[K.DRAG] = material.drag
-        row[K.TANGENTIAL_DRAG] = material.tangential_drag
+        row[K.NORMAL_COEFFICIENT] = material.normal_coefficient
+        row[K.LIFT_SLOPE] = material.lift_slope
+        row[K.SKIN_FRICTION] = material.skin_friction
         row[K.CONTACT_OFFSET] = 0.5 * material.thickness
         edge = mesh.mean_edge_length * scale
         if config.self_contact == "thin":
@@ -73,6 +78,7 @@ def settings_vector(config: SimConfig) -> np.ndarray:
         settings[K.SELF_COLLISION] = K.PARTICLE_CONTACT
     settings[K.THIN_SKIN] = config.contact_skin
     settings[K.FINAL_GAP] = config.final_gap_fraction
+    settings[K.CROSSING_PATIENCE] = config.crossing_patience
     settings[K.SKIN] = config.skin_factor
     settings[K.STRAIN_LIMITING] = float(config.strain_limiting)
     settings[K.STRAIN_TOLERANCE] = config.strain_tolerance

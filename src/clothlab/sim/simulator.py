@@ -126,7 +126,7 @@ class ClothSim:
         self._diagnostics = np.zeros((e, K.NUM_DIAGNOSTICS))
         self._settings = settings_vector(self.config)
         max_pairs = self.config.max_pairs_per_particle * p
-        self._scratch = empty_scratch(e, p, c, max_pairs)
+        self._scratch = empty_scratch(e, p, c, max_pairs, topo.bend_band.shape[1])
         self._grasped = np.zeros((e, g), dtype=np.int64)
         self.frame = 0
         # Views of the arrays above, in the bundles the kernel takes; updates stay in place.
@@ -147,7 +147,14 @@ class ClothSim:
             self._diagnostics,
         )
         self._kernel_topology = Topology(
-            topo.pairs, topo.kinds, int(topo.num_edges), mesh.triangles
+            topo.pairs,
+            topo.kinds,
+            int(topo.num_edges),
+            mesh.triangles,
+            topo.bend_quads,
+            topo.bend_weights,
+            topo.bend_order,
+            topo.bend_band,
         )
         self._colliders = Colliders(
             self._col_types,
@@ -280,6 +287,7 @@ class ClothSim:
         counters = self._scratch.counters
         counters[ids, K.NEEDS_REBUILD] = 1
         counters[ids, K.PAIRS_DROPPED] = 0
+        counters[ids, K.CROSSED_FRAMES] = 0
         # grippers wait above the cloth centroid
         centroid = positions.mean(axis=1)
         self._grip0[ids] = centroid[:, None, :] + np.array([0.0, 0.0, 0.3])
@@ -306,7 +314,12 @@ class ClothSim:
         inv_mass, params = pack_materials(self.mesh, self._materials, values, self.config)
         self._scales = values
         self._inv_mass[ids] = inv_mass[ids]
-        for column in (K.COLLISION_DISTANCE, K.EXCLUSION_DISTANCE, K.CONTACT_CELL):
+        for column in (
+            K.COLLISION_DISTANCE,
+            K.EXCLUSION_DISTANCE,
+            K.CONTACT_CELL,
+            K.BEND_STIFFNESS,
+        ):
             self._params[ids, column] = params[ids, column]
         self._rest_uv[ids] = self.mesh.rest_positions[None] * values[ids, None, None]
         self._rest_length[ids] = self._topology.rest_lengths[None] * values[ids, None]
@@ -330,6 +343,13 @@ class ClothSim:
             belt = broadcast_array("belt_velocity", belt_velocity, (self.num_envs, 2))
             self._params[:, K.BELT_VX] = belt[:, 0]
             self._params[:, K.BELT_VY] = belt[:, 1]
+
+    def set_wind(self, velocity: Sequence[float] | np.ndarray) -> None:
+        """Sets the velocity of the air [m/s], shape (3,) or (num_envs, 3); zero is still air."""
+        wind = broadcast_array("velocity", velocity, (self.num_envs, 3))
+        self._params[:, K.AIR_VX] = wind[:, 0]
+        self._params[:, K.AIR_VY] = wind[:, 1]
+        self._params[:, K.AIR_VZ] = wind[:, 2]
 
     # ----------------------------------------------------------------------------- grippers
     @property
@@ -364,6 +384,32 @@ class ClothSim:
             raise ValueError("cannot teleport a gripper that holds cloth; move it with step()")
         self._grip0[:] = positions
         self._grip1[:] = positions
+
+    def clamp(self, gripper: int, particles: np.ndarray) -> None:
+        """Holds chosen particles rigidly in a gripper, as a clamp or a weighted bar does.
+
+        Unlike :meth:`close_grippers` the held set is given, not found within reach: a strip
+        under the weight bar of a cantilever tester, a hem sewn to a frame. The particles then
+        move with the gripper; :meth:`open_grippers` releases them.
+
+        Args:
+            gripper: Index of the gripper.
+            particles: Which particles it holds, boolean shape (num_envs, num_particles).
+        """
+        if not 0 <= int(gripper) < self.num_grippers:
+            raise ValueError(f"gripper must lie in [0, {self.num_grippers}), got {gripper}")
+        mask = np.asarray(particles)
+        if mask.dtype != bool or mask.shape != (self.num_envs, self.num_particles):
+            raise ValueError(
+                f"particles must be a boolean mask of shape ({self.num_envs}, "
+                f"{self.num_particles}), got {mask.dtype} {mask.shape}"
+            )
+        g = int(gripper)
+        for e in range(self.num_envs):
+            chosen = mask[e] & (self._attached_to[e] < 0)
+            self._attached_to[e, chosen] = g
+            self._attach_offset[e, chosen] = self._x[e, chosen] - self._grip0[e, g]
+            self._grasped[e, g] += int(chosen.sum())
 
     def close_grippers(
         self,
@@ -468,9 +514,8 @@ class ClothSim:
     # ----------------------------------------------------------------------------- queries
     def edge_strain(self) -> np.ndarray:
         """Largest stretch/shear edge strain now, per environment, shape (num_envs,) [-]."""
-        kinds = self._topology.kinds
-        pairs = self._topology.pairs[kinds != K.BEND]
-        rest = self._rest_length[:, kinds != K.BEND]
+        pairs = self._topology.pairs
+        rest = self._rest_length
         lengths = np.linalg.norm(self._x[:, pairs[:, 0]] - self._x[:, pairs[:, 1]], axis=2)
         return ((lengths - rest) / rest).max(axis=1)
 

@@ -27,6 +27,9 @@ import numba as nb
 
 from clothlab.sim.collision import FASTMATH, _cell_hash
 
+# Inside this barycentric margin of a triangle's outline a vertex behind it counts as crossed.
+INTERIOR_MARGIN = 0.1
+
 
 @nb.njit(cache=True, fastmath=FASTMATH, inline="always")
 def _barycentric(x, a, b, c, px, py, pz):
@@ -221,7 +224,7 @@ def _push(x, w, p, a, b, c, u, v, wc, nx, ny, nz, depth, denominator):
 
 @nb.njit(cache=True, fastmath=FASTMATH)
 def project_vertex_triangle(
-    x, x_prev, w, triangles, pairs, sides, num_pairs, thickness, reach, friction
+    x, x_prev, w, triangles, pairs, sides, num_pairs, thickness, reach, friction, track_sides
 ):
     """Keeps each listed vertex ``thickness`` away from its triangle, on its listed side.
 
@@ -237,6 +240,9 @@ def project_vertex_triangle(
         reach: A vertex more than this behind its triangle is left alone: it was not in
             contact when listed and has legitimately gone round an edge [m].
         friction: Coulomb friction coefficient between layers [-]; 0 skips friction.
+        track_sides: Update the side of vertices outside their triangle's outline (in the
+            final pass, where the state is consistent: after the prediction a vertex may
+            still be inside the other layer).
 
     Returns:
         The number of pairs that were in contact.
@@ -258,7 +264,12 @@ def project_vertex_triangle(
                 continue
             nx, ny, nz = side * nx, side * ny, side * nz
         else:
-            # Outside the triangle: contact with its nearest edge point, along the separation.
+            # Outside the triangle's outline the vertex may go round its edge (over a crease,
+            # onto the neighbouring triangle), so its side is followed here; it is frozen only
+            # while the vertex is inside the outline, where changing sides means crossing.
+            if track_sides:
+                sides[k] = 1.0 if signed >= 0.0 else -1.0
+            # Contact with the triangle's nearest edge point, along the separation.
             t1, d1 = _closest_on_segment(x, a, b, px, py, pz)
             t2, d2 = _closest_on_segment(x, b, c, px, py, pz)
             t3, d3 = _closest_on_segment(x, c, a, px, py, pz)
@@ -307,13 +318,17 @@ def project_vertex_triangle(
 @nb.njit(cache=True, fastmath=FASTMATH)
 def count_inversions(x, triangles, pairs, sides, num_pairs, tolerance, reach):
     """Listed vertices found between ``tolerance`` and ``reach`` [m] behind their triangle,
-    inside its outline: layers that passed through each other."""
+    well inside its outline: layers that passed through each other.
+
+    Near a triangle's edges and corners (a barycentric coordinate below ``INTERIOR_MARGIN``)
+    a vertex touching a crease or a corner of the other layer is in front of some of the
+    triangles that meet there and behind others; that is contact, not crossing."""
     count = 0
     for k in range(num_pairs):
         p, t = pairs[k, 0], pairs[k, 1]
         a, b, c = triangles[t, 0], triangles[t, 1], triangles[t, 2]
         u, v, wc, _, _, _, signed, area = _barycentric(x, a, b, c, x[p, 0], x[p, 1], x[p, 2])
-        if area == 0.0 or u < 0.0 or v < 0.0 or wc < 0.0:
+        if area == 0.0 or min(u, v, wc) < INTERIOR_MARGIN:
             continue
         gap = sides[k] * signed
         if -reach < gap < -tolerance:

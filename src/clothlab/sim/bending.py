@@ -1,0 +1,159 @@
+"""Implicit bending: one banded linear solve per substep (compiled).
+
+Why implicit, and why not a constraint: the bending energy ``B / 2 * sum_e |y_e|^2`` with
+``y_e = sum_n k_en x_n`` (:func:`clothlab.sim.topology.bending_stencils`) is quadratic with a
+constant Hessian ``B H``, ``H = sum_e k_e k_e^T``. Treated as XPBD constraints in a
+Gauss-Seidel sweep it is only as stiff as one sweep can propagate, so a cantilever came out 2-3
+times too soft, and softer on finer meshes; as an explicit force it is unstable on fine meshes
+at a realistic stiffness. The backward-Euler step of the bending force alone,
+
+    (M / dt^2 + B H) dx = -B H x~,
+
+is exact for any stiffness and mesh. ``M / dt^2 + B H`` is constant between grasps, so it is
+factorized once (banded Cholesky; particles reordered to a small bandwidth) and every substep
+costs one forward and one backward substitution for the three coordinates. Held particles are
+kinematic: their rows are replaced by the identity and they do not move.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import reverse_cuthill_mckee
+
+from clothlab.sim.collision import FASTMATH
+
+
+def banded_hessian(
+    num_particles: int, stencils: np.ndarray, weights: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The bending Hessian ``H`` in lower band storage, in a bandwidth-reducing order.
+
+    Args:
+        num_particles: P.
+        stencils: Bending stencils, shape (S, 4).
+        weights: Their weights [1/m], shape (S, 4).
+
+    Returns:
+        ``(order, band)``: ``order[r]`` is the particle in row ``r`` (shape (P,)) and
+        ``band[r, d] = H[r, r - d]`` in that order, shape (P, bandwidth + 1) [1/m^2].
+    """
+    rows = np.repeat(stencils, 4, axis=1).ravel()
+    cols = np.tile(stencils, (1, 4)).ravel()
+    values = (weights[:, :, None] * weights[:, None, :]).reshape(len(stencils), 16).ravel()
+    hessian = coo_matrix((values, (rows, cols)), shape=(num_particles, num_particles)).tocsr()
+    hessian.sum_duplicates()
+    pattern = hessian.copy()
+    pattern.data[:] = 1.0
+    order = np.asarray(reverse_cuthill_mckee(pattern, symmetric_mode=True), dtype=np.int64)
+    natural = np.abs(hessian.tocoo().row - hessian.tocoo().col).max(initial=0)
+    permuted = hessian[order][:, order].tocoo()
+    if np.abs(permuted.row - permuted.col).max(initial=0) >= natural:
+        order = np.arange(num_particles, dtype=np.int64)  # the natural order is as good
+        permuted = hessian.tocoo()
+    bandwidth = int(np.abs(permuted.row - permuted.col).max(initial=0))
+    band = np.zeros((num_particles, bandwidth + 1))
+    lower = permuted.row >= permuted.col
+    np.add.at(
+        band, (permuted.row[lower], permuted.row[lower] - permuted.col[lower]), permuted.data[lower]
+    )
+    return order, band
+
+
+@nb.njit(cache=True, fastmath=FASTMATH)
+def factorize(band, order, w, stiffness, dt, factor):
+    """Cholesky factor of ``M / dt^2 + stiffness * H`` in band storage (rows of held
+    particles, ``w == 0``, replaced by the identity).
+
+    Args:
+        band: ``H`` in band storage, shape (P, D + 1).
+        order: Particle of each row, shape (P,).
+        w: Effective inverse masses [1/kg], shape (P,).
+        stiffness: Bending stiffness at this cloth's scale [N*m].
+        dt: Substep [s].
+        factor: Output lower factor ``L`` in band storage, shape (P, D + 1).
+    """
+    size, width = band.shape[0], band.shape[1] - 1
+    inv_dt_sq = 1.0 / (dt * dt)
+    for r in range(size):
+        held_r = w[order[r]] == 0.0
+        for d in range(width, -1, -1):  # columns left to right: L[r, k < c] come first
+            c = r - d
+            if c < 0:
+                factor[r, d] = 0.0
+                continue
+            held_c = w[order[c]] == 0.0
+            if held_r or held_c:
+                value = 1.0 if d == 0 else 0.0
+            else:
+                value = stiffness * band[r, d]
+                if d == 0:
+                    value += inv_dt_sq / w[order[r]]
+            # value - sum_k L[r, k] L[c, k] over the columns k < c both rows reach
+            for k in range(max(0, r - width), c):
+                value -= factor[r, r - k] * factor[c, c - k]
+            if d == 0:
+                factor[r, 0] = math.sqrt(value)
+            else:
+                factor[r, d] = value / factor[c, 0]
+
+
+@nb.njit(cache=True, fastmath=FASTMATH)
+def solve_bending(x, w, stencils, weights, stiffness, order, factor, rhs):
+    """Moves the free particles by the implicit bending step ``dx`` of the module docstring.
+
+    Args:
+        x: Predicted positions x~ [m], shape (P, 3), modified in place.
+        w: Effective inverse masses [1/kg], shape (P,).
+        stencils: Bending stencils, shape (S, 4).
+        weights: Their weights [1/m], shape (S, 4).
+        stiffness: Bending stiffness at this cloth's scale [N*m].
+        order: Particle of each row of the factor, shape (P,).
+        factor: Cholesky factor from :func:`factorize`, shape (P, D + 1).
+        rhs: Scratch, shape (P, 3).
+    """
+    size, width = factor.shape[0], factor.shape[1] - 1
+    gradient = rhs  # first -stiffness * H x~ per particle, then the same in row order
+    gradient[:] = 0.0
+    for e in range(stencils.shape[0]):
+        yx, yy, yz = 0.0, 0.0, 0.0
+        for n in range(4):
+            i = stencils[e, n]
+            k = weights[e, n]
+            yx += k * x[i, 0]
+            yy += k * x[i, 1]
+            yz += k * x[i, 2]
+        for n in range(4):
+            i = stencils[e, n]
+            f = stiffness * weights[e, n]
+            gradient[i, 0] -= f * yx
+            gradient[i, 1] -= f * yy
+            gradient[i, 2] -= f * yz
+    # permute into row order, zeroing held particles
+    for r in range(size):
+        i = order[r]
+        if w[i] == 0.0:
+            gradient[i, 0] = 0.0
+            gradient[i, 1] = 0.0
+            gradient[i, 2] = 0.0
+    for k in range(3):
+        # forward substitution L z = b, in row order, reading b through ``order``
+        for r in range(size):
+            value = gradient[order[r], k]
+            for d in range(1, min(r, width) + 1):
+                value -= factor[r, d] * gradient[order[r - d], k]
+            gradient[order[r], k] = value / factor[r, 0]
+        # backward substitution L^T dx = z
+        for r in range(size - 1, -1, -1):
+            value = gradient[order[r], k]
+            for d in range(1, min(size - 1 - r, width) + 1):
+                value -= factor[r + d, d] * gradient[order[r + d], k]
+            gradient[order[r], k] = value / factor[r, 0]
+    for i in range(size):
+        if w[i] > 0.0:
+            x[i, 0] += gradient[i, 0]
+            x[i, 1] += gradient[i, 1]
+            x[i, 2] += gradient[i, 2]
