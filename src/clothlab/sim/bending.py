@@ -64,7 +64,7 @@ def banded_hessian(
 
 
 @nb.njit(cache=True, fastmath=FASTMATH)
-def factorize(band, order, w, stiffness, dt, factor):
+def factorize(band, order, w, stiffness, dt, factor, factor_t):
     """Cholesky factor of ``M / dt^2 + stiffness * H`` in band storage (rows of held
     particles, ``w == 0``, replaced by the identity).
 
@@ -74,7 +74,9 @@ def factorize(band, order, w, stiffness, dt, factor):
         w: Effective inverse masses [1/kg], shape (P,).
         stiffness: Bending stiffness at this cloth's scale [N*m].
         dt: Substep [s].
-        factor: Output lower factor ``L`` in band storage, shape (P, D + 1).
+        factor: Output lower factor, ``factor[r, d] = L[r, r - d]``, shape (P, D + 1).
+        factor_t: Output transposed factor, ``factor_t[r, d] = L[r + d, r]``, shape (P, D + 1)
+            (so that the backward substitution reads memory in order).
     """
     size, width = band.shape[0], band.shape[1] - 1
     inv_dt_sq = 1.0 / (dt * dt)
@@ -99,10 +101,15 @@ def factorize(band, order, w, stiffness, dt, factor):
                 factor[r, 0] = math.sqrt(value)
             else:
                 factor[r, d] = value / factor[c, 0]
+    factor_t[:] = 0.0
+    for r in range(size):
+        for d in range(width + 1):
+            if r - d >= 0:
+                factor_t[r - d, d] = factor[r, d]
 
 
 @nb.njit(cache=True, fastmath=FASTMATH)
-def solve_bending(x, w, stencils, weights, stiffness, order, factor, rhs):
+def solve_bending(x, w, stencils, weights, stiffness, rows, factor, factor_t, fraction, z):
     """Moves the free particles by the implicit bending step ``dx`` of the module docstring.
 
     Args:
@@ -111,13 +118,17 @@ def solve_bending(x, w, stencils, weights, stiffness, order, factor, rhs):
         stencils: Bending stencils, shape (S, 4).
         weights: Their weights [1/m], shape (S, 4).
         stiffness: Bending stiffness at this cloth's scale [N*m].
-        order: Particle of each row of the factor, shape (P,).
-        factor: Cholesky factor from :func:`factorize`, shape (P, D + 1).
-        rhs: Scratch, shape (P, 3).
+        rows: Row of each particle in the factor (inverse of ``order``), shape (P,).
+        factor: Lower Cholesky factor from :func:`factorize`, shape (P, D + 1).
+        factor_t: Its transpose in band storage, shape (P, D + 1).
+        fraction: ``dt / T`` for a step ``T`` taken every ``T / dt`` substeps: the bending
+            force ``M dx / T^2`` acts as an impulse that changes this substep's positions by
+            ``fraction * dx`` (and the velocity by ``dx / T``, carried on by the following
+            substeps), so the equilibrium does not depend on ``T``.
+        z: Scratch, shape (P, 3).
     """
     size, width = factor.shape[0], factor.shape[1] - 1
-    gradient = rhs  # first -stiffness * H x~ per particle, then the same in row order
-    gradient[:] = 0.0
+    z[:] = 0.0  # -stiffness * H x~, in row order
     for e in range(stencils.shape[0]):
         yx, yy, yz = 0.0, 0.0, 0.0
         for n in range(4):
@@ -127,33 +138,38 @@ def solve_bending(x, w, stencils, weights, stiffness, order, factor, rhs):
             yy += k * x[i, 1]
             yz += k * x[i, 2]
         for n in range(4):
-            i = stencils[e, n]
+            r = rows[stencils[e, n]]
             f = stiffness * weights[e, n]
-            gradient[i, 0] -= f * yx
-            gradient[i, 1] -= f * yy
-            gradient[i, 2] -= f * yz
-    # permute into row order, zeroing held particles
-    for r in range(size):
-        i = order[r]
+            z[r, 0] -= f * yx
+            z[r, 1] -= f * yy
+            z[r, 2] -= f * yz
+    for i in range(size):
         if w[i] == 0.0:
-            gradient[i, 0] = 0.0
-            gradient[i, 1] = 0.0
-            gradient[i, 2] = 0.0
-    for k in range(3):
-        # forward substitution L z = b, in row order, reading b through ``order``
-        for r in range(size):
-            value = gradient[order[r], k]
-            for d in range(1, min(r, width) + 1):
-                value -= factor[r, d] * gradient[order[r - d], k]
-            gradient[order[r], k] = value / factor[r, 0]
-        # backward substitution L^T dx = z
-        for r in range(size - 1, -1, -1):
-            value = gradient[order[r], k]
-            for d in range(1, min(size - 1 - r, width) + 1):
-                value -= factor[r + d, d] * gradient[order[r + d], k]
-            gradient[order[r], k] = value / factor[r, 0]
+            r = rows[i]
+            z[r, 0] = 0.0
+            z[r, 1] = 0.0
+            z[r, 2] = 0.0
+    for r in range(size):  # L z' = z
+        s0, s1, s2 = z[r, 0], z[r, 1], z[r, 2]
+        for d in range(1, min(r, width) + 1):
+            f = factor[r, d]
+            s0 -= f * z[r - d, 0]
+            s1 -= f * z[r - d, 1]
+            s2 -= f * z[r - d, 2]
+        inv = 1.0 / factor[r, 0]
+        z[r, 0], z[r, 1], z[r, 2] = s0 * inv, s1 * inv, s2 * inv
+    for r in range(size - 1, -1, -1):  # L^T dx = z'
+        s0, s1, s2 = z[r, 0], z[r, 1], z[r, 2]
+        for d in range(1, min(size - 1 - r, width) + 1):
+            f = factor_t[r, d]
+            s0 -= f * z[r + d, 0]
+            s1 -= f * z[r + d, 1]
+            s2 -= f * z[r + d, 2]
+        inv = 1.0 / factor[r, 0]
+        z[r, 0], z[r, 1], z[r, 2] = s0 * inv, s1 * inv, s2 * inv
     for i in range(size):
         if w[i] > 0.0:
-            x[i, 0] += gradient[i, 0]
-            x[i, 1] += gradient[i, 1]
-            x[i, 2] += gradient[i, 2]
+            r = rows[i]
+            x[i, 0] += fraction * z[r, 0]
+            x[i, 1] += fraction * z[r, 1]
+            x[i, 2] += fraction * z[r, 2]

@@ -61,6 +61,7 @@ class Topology(NamedTuple):
         bend_quads: Bending stencils (edge and opposite vertices), shape (B, 4).
         bend_weights: Their curvature weights on the unscaled mesh [1/m], shape (B, 4).
         bend_order: Particle of each row of the banded bending system, shape (P,).
+        bend_rows: Row of each particle in it (the inverse of ``bend_order``), shape (P,).
         bend_band: Bending Hessian in lower band storage, shape (P, D + 1) [1/m^2].
     """
 
@@ -71,6 +72,7 @@ class Topology(NamedTuple):
     bend_quads: np.ndarray
     bend_weights: np.ndarray
     bend_order: np.ndarray
+    bend_rows: np.ndarray
     bend_band: np.ndarray
 
 
@@ -112,6 +114,7 @@ class Scratch(NamedTuple):
     x_backup: np.ndarray
     v_backup: np.ndarray
     bend_factor: np.ndarray
+    bend_factor_t: np.ndarray
     w_factored: np.ndarray
     factored_for: np.ndarray
 
@@ -137,6 +140,7 @@ def empty_scratch(
         x_backup=np.zeros((num_envs, num_particles, 3)),
         v_backup=np.zeros((num_envs, num_particles, 3)),
         bend_factor=np.zeros((num_envs, num_particles, band_width)),
+        bend_factor_t=np.zeros((num_envs, num_particles, band_width)),
         w_factored=np.full((num_envs, num_particles), -1.0),
         factored_for=np.zeros((num_envs, 2)),
     )

@@ -24,6 +24,10 @@ class SimConfig:
         aero_interval: Aerodynamic drag is evaluated every this many substeps, with a
             correspondingly longer time step; air forces change slowly, the triangle loop is
             as costly as a constraint sweep.
+        bending_interval: The implicit bending step (:mod:`clothlab.sim.bending`) is taken every
+            this many substeps, over that many substeps' time (a backward-Euler step is stable
+            at any length; its equilibrium does not depend on it). It must divide
+            ``substeps``; it is the solver's most costly part.
         gravity: Gravity vector [m/s^2].
         air_density: Density of air for the aerodynamic drag [kg/m^3].
         self_collision: Whether the cloth collides with itself.
@@ -62,6 +66,7 @@ class SimConfig:
     strain_limiting: int = 16
     strain_tolerance: float = 0.005
     aero_interval: int = 5
+    bending_interval: int = 2
     gravity: tuple[float, float, float] = (0.0, 0.0, -9.81)
     air_density: float = 1.2
     self_collision: bool = True
@@ -88,6 +93,15 @@ class SimConfig:
             raise ValueError(f"strain_limiting must be an integer >= 0, got {self.strain_limiting}")
         if int(self.aero_interval) != self.aero_interval or self.aero_interval < 1:
             raise ValueError(f"aero_interval must be an integer >= 1, got {self.aero_interval}")
+        if (
+            int(self.bending_interval) != self.bending_interval
+            or self.bending_interval < 1
+            or self.substeps % self.bending_interval != 0
+        ):
+            raise ValueError(
+                f"bending_interval must be an integer >= 1 dividing substeps ({self.substeps}), "
+                f"got {self.bending_interval}"
+            )
         if len(self.gravity) != 3 or not all(math.isfinite(g) for g in self.gravity):
             raise ValueError(f"gravity must be three finite numbers, got {self.gravity}")
         if not (math.isfinite(self.strain_tolerance) and 0 <= self.strain_tolerance < 0.5):

@@ -34,6 +34,7 @@ from clothlab.sim.layout import (
     AIR_VZ,
     BELT_VX,
     BELT_VY,
+    BEND_INTERVAL,
     BEND_STIFFNESS,
     COLLISION_DISTANCE,
     CONTACT_CELL,
@@ -117,7 +118,7 @@ def _check_divergence(x, v, constraints, rest_length, max_speed, max_strain, dia
 
 
 @nb.njit(cache=True, fastmath=FASTMATH)
-def _refactorize_if_changed(w, stiffness, dt, band, order, factor, scratch, env):
+def _refactorize_if_changed(w, stiffness, dt, topology, factor, factor_t, scratch, env):
     """Factorizes the implicit bending system again if the held particles, the stiffness or
     the substep changed since the last factorization of this environment."""
     w_factored, key = scratch.w_factored[env], scratch.factored_for[env]
@@ -128,7 +129,7 @@ def _refactorize_if_changed(w, stiffness, dt, band, order, factor, scratch, env)
             break
     if not changed:
         return
-    factorize(band, order, w, stiffness, dt, factor)
+    factorize(topology.bend_band, topology.bend_order, w, stiffness, dt, factor, factor_t)
     w_factored[:] = w
     key[0] = stiffness
     key[1] = dt
@@ -207,13 +208,23 @@ def simulate_env(env, num_frames, state, topology, colliders, scratch, settings)
     use_air = params[NORMAL_COEFFICIENT] > 0.0 or params[SKIN_FRICTION] > 0.0
     bend_quads, bend_weights = topology.bend_quads, topology.bend_weights
     bend_stiffness = params[BEND_STIFFNESS]
-    bend_order, bend_factor = topology.bend_order, scratch.bend_factor[env]
+    bend_factor, bend_factor_t = scratch.bend_factor[env], scratch.bend_factor_t[env]
     for i in range(num_particles):
         w[i] = 0.0 if attached_to[i] >= 0 else inv_mass[i]
     prepare_denominators(w, constraints, kinds, params, dt, inv_denominator)
+    bend_interval = int(settings[BEND_INTERVAL])
+    if num_substeps % bend_interval != 0:
+        bend_interval = 1
     if bend_stiffness > 0.0:
         _refactorize_if_changed(
-            w, bend_stiffness, dt, topology.bend_band, bend_order, bend_factor, scratch, env
+            w,
+            bend_stiffness,
+            dt * bend_interval,
+            topology,
+            bend_factor,
+            bend_factor_t,
+            scratch,
+            env,
         )
     shift_x, shift_y, shift_z = 0.0, 0.0, 0.0
     no_friction = np.zeros_like(col_friction)
@@ -254,9 +265,18 @@ def simulate_env(env, num_frames, state, topology, colliders, scratch, settings)
                     v[i, 2] = (v[i, 2] + gravity_z * dt) * damping_factor
                     for k in range(3):
                         x[i, k] += v[i, k] * dt
-            if bend_stiffness > 0.0:
+            if bend_stiffness > 0.0 and sub % bend_interval == 0:
                 solve_bending(
-                    x, w, bend_quads, bend_weights, bend_stiffness, bend_order, bend_factor, dv
+                    x,
+                    w,
+                    bend_quads,
+                    bend_weights,
+                    bend_stiffness,
+                    topology.bend_rows,
+                    bend_factor,
+                    bend_factor_t,
+                    1.0 / bend_interval,
+                    dv,
                 )
             project_table(
                 x,

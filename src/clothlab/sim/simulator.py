@@ -154,6 +154,7 @@ class ClothSim:
             topo.bend_quads,
             topo.bend_weights,
             topo.bend_order,
+            np.argsort(topo.bend_order),
             topo.bend_band,
         )
         self._colliders = Colliders(
