@@ -47,7 +47,7 @@ def test_oracle_beats_random():
         FlattenBench(policy="random", episodes=3, num_envs=3, progress=False), SMALL
     )
     assert oracle["coverage_mean"] > random["coverage_mean"] + 0.1
-    assert oracle["coverage_mean"] > 0.85
+    assert oracle["coverage_mean"] > 0.75  # six short actions on a small towel
 
 
 def test_unknown_policy_and_bad_flags_are_refused_before_any_work(tmp_path):

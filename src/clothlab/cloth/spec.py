@@ -65,7 +65,7 @@ class Material:
     total_mass: float | None = None
     stretch_stiffness: float = 1e4
     shear_stiffness: float = 1e3
-    bending_stiffness: float = 4e-5
+    bending_stiffness: float = 1e-4
     damping: float = 0.2
     friction: float = 0.5
     self_friction: float = 0.4
@@ -92,7 +92,8 @@ class Material:
 
 # Named presets. Areal densities are typical commercial weights (g/m^2 / 1000); bending
 # rigidities are typical of the fabric class in KES-FB2 / cantilever measurements (about
-# 0.05 gf*cm^2/cm for shirting to ~1 gf*cm^2/cm for heavy denim; 1 gf*cm^2/cm = 9.81e-5 N*m);
+# 0.05 gf*cm^2/cm for shirting to 1-2 gf*cm^2/cm for heavy denim and terry; 1 gf*cm^2/cm =
+# 9.81e-5 N*m), giving bending lengths of 1.6 cm (shirt, polyester) to 2.9 cm (towel);
 # membrane stiffnesses are of the order tensile tests give at small strain. They describe a
 # fabric class, not one measured fabric.
 MATERIALS: dict[str, Material] = {
@@ -143,7 +144,7 @@ class MaterialRanges:
     """
 
     areal_density: tuple[float, float] | None = (0.25, 0.6)
-    bending_stiffness: tuple[float, float] | None = (1e-5, 1e-4)
+    bending_stiffness: tuple[float, float] | None = (3e-5, 3e-4)
     damping: tuple[float, float] | None = (0.05, 0.5)
     friction: tuple[float, float] | None = (0.3, 0.8)
     self_friction: tuple[float, float] | None = (0.2, 0.6)

@@ -27,7 +27,8 @@ class SimConfig:
         bending_interval: The implicit bending step (:mod:`clothlab.sim.bending`) is taken every
             this many substeps, over that many substeps' time (a backward-Euler step is stable
             at any length; its equilibrium does not depend on it). It must divide
-            ``substeps``; it is the solver's most costly part.
+            ``substeps``; it is the solver's most costly part. ``None``: 2 for an even number
+            of substeps, else 1.
         gravity: Gravity vector [m/s^2].
         air_density: Density of air for the aerodynamic drag [kg/m^3].
         self_collision: Whether the cloth collides with itself.
@@ -66,7 +67,7 @@ class SimConfig:
     strain_limiting: int = 16
     strain_tolerance: float = 0.005
     aero_interval: int = 5
-    bending_interval: int = 2
+    bending_interval: int | None = None
     gravity: tuple[float, float, float] = (0.0, 0.0, -9.81)
     air_density: float = 1.2
     self_collision: bool = True
@@ -82,6 +83,13 @@ class SimConfig:
     max_speed: float = 60.0
     max_strain: float = 0.5
 
+    @property
+    def bending_substeps(self) -> int:
+        """Substeps per implicit bending step (``bending_interval`` resolved)."""
+        if self.bending_interval is not None:
+            return int(self.bending_interval)
+        return 2 if self.substeps % 2 == 0 else 1
+
     def __post_init__(self) -> None:
         if not (math.isfinite(self.frame_dt) and self.frame_dt > 0):
             raise ValueError(f"frame_dt must be positive, got {self.frame_dt}")
@@ -93,7 +101,7 @@ class SimConfig:
             raise ValueError(f"strain_limiting must be an integer >= 0, got {self.strain_limiting}")
         if int(self.aero_interval) != self.aero_interval or self.aero_interval < 1:
             raise ValueError(f"aero_interval must be an integer >= 1, got {self.aero_interval}")
-        if (
+        if self.bending_interval is not None and (
             int(self.bending_interval) != self.bending_interval
             or self.bending_interval < 1
             or self.substeps % self.bending_interval != 0

@@ -386,12 +386,21 @@ def simulate_env(env, num_frames, state, topology, colliders, scratch, settings)
                 if worst <= 2.0 * strain_tolerance:
                     break
             # Constraint sweeps may have pushed particles back into supports and through
-            # layers: the last word goes to non-penetration (without friction, which acted
-            # once above). First the supports at the cloth's half thickness, then layer order
-            # at a reduced gap, then the bare surfaces of colliders and table, so that a stack
-            # pressed thinner than its thickness is compressed, never inverted or pushed
-            # through a support.
-            project_table(x, x_prev, w, support_height, 0.0, 0.0, 0.0)
+            # layers: the last word goes to non-penetration. First the supports at the cloth's
+            # half thickness, with friction again: the strain limiter moves particles along
+            # the surface, and static friction must hold against that too (without it a cloth
+            # draped on a sphere creeps off it). Then layer order at a reduced gap, then the
+            # bare surfaces of colliders and table, so that a stack pressed thinner than its
+            # thickness is compressed, never inverted or pushed through a support.
+            project_table(
+                x,
+                x_prev,
+                w,
+                support_height,
+                params[FRICTION],
+                params[BELT_VX] * dt,
+                params[BELT_VY] * dt,
+            )
             if col_types.shape[0] > 0:
                 project_colliders(
                     x,
@@ -403,7 +412,7 @@ def simulate_env(env, num_frames, state, topology, colliders, scratch, settings)
                     col_pos0,
                     col_pos1,
                     col_rot,
-                    no_friction,
+                    col_friction,
                     alpha,
                     alpha_prev,
                 )

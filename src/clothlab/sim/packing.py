@@ -68,7 +68,7 @@ def settings_vector(config: SimConfig) -> np.ndarray:
     settings[K.NUM_SUBSTEPS] = config.substeps
     settings[K.NUM_ITERATIONS] = config.iterations
     settings[K.AERO_INTERVAL] = config.aero_interval
-    settings[K.BEND_INTERVAL] = config.bending_interval
+    settings[K.BEND_INTERVAL] = config.bending_substeps
     settings[[K.GRAVITY_X, K.GRAVITY_Y, K.GRAVITY_Z]] = config.gravity
     settings[K.AIR_DENSITY] = config.air_density
     if not config.self_collision:
