@@ -225,6 +225,25 @@ class ClothSim:
         """Largest edge strain at the end of the last frame, shape (num_envs,) [-]."""
         return self._diagnostics[:, K.MAX_STRAIN].copy()
 
+    @property
+    def self_contacts(self) -> np.ndarray:
+        """Self-contact pairs in contact in the last substep of the last frame, shape
+        (num_envs,)."""
+        return self._diagnostics[:, K.SELF_CONTACTS].astype(np.int64)
+
+    @property
+    def layer_crossings(self) -> np.ndarray:
+        """Vertices found behind a triangle of another layer (inside its outline) at the end of
+        the last frame, shape (num_envs,); persisting crossings mark an environment diverged
+        (``SimConfig.crossing_patience``)."""
+        return self._diagnostics[:, K.INVERSIONS].astype(np.int64)
+
+    @property
+    def max_penetration(self) -> np.ndarray:
+        """Deepest penetration of a particle into the table or a collider's body at the end
+        of the last frame [m], shape (num_envs,) (measured when there are colliders)."""
+        return self._diagnostics[:, K.MAX_PENETRATION].copy()
+
     def flat_positions(
         self,
         height: float | None = None,
