@@ -189,23 +189,37 @@ def sim_speed() -> str:
     report = load("sim_speed")
     rows = report["rows"]
     lines = [
-        "| engine | grid | envs | sim s / CPU s | sim s / wall s | peak edge strain | ratio |",
-        "|---|---:|---:|---:|---:|---:|---|",
+        "| scene | engine | grid | envs | sim s / CPU s | sim s / wall s | self-contacts "
+        "| peak edge strain | ratio |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---|",
     ]
     for r in rows:
-        if "speedup_vs_mujoco" in r:
-            ratio = f"**{r['speedup_vs_mujoco']:.0f}× MuJoCo**"
+        if "speedup_vs_mujoco_tuned" in r:
+            ratio = (
+                f"**{r['speedup_vs_mujoco_tuned']:.0f}× tuned MuJoCo** "
+                f"({r['speedup_vs_mujoco_project']:.0f}× project setting)"
+            )
         elif "wall_throughput_vs_one_core" in r:
             ratio = f"{r['wall_throughput_vs_one_core']:.2f}× one core"
         else:
             ratio = ""
+        engine = f"MuJoCo flex ({r['mujoco_config']})" if r["engine"] == "mujoco" else "clothlab"
         lines.append(
-            f"| {'MuJoCo flex' if r['engine'] == 'mujoco' else 'clothlab'} | "
-            f"{r['grid']}×{r['grid']} | {r['num_envs']} | {r['sim_s_per_cpu_s']:.2f} | "
-            f"{r['sim_s_per_wall_s']:.2f} | {100 * r['max_strain']:.2f} % | {ratio} |"
+            f"| {r['scene']} | {engine} | {r['grid']}×{r['grid']} | {r['num_envs']} | "
+            f"{r['sim_s_per_cpu_s']:.2f} | {r['sim_s_per_wall_s']:.2f} | "
+            f"{r['self_contacts_mean']:.0f} | {100 * r['max_strain']:.2f} % | {ratio} |"
         )
+    tuned = [t for t in report.get("mujoco_tuning", []) if t.get("within_0.05")]
     threads = sorted({r["machine"] for r in rows if "machine" in r})
-    lines += ["", f"Measured at commit {_revision(report)} ({'; '.join(threads)})."]
+    lines += [
+        "",
+        "Tuned MuJoCo: "
+        + "; ".join(f"{t['grid']}×{t['grid']}: {t['setting']}" for t in tuned)
+        + " (the cheapest setting of the sweep whose crumple coverage is within 0.05 of the "
+        "project setting's).",
+        "",
+        f"Measured at commit {_revision(report)} ({'; '.join(threads)}).",
+    ]
     return "\n".join(lines)
 
 

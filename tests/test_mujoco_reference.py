@@ -45,8 +45,11 @@ def test_speed_benchmark_prints_json_lines():
             "--env-counts",
             "1",
             "2",
-            "--seconds",
-            "0.1",
+            "--scenes",
+            "drop",
+            "fold",
+            "--tune-starts",
+            "1",
         ],
         capture_output=True,
         text=True,
@@ -57,16 +60,21 @@ def test_speed_benchmark_prints_json_lines():
 
     rows = [json.loads(line) for line in result.stdout.splitlines()]
     assert {row["engine"] for row in rows} == {"clothlab", "mujoco"}
+    assert {row["scene"] for row in rows} == {"drop", "fold"}
+    assert {row.get("mujoco_config") for row in rows} == {None, "project", "tuned"}
     for row in rows:
         for key in (
+            "scene",
             "grid",
             "num_envs",
-            "self_collision",
             "sim_s_per_cpu_s",
             "sim_s_per_wall_s",
+            "self_contacts_mean",
             "max_strain",
         ):
             assert key in row
+    fold = [r for r in rows if r["scene"] == "fold" and r["engine"] == "clothlab"]
+    assert all(r["self_contacts_mean"] > 0 for r in fold), "the fold scene has self-contact"
 
 
 @pytest.mark.slow

@@ -37,6 +37,8 @@ class FlexClothConfig:
         thickness: Shell thickness for the elasticity [m].
         radius: Contact radius of the flex [m].
         timestep: Simulation time step [s].
+        iterations: Most constraint-solver (CG) iterations per step (MuJoCo's default 100).
+        tolerance: Solver tolerance for early termination (MuJoCo's default 1e-8).
         self_collision: Whether the flex collides with itself.
         friction: Sliding friction against the table [-].
     """
@@ -49,6 +51,8 @@ class FlexClothConfig:
     thickness: float = 1e-3
     radius: float = 0.0015
     timestep: float = 0.002
+    iterations: int = 100
+    tolerance: float = 1e-8
     self_collision: bool = True
     friction: float = 0.5
 
@@ -58,7 +62,8 @@ class FlexClothConfig:
         n = self.resolution
         return f"""
 <mujoco model="clothlab-reference">
-  <option timestep="{self.timestep}" integrator="discrete" solver="CG"/>
+  <option timestep="{self.timestep}" integrator="discrete" solver="CG"
+          iterations="{self.iterations}" tolerance="{self.tolerance}"/>
   <worldbody>
     <geom type="plane" size="5 5 0.1" friction="{self.friction} 0.005 0.0001"/>
     <flexcomp name="cloth" type="grid" count="{n} {n} 1" spacing="{spacing} {spacing} 1"
@@ -128,6 +133,12 @@ class FlexCloth:
         self.data.qpos[:] = (target - self._rest).ravel()
         self.data.qvel[:] = 0.0
         self._mujoco.mj_forward(self.model, self.data)
+
+    @property
+    def self_contacts(self) -> int:
+        """Active contacts between two parts of the flex (not with the table)."""
+        flex = self.data.contact.flex[: self.data.ncon]
+        return int(np.sum((flex[:, 0] >= 0) & (flex[:, 1] >= 0)))
 
     def step(self, seconds: float) -> None:
         """Advances the simulation by ``seconds`` (rounded to whole time steps)."""

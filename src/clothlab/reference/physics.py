@@ -50,8 +50,9 @@ def cantilever(
 
     A square of side twice the overhang ``l = 2 c`` (``c = (B / (rho g))^(1/3)``, the
     expected bending length; three times, unclamped) lies on a box platform with ``l`` of it
-    sticking out over the edge. After it settles, the chord from the platform edge to the free edge gives the angle
-    ``theta`` and Peirce's formula the measured bending length (at 41.5 degrees it is l / 2).
+    sticking out over the edge. After it settles, the chord from the platform edge to the free
+    edge gives the angle ``theta`` and Peirce's formula the measured bending length (at 41.5
+    degrees it is l / 2).
 
     Args:
         material: The cloth's material (damped to 8 1/s here, so that it settles).
