@@ -178,6 +178,13 @@ def crumple_coverage(grid: int, config: FlexClothConfig, starts: list[np.ndarray
     return float(np.mean(values))
 
 
+def _setting(config: FlexClothConfig) -> str:
+    return (
+        f"timestep {config.timestep}, {config.iterations} iterations, "
+        f"tolerance {config.tolerance:g}"
+    )
+
+
 def tune_mujoco(grid: int, num_starts: int, report) -> tuple[FlexClothConfig, list[dict]]:
     """The cheapest setting of ``SWEEP`` whose crumple coverage is within 0.05 of the project
     setting's (the project setting if none is)."""
@@ -188,10 +195,16 @@ def tune_mujoco(grid: int, num_starts: int, report) -> tuple[FlexClothConfig, li
     report(rows[-1])
     for timestep, iterations, tolerance in SWEEP:
         config = replace(project, timestep=timestep, iterations=iterations, tolerance=tolerance)
-        value = crumple_coverage(grid, config, starts)
+        try:
+            value = crumple_coverage(grid, config, starts)
+        except Exception as error:  # mujoco.FatalError: an unstable or overflowing setting
+            row = {"grid": grid, "setting": _setting(config), "failed": str(error)}
+            rows.append(row)
+            report({**row, "coverage": float("nan")})
+            continue
         row = {
             "grid": grid,
-            "setting": f"timestep {timestep}, {iterations} iterations, tolerance {tolerance:g}",
+            "setting": _setting(config),
             "coverage": value,
             "within_0.05": abs(value - reference) <= 0.05,
         }

@@ -182,3 +182,22 @@ def test_presets_have_the_bending_lengths_of_their_fabric_class():
     lengths = {name: m.bending_length for name, m in MATERIALS.items()}
     assert all(0.01 < c < 0.05 for c in lengths.values())
     assert lengths["cotton-shirt"] < lengths["denim"]
+
+
+def test_a_pinch_takes_the_top_layer_or_as_many_layers_as_asked():
+    counts = {}
+    for layers in (1, 2):
+        sim = ClothSim(square(0.4, 15), grippers=2)
+        fold_in_half(sim)
+        rest, x = sim.mesh.rest_positions, sim.positions[0]
+        target = int(np.argmin(np.linalg.norm(rest - np.array([0.0, 0.12]), axis=1)))
+        tip = x[target].copy()
+        tip[2] = sim.surface_height(tip[None, None, :2], 0.01)[0, 0]
+        sim.teleport_grippers(np.stack([tip, tip + 0.3])[None])
+        sim.close_grippers(0, layers=layers)
+        held = sim.attachments[0] == 0
+        counts[layers] = (np.sum(held & (rest[:, 1] > 0)), np.sum(held & (rest[:, 1] < 0)))
+    assert counts[1][0] > 0 and counts[1][1] == 0, "one layer: the top (folded-over) half only"
+    assert counts[2][0] > 0 and counts[2][1] > 0, "two layers: both halves of the fold"
+    with pytest.raises(ValueError, match="layers"):
+        ClothSim(square(0.4, 15), grippers=1).close_grippers(layers=0)

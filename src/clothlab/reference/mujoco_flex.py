@@ -41,6 +41,8 @@ class FlexClothConfig:
         tolerance: Solver tolerance for early termination (MuJoCo's default 1e-8).
         self_collision: Whether the flex collides with itself.
         friction: Sliding friction against the table [-].
+        memory_mb: MuJoCo's arena size [MB] (contact-rich 32x32 scenes need more than the
+            default).
     """
 
     side: float = 0.5
@@ -55,6 +57,7 @@ class FlexClothConfig:
     tolerance: float = 1e-8
     self_collision: bool = True
     friction: float = 0.5
+    memory_mb: int = 256
 
     def xml(self) -> str:
         spacing = self.side / (self.resolution - 1)
@@ -62,6 +65,7 @@ class FlexClothConfig:
         n = self.resolution
         return f"""
 <mujoco model="clothlab-reference">
+  <size memory="{self.memory_mb}M"/>
   <option timestep="{self.timestep}" integrator="discrete" solver="CG"
           iterations="{self.iterations}" tolerance="{self.tolerance}"/>
   <worldbody>

@@ -81,7 +81,7 @@ class SimConfig:
     crossing_patience: int = 30
     max_pairs_per_particle: int = 24
     max_speed: float = 60.0
-    max_strain: float = 0.5
+    max_strain: float = 0.1
 
     @property
     def bending_substeps(self) -> int:

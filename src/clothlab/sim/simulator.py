@@ -436,6 +436,7 @@ class ClothSim:
         grippers: np.ndarray | Sequence[int] | int | None = None,
         *,
         top_layer_only: bool | None = None,
+        layers: int | None = None,
     ) -> np.ndarray:
         """Closes grippers where they are, grasping the particles within reach.
 
@@ -444,16 +445,20 @@ class ClothSim:
                 of shape (num_envs, num_grippers); default: all grippers.
             top_layer_only: Overrides the grippers' :class:`GripperSpec` for this grasp:
                 ``False`` pinches everything in reach (a whole folded stack).
+            layers: Overrides the number of layers a top-layer pinch takes from the top.
 
         Returns:
             Particles grasped by each gripper, shape (num_envs, num_grippers); a gripper that
             closed on nothing reports 0.
         """
+        if layers is not None and (int(layers) != layers or layers < 1):
+            raise ValueError(f"layers must be an integer >= 1, got {layers!r}")
         mask = as_gripper_mask(grippers, self.num_envs, self.num_grippers)
         for e, g in zip(*np.nonzero(mask), strict=True):
             if self._grasped[e, g] > 0 or self._status[e] != K.OK:
                 continue
             spec = self.gripper_specs[g]
+            by_layer = spec.top_layer_only if top_layer_only is None else bool(top_layer_only)
             count, seed = grasp_particles(
                 self._x[e],
                 self._rest_uv[e],
@@ -462,7 +467,7 @@ class ClothSim:
                 self._grip0[e, g],
                 int(g),
                 spec.radius,
-                spec.top_layer_only if top_layer_only is None else bool(top_layer_only),
+                (spec.layers if layers is None else int(layers)) if by_layer else 0,
                 spec.layer_reach * spec.radius * max(1.0, float(self._scales[e])),
             )
             self._grasped[e, g] = count
