@@ -209,17 +209,45 @@ def sim_speed() -> str:
             f"{r['sim_s_per_cpu_s']:.2f} | {r['sim_s_per_wall_s']:.2f} | "
             f"{r['self_contacts_mean']:.0f} | {100 * r['max_strain']:.2f} % | {ratio} |"
         )
-    tuned = [t for t in report.get("mujoco_tuning", []) if t.get("within_0.05")]
+    tuned = [t for t in report.get("mujoco_tuning", []) if t.get("match")]
     threads = sorted({r["machine"] for r in rows if "machine" in r})
     lines += [
         "",
         "Tuned MuJoCo: "
         + "; ".join(f"{t['grid']}×{t['grid']}: {t['setting']}" for t in tuned)
         + " (the cheapest setting of the sweep whose crumple coverage is within 0.05 of the "
-        "project setting's).",
+        "project setting's, with a peak edge strain of at most 10 %).",
         "",
         f"Measured at commit {_revision(report)} ({'; '.join(threads)}).",
     ]
+    return "\n".join(lines)
+
+
+def physics_checks() -> str:
+    report = load("physics_checks")
+    lines = ["| check | measured | physics / target |", "|---|---|---|"]
+    for r in report["rows"]:
+        if "below_table" in r:
+            measured = (
+                f"{r['below_table']} below the table, deepest {1000 * r['max_penetration']:.3f} mm"
+                f" into the box, {r['layer_crossings']} layer crossings"
+            )
+        elif r["unit"] == "m":
+            measured = f"{1000 * r['measured']:.1f} mm"
+            if "max" in r:
+                measured += f" (max {1000 * r['max']:.1f} mm)"
+        elif r["unit"] == "m/s":
+            measured = f"{r['measured']:.3f} m/s"
+        else:
+            measured = f"{r['measured']:.2f}"
+        if isinstance(r["expected"], str):
+            expected = r["expected"]
+        else:
+            scale, unit = (1000.0, " mm") if r["unit"] == "m" else (1.0, f" {r['unit']}")
+            expected = f"{scale * r['expected']:.{1 if unit == ' mm' else 3}f}{unit}".rstrip()
+            expected += f" (error {100 * r['relative_error']:.1f} %)"
+        lines.append(f"| {r['check']} | {measured} | {expected} |")
+    lines += ["", f"Measured at commit {_revision(report)}."]
     return "\n".join(lines)
 
 
@@ -230,6 +258,7 @@ TABLES: dict[str, Callable[[], str]] = {
     "fling": fling,
     "bc-sweep": bc_sweep,
     "sim-speed": sim_speed,
+    "physics": physics_checks,
 }
 
 

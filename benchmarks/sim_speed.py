@@ -12,7 +12,8 @@ wall-s, ``self_contacts_mean`` (active self-contact pairs per frame), ``max_stra
 edge strain, sampled every 1/60 s) and, for MuJoCo, ``mujoco_config``: ``project`` (the
 reference settings of :class:`FlexClothConfig`) or ``tuned``: the cheapest solver setting
 (time step, CG iterations, tolerance) of a sweep whose mean crumple coverage over three
-starts lies within 0.05 of the project setting's; the sweep is printed and written too.
+starts lies within 0.05 of the project setting's with a peak edge strain of at most 10 %; the
+sweep is printed and written too.
 
     python benchmarks/sim_speed.py --json --out benchmarks/results/sim_speed.json
 """
@@ -163,19 +164,27 @@ def run_mujoco(scene: str, grid: int, start: np.ndarray, config: FlexClothConfig
     }
 
 
-def crumple_coverage(grid: int, config: FlexClothConfig, starts: list[np.ndarray]) -> float:
-    """Mean final coverage of MuJoCo crumples from ``starts``."""
+def crumple_coverage(
+    grid: int, config: FlexClothConfig, starts: list[np.ndarray]
+) -> tuple[float, float]:
+    """Mean final coverage of MuJoCo crumples from ``starts`` and their peak edge strain."""
     mesh = build_mesh(square(0.5, grid))
+    edges = mesh.edges()
+    rest = np.linalg.norm(
+        mesh.rest_positions[edges[:, 0]] - mesh.rest_positions[edges[:, 1]], axis=1
+    )
     camera = Camera.top_down(resolution=256, extent=1.0)
     renderer = Renderer(camera, mesh)
-    values = []
+    values, peak = [], 0.0
     for start in starts:
         cloth = FlexCloth(config)
         cloth.set_positions(start)
-        cloth.step(SECONDS["crumple"])
+        for _ in range(int(round(SECONDS["crumple"] * 60))):
+            cloth.step(1.0 / 60.0)
+            peak = max(peak, edge_strain(cloth.positions, edges, rest))
         mask = renderer.render(cloth.positions[None]).mask
         values.append(float(coverage(mask, mesh.area, camera=camera)[0]))
-    return float(np.mean(values))
+    return float(np.mean(values)), peak
 
 
 def _setting(config: FlexClothConfig) -> str:
@@ -187,16 +196,20 @@ def _setting(config: FlexClothConfig) -> str:
 
 def tune_mujoco(grid: int, num_starts: int, report) -> tuple[FlexClothConfig, list[dict]]:
     """The cheapest setting of ``SWEEP`` whose crumple coverage is within 0.05 of the project
-    setting's (the project setting if none is)."""
+    setting's and whose crumples stay physical (peak edge strain at most 10 %, the level
+    clothlab flags; a setting that is cheap because it lets the cloth blow up is no match);
+    the project setting if none is."""
     starts = [scene_start("crumple", grid, k) for k in range(num_starts)]
     project = _flex(grid)
-    reference = crumple_coverage(grid, project, starts)
-    rows = [{"grid": grid, "setting": "project", "coverage": reference}]
+    reference, reference_strain = crumple_coverage(grid, project, starts)
+    rows = [
+        {"grid": grid, "setting": "project", "coverage": reference, "max_strain": reference_strain}
+    ]
     report(rows[-1])
     for timestep, iterations, tolerance in SWEEP:
         config = replace(project, timestep=timestep, iterations=iterations, tolerance=tolerance)
         try:
-            value = crumple_coverage(grid, config, starts)
+            value, strain = crumple_coverage(grid, config, starts)
         except Exception as error:  # mujoco.FatalError: an unstable or overflowing setting
             row = {"grid": grid, "setting": _setting(config), "failed": str(error)}
             rows.append(row)
@@ -206,11 +219,12 @@ def tune_mujoco(grid: int, num_starts: int, report) -> tuple[FlexClothConfig, li
             "grid": grid,
             "setting": _setting(config),
             "coverage": value,
-            "within_0.05": abs(value - reference) <= 0.05,
+            "max_strain": strain,
+            "match": abs(value - reference) <= 0.05 and strain <= 0.10,
         }
         rows.append(row)
         report(row)
-        if row["within_0.05"]:
+        if row["match"]:
             return config, rows
     return project, rows
 
@@ -244,7 +258,11 @@ def main(args: Args) -> dict:
     def report(row: dict) -> None:
         sweep.append(row)
         if not args.json:
-            print(f"  tuning grid {row['grid']}: {row['setting']}: coverage {row['coverage']:.3f}")
+            print(
+                f"  tuning grid {row['grid']}: {row['setting']}: coverage "
+                f"{row['coverage']:.3f}, peak strain {100 * row.get('max_strain', 0.0):.1f} %",
+                flush=True,
+            )
 
     for grid in args.grids:
         tuned = tune_mujoco(grid, args.tune_starts, report)[0] if args.mujoco else None

@@ -113,3 +113,18 @@ def test_set_scales_equals_building_with_those_scales():
     np.testing.assert_array_equal(hang(changed), hang(built))
     with pytest.raises(ValueError, match="positive"):
         changed.set_scales(-1.0)
+
+
+def test_the_kernel_cache_is_keyed_by_the_solver_source(monkeypatch, tmp_path):
+    """Numba checks only a kernel's own file; the folder key covers every solver file."""
+    import os
+
+    import numba
+
+    from clothlab.sim import _numba_cache
+
+    if not os.environ.get("NUMBA_CACHE_DIR"):
+        assert numba.config.CACHE_DIR.endswith(_numba_cache.source_key())
+    monkeypatch.setenv("CLOTHLAB_CACHE", str(tmp_path))
+    assert _numba_cache.cache_folder() == tmp_path / "numba" / _numba_cache.source_key()
+    assert len(_numba_cache.source_key()) == 16

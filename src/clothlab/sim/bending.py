@@ -1,4 +1,4 @@
-"""Implicit bending: one banded linear solve per substep (compiled).
+"""Implicit bending: one banded linear solve per bending step (compiled).
 
 Why implicit, and why not a constraint: the bending energy ``B / 2 * sum_e |y_e|^2`` with
 ``y_e = sum_n k_en x_n`` (:func:`clothlab.sim.topology.bending_stencils`) is quadratic with a
@@ -9,10 +9,11 @@ at a realistic stiffness. The backward-Euler step of the bending force alone,
 
     (M / dt^2 + B H) dx = -B H x~,
 
-is exact for any stiffness and mesh. ``M / dt^2 + B H`` is constant between grasps, so it is
-factorized once (banded Cholesky; particles reordered to a small bandwidth) and every substep
-costs one forward and one backward substitution for the three coordinates. Held particles are
-kinematic: their rows are replaced by the identity and they do not move.
+is stable for any stiffness and mesh. ``M / dt^2 + B H`` is constant between grasps, so it is
+factorized once (banded Cholesky; particles reordered to a small bandwidth) and every step
+costs one forward and one backward substitution for the three coordinates (the step is taken
+every ``SimConfig.bending_interval`` substeps). Held particles are kinematic: their rows are
+replaced by the identity and they do not move.
 """
 
 from __future__ import annotations
