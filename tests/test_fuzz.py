@@ -29,7 +29,8 @@ moves = st.lists(
 @given(moves=moves)
 def test_robot_speed_gripper_motions_never_diverge_and_keep_edges_near_rest_length(moves):
     """At speeds a robot arm reaches (at most 3 m/s) the solver must not give up (diverge) and
-    strain limiting must hold every edge within 5 % of its rest length."""
+    strain limiting must hold every edge within 8 % of its rest length (a cloth of physical
+    membrane stiffness, 1e4 N/m, whipped at 3 m/s; engine v1's near-rigid edges kept 5 %)."""
     sim = ClothSim(CLOTH, grippers=1)
     frame_dt = sim.config.frame_dt
     for particle, tx, ty, tz, frames, release in moves:
@@ -43,7 +44,7 @@ def test_robot_speed_gripper_motions_never_diverge_and_keep_edges_near_rest_leng
         sim.set_gripper_targets(target)
         sim.step(frames)
         assert not sim.diverged[0], sim.divergence_reasons[0]
-        assert sim.edge_strain()[0] < 0.05
+        assert sim.edge_strain()[0] < 0.08
         if release:
             sim.open_grippers()
 

@@ -17,7 +17,7 @@ from clothlab.primitives import follow, lift_and_place, minimum_jerk
 from clothlab.sim import ClothSim, GripperSpec, SimConfig
 
 # Bump whenever a generator changes what it produces: cached start sets are keyed by it.
-GENERATOR_VERSION = 4
+GENERATOR_VERSION = 5
 
 START_KINDS: tuple[str, ...] = ("flat", "crumpled", "wrapped", "folded", "hanging")
 
@@ -62,7 +62,7 @@ class StartConfig:
 #: Start settings tuned per cloth so that wrapped starts begin near seed 002's 40 % coverage
 #: (the smaller pentagon needs its folds carried further past the centre).
 START_PRESETS: dict[str, StartConfig] = {
-    "pentagon-0.35": StartConfig(wrapped_overshoot=(1.2, 1.8)),
+    "pentagon-0.35": StartConfig(wrapped_overshoot=(1.5, 2.1)),
 }
 
 

@@ -174,3 +174,29 @@ def solve_bending(x, w, stencils, weights, stiffness, rows, factor, factor_t, fr
             x[i, 0] += fraction * z[r, 0]
             x[i, 1] += fraction * z[r, 1]
             x[i, 2] += fraction * z[r, 2]
+
+
+@nb.njit(cache=True, fastmath=FASTMATH)
+def refactorize_if_changed(w, stiffness, dt, topology, scratch, env):
+    """Factorizes environment ``env``'s bending system again if its held particles, its
+    stiffness or the bending step changed since the last factorization."""
+    w_factored, key = scratch.w_factored[env], scratch.factored_for[env]
+    changed = key[0] != stiffness or key[1] != dt
+    for i in range(w.shape[0]):
+        if w[i] != w_factored[i]:
+            changed = True
+            break
+    if not changed:
+        return
+    factorize(
+        topology.bend_band,
+        topology.bend_order,
+        w,
+        stiffness,
+        dt,
+        scratch.bend_factor[env],
+        scratch.bend_factor_t[env],
+    )
+    w_factored[:] = w
+    key[0] = stiffness
+    key[1] = dt

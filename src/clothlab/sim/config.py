@@ -59,6 +59,10 @@ class SimConfig:
         max_pairs_per_particle: Capacity of the self-collision pair list.
         max_speed: A particle faster than this [m/s] marks its environment diverged.
         max_strain: An edge stretched by more than this fraction marks its environment diverged.
+        strain_warning: Frames whose peak edge strain exceeds this fraction are counted
+            (``ClothSim.overstretched_frames``): cloth does not stretch that far, but a pinch of
+            a few particles dragged fast strains the edges next to it by 10-20 % for a frame or
+            two, which is not worth ending an episode for.
     """
 
     frame_dt: float = 1.0 / 60.0
@@ -81,7 +85,8 @@ class SimConfig:
     crossing_patience: int = 30
     max_pairs_per_particle: int = 24
     max_speed: float = 60.0
-    max_strain: float = 0.1
+    max_strain: float = 0.5
+    strain_warning: float = 0.1
 
     @property
     def bending_substeps(self) -> int:
@@ -140,5 +145,9 @@ class SimConfig:
             )
         if self.max_pairs_per_particle < 1:
             raise ValueError("max_pairs_per_particle must be >= 1")
+        if not (math.isfinite(self.strain_warning) and 0 < self.strain_warning <= self.max_strain):
+            raise ValueError(
+                f"strain_warning must lie in (0, max_strain], got {self.strain_warning}"
+            )
         if not (self.max_speed > 0 and self.max_strain > 0):
             raise ValueError("max_speed and max_strain must be positive")

@@ -16,8 +16,8 @@ import numba as nb
 import numpy as np
 
 from clothlab.sim.aero import apply_air
-from clothlab.sim.bending import factorize, solve_bending
-from clothlab.sim.collision import FASTMATH, build_pair_list, project_self_collisions
+from clothlab.sim.bending import refactorize_if_changed, solve_bending
+from clothlab.sim.collision import FASTMATH, project_self_collisions
 from clothlab.sim.constraints import (
     limit_strain,
     prepare_denominators,
@@ -25,50 +25,29 @@ from clothlab.sim.constraints import (
     project_distances_xpbd,
     project_tethers,
 )
-from clothlab.sim.contacts import collider_penetration, project_colliders, project_table
 from clothlab.sim.layout import (
     AERO_INTERVAL,
     AIR_DENSITY,
     AIR_VX,
     AIR_VY,
     AIR_VZ,
-    BELT_VX,
-    BELT_VY,
     BEND_INTERVAL,
     BEND_STIFFNESS,
     COLLISION_DISTANCE,
-    CONTACT_CELL,
-    CONTACT_OFFSET,
-    CROSSED_FRAMES,
-    CROSSING_PATIENCE,
     DAMPING,
-    EXCLUSION_DISTANCE,
     FINAL_GAP,
     FRAME_DT,
-    FRICTION,
     GRAVITY_X,
     GRAVITY_Y,
     GRAVITY_Z,
-    INVERSIONS,
-    LAYERS_CROSSED,
     LIFT_SLOPE,
-    MAX_PENETRATION,
-    MAX_SPEED,
-    MAX_SPEED_LIMIT,
-    MAX_STRAIN,
-    MAX_STRAIN_LIMIT,
     NEEDS_REBUILD,
     NORMAL_COEFFICIENT,
-    NOT_FINITE,
     NUM_ITERATIONS,
     NUM_PAIRS,
     NUM_SUBSTEPS,
     OK,
-    OVERSTRETCHED,
-    PAIRS_DROPPED,
     PARTICLE_CONTACT,
-    PENETRATED,
-    REBUILDS,
     SELF_COLLISION,
     SELF_CONTACTS,
     SELF_FRICTION,
@@ -76,80 +55,33 @@ from clothlab.sim.layout import (
     SKIN_FRICTION,
     STRAIN_LIMITING,
     STRAIN_TOLERANCE,
-    TABLE_HEIGHT,
     THIN_CONTACT,
     THIN_SKIN,
-    TOO_FAST,
 )
-from clothlab.sim.thin_contact import (
-    build_vertex_triangle_pairs,
-    count_inversions,
-    project_vertex_triangle,
+from clothlab.sim.stages import (
+    frame_status,
+    project_bare_supports,
+    project_supports,
+    rebuild_self_contacts,
 )
-
-# Penetration of a collider deeper than this at the end of a frame is flagged [m]; the table
-# is never penetrated (it has the last word).
-PENETRATION_TOLERANCE = 1e-4
-
-
-@nb.njit(cache=True, fastmath=FASTMATH)
-def _check_divergence(x, v, constraints, rest_length, max_speed, max_strain, diagnostics):
-    """Returns a divergence code and records the frame's peak edge strain and speed."""
-    peak_speed_sq = 0.0
-    for i in range(x.shape[0]):
-        for k in range(3):
-            if not (math.isfinite(x[i, k]) and math.isfinite(v[i, k])):
-                return NOT_FINITE
-        peak_speed_sq = max(peak_speed_sq, v[i, 0] ** 2 + v[i, 1] ** 2 + v[i, 2] ** 2)
-    peak_strain = 0.0
-    for c in range(constraints.shape[0]):
-        i, j = constraints[c, 0], constraints[c, 1]
-        length = math.sqrt(
-            (x[i, 0] - x[j, 0]) ** 2 + (x[i, 1] - x[j, 1]) ** 2 + (x[i, 2] - x[j, 2]) ** 2
-        )
-        peak_strain = max(peak_strain, (length - rest_length[c]) / rest_length[c])
-    diagnostics[MAX_STRAIN] = peak_strain
-    diagnostics[MAX_SPEED] = math.sqrt(peak_speed_sq)
-    if diagnostics[MAX_SPEED] > max_speed:
-        return TOO_FAST
-    if peak_strain > max_strain:
-        return OVERSTRETCHED
-    return OK
-
-
-@nb.njit(cache=True, fastmath=FASTMATH)
-def _refactorize_if_changed(w, stiffness, dt, topology, factor, factor_t, scratch, env):
-    """Factorizes the implicit bending system again if the held particles, the stiffness or
-    the substep changed since the last factorization of this environment."""
-    w_factored, key = scratch.w_factored[env], scratch.factored_for[env]
-    changed = key[0] != stiffness or key[1] != dt
-    for i in range(w.shape[0]):
-        if w[i] != w_factored[i]:
-            changed = True
-            break
-    if not changed:
-        return
-    factorize(topology.bend_band, topology.bend_order, w, stiffness, dt, factor, factor_t)
-    w_factored[:] = w
-    key[0] = stiffness
-    key[1] = dt
+from clothlab.sim.thin_contact import project_vertex_triangle
 
 
 @nb.njit(cache=True, fastmath=FASTMATH)
 def simulate_env(env, num_frames, state, topology, colliders, scratch, settings):
     """Advances environment ``env`` of the bundles by ``num_frames`` frames.
 
-    Each substep: aerodynamic drag (every ``AERO_INTERVAL`` substeps), prediction, contacts
-    with friction, one constraint sweep with self-collision, long-range attachments to the
-    grippers, adaptive strain-limiting sweeps over the edges (the first ``num_edges``
-    constraints; alternating direction so corrections travel both ways), and a final
-    frictionless contact projection. The sweep order within a substep is fixed: alternating
-    it between substeps makes a resting cloth oscillate with period two.
+    Each substep: air (every ``AERO_INTERVAL`` substeps), gravity, damping and prediction;
+    the implicit bending step (every ``BEND_INTERVAL`` substeps); table and colliders with
+    friction; one constraint sweep and self-contact; long-range attachments to the grippers;
+    adaptive strain-limiting sweeps over the edges (alternating direction so corrections travel
+    both ways); and the final non-penetration passes (supports with friction, layer order,
+    bare supports). The sweep order within a substep is fixed: alternating it between
+    substeps makes a resting cloth oscillate with period two.
 
     Grippers and colliders move linearly from ``grip0``/``col_pos0`` to ``grip1``/``col_pos1``
-    over the call. A frame that produces non-finite values, a particle faster than
-    ``settings[MAX_SPEED_LIMIT]`` or an edge strained beyond ``settings[MAX_STRAIN_LIMIT]`` is
-    undone, ``status`` is set and the environment is frozen until it is reset.
+    over the call. A frame that diverges (:func:`clothlab.sim.stages.frame_status`) is undone,
+    ``status`` is set and the environment is frozen until it is reset.
 
     Args:
         env: Index of the environment in the bundles.
@@ -169,17 +101,11 @@ def simulate_env(env, num_frames, state, topology, colliders, scratch, settings)
     tether_anchors, tether_lengths = state.tether_anchors[env], state.tether_lengths[env]
     grip0, grip1 = state.grip0[env], state.grip1[env]
     params, diagnostics = state.params[env], state.diagnostics[env]
-    constraints, kinds = topology.constraints, topology.kinds
-    num_edges = topology.num_edges
-    col_types, col_friction = colliders.types, colliders.friction
-    col_shapes, col_rot = colliders.shapes[env], colliders.rotations[env]
-    col_pos0, col_pos1 = colliders.pos0[env], colliders.pos1[env]
+    constraints, kinds, triangles = topology.constraints, topology.kinds, topology.triangles
     lam, pairs, counters = scratch.lam[env], scratch.pairs[env], scratch.counters[env]
     x_ref, w, x_prev, dv = scratch.x_ref[env], scratch.w[env], scratch.x_prev[env], scratch.dv[env]
-    cell_start, cell_items = scratch.cell_start[env], scratch.cell_items[env]
-    cell_coords, inv_denominator = scratch.cell_coords[env], scratch.inv_denominator[env]
+    sides, inv_denominator = scratch.sides[env], scratch.inv_denominator[env]
     x_backup, v_backup = scratch.x_backup[env], scratch.v_backup[env]
-    frame_dt = settings[FRAME_DT]
     num_substeps = int(settings[NUM_SUBSTEPS])
     num_iterations = int(settings[NUM_ITERATIONS])
     aero_interval = int(settings[AERO_INTERVAL])
@@ -188,46 +114,27 @@ def simulate_env(env, num_frames, state, topology, colliders, scratch, settings)
     thin = contact_model == THIN_CONTACT
     strain_limiting_sweeps = int(settings[STRAIN_LIMITING])
     strain_tolerance = settings[STRAIN_TOLERANCE]
-    skin = settings[SKIN]
     gravity_x, gravity_y, gravity_z = settings[GRAVITY_X], settings[GRAVITY_Y], settings[GRAVITY_Z]
     num_particles = x.shape[0]
-    num_constraints = constraints.shape[0]
-    dt = frame_dt / num_substeps
+    dt = settings[FRAME_DT] / num_substeps
     damping_factor = math.exp(-params[DAMPING] * dt)
     distance = params[COLLISION_DISTANCE]
-    sides, triangles = scratch.sides[env], topology.triangles
-    if thin:
-        skin_length = settings[THIN_SKIN]
-    else:
-        skin_length = skin * distance
+    skin_length = settings[THIN_SKIN] if thin else settings[SKIN] * distance
     reach = distance + skin_length
     final_gap = settings[FINAL_GAP] * distance
-    table_height = params[TABLE_HEIGHT]
-    support_height = params[TABLE_HEIGHT] + params[CONTACT_OFFSET]
     total_substeps = num_frames * num_substeps
     use_air = params[NORMAL_COEFFICIENT] > 0.0 or params[SKIN_FRICTION] > 0.0
-    bend_quads, bend_weights = topology.bend_quads, topology.bend_weights
     bend_stiffness = params[BEND_STIFFNESS]
-    bend_factor, bend_factor_t = scratch.bend_factor[env], scratch.bend_factor_t[env]
-    for i in range(num_particles):
-        w[i] = 0.0 if attached_to[i] >= 0 else inv_mass[i]
-    prepare_denominators(w, constraints, kinds, params, dt, inv_denominator)
     bend_interval = int(settings[BEND_INTERVAL])
     if num_substeps % bend_interval != 0:
         bend_interval = 1
+    for i in range(num_particles):
+        w[i] = 0.0 if attached_to[i] >= 0 else inv_mass[i]
+    prepare_denominators(w, constraints, kinds, params, dt, inv_denominator)
     if bend_stiffness > 0.0:
-        _refactorize_if_changed(
-            w,
-            bend_stiffness,
-            dt * bend_interval,
-            topology,
-            bend_factor,
-            bend_factor_t,
-            scratch,
-            env,
-        )
+        refactorize_if_changed(w, bend_stiffness, dt * bend_interval, topology, scratch, env)
     shift_x, shift_y, shift_z = 0.0, 0.0, 0.0
-    no_friction = np.zeros_like(col_friction)
+    no_friction = np.zeros_like(colliders.friction)
     for frame in range(num_frames):
         x_backup[:] = x
         v_backup[:] = v
@@ -269,70 +176,20 @@ def simulate_env(env, num_frames, state, topology, colliders, scratch, settings)
                 solve_bending(
                     x,
                     w,
-                    bend_quads,
-                    bend_weights,
+                    topology.bend_quads,
+                    topology.bend_weights,
                     bend_stiffness,
                     topology.bend_rows,
-                    bend_factor,
-                    bend_factor_t,
+                    scratch.bend_factor[env],
+                    scratch.bend_factor_t[env],
                     1.0 / bend_interval,
                     dv,
                 )
-            project_table(
-                x,
-                x_prev,
-                w,
-                support_height,
-                params[FRICTION],
-                params[BELT_VX] * dt,
-                params[BELT_VY] * dt,
-            )
-            if col_types.shape[0] > 0:
-                project_colliders(
-                    x,
-                    x_prev,
-                    w,
-                    params[CONTACT_OFFSET],
-                    col_types,
-                    col_shapes,
-                    col_pos0,
-                    col_pos1,
-                    col_rot,
-                    col_friction,
-                    alpha,
-                    alpha_prev,
-                )
+            project_supports(x, x_prev, w, params, colliders, env, alpha, alpha_prev, dt)
             if self_collision and counters[NEEDS_REBUILD] != 0:
-                if thin:
-                    n, dropped = build_vertex_triangle_pairs(
-                        x,
-                        x_prev,
-                        triangles,
-                        rest_uv,
-                        reach,
-                        params[EXCLUSION_DISTANCE],
-                        params[CONTACT_CELL],
-                        cell_start,
-                        cell_items,
-                        cell_coords,
-                        pairs,
-                        sides,
-                    )
-                else:
-                    n, dropped = build_pair_list(
-                        x,
-                        rest_uv,
-                        reach,
-                        params[EXCLUSION_DISTANCE],
-                        cell_start,
-                        cell_items,
-                        cell_coords,
-                        pairs,
-                    )
-                counters[NUM_PAIRS] = n
-                counters[PAIRS_DROPPED] = max(counters[PAIRS_DROPPED], dropped)
-                counters[NEEDS_REBUILD] = 0
-                counters[REBUILDS] += 1
+                rebuild_self_contacts(
+                    x, x_prev, rest_uv, triangles, scratch, env, params, thin, reach
+                )
                 x_ref[:] = x
                 shift_x, shift_y, shift_z = 0.0, 0.0, 0.0
             if num_iterations > 1:
@@ -352,7 +209,7 @@ def simulate_env(env, num_frames, state, topology, colliders, scratch, settings)
                     )
                 else:
                     project_distances(
-                        x, w, constraints, rest_length, inv_denominator, num_constraints, False
+                        x, w, constraints, rest_length, inv_denominator, len(constraints), False
                     )
                 if thin:
                     diagnostics[SELF_CONTACTS] = project_vertex_triangle(
@@ -379,7 +236,7 @@ def simulate_env(env, num_frames, state, topology, colliders, scratch, settings)
                     w,
                     constraints,
                     rest_length,
-                    num_edges,
+                    topology.num_edges,
                     sweep % 2 == 0,
                     strain_tolerance,
                 )
@@ -392,30 +249,7 @@ def simulate_env(env, num_frames, state, topology, colliders, scratch, settings)
             # draped on a sphere creeps off it). Then layer order at a reduced gap, then the
             # bare surfaces of colliders and table, so that a stack pressed thinner than its
             # thickness is compressed, never inverted or pushed through a support.
-            project_table(
-                x,
-                x_prev,
-                w,
-                support_height,
-                params[FRICTION],
-                params[BELT_VX] * dt,
-                params[BELT_VY] * dt,
-            )
-            if col_types.shape[0] > 0:
-                project_colliders(
-                    x,
-                    x_prev,
-                    w,
-                    params[CONTACT_OFFSET],
-                    col_types,
-                    col_shapes,
-                    col_pos0,
-                    col_pos1,
-                    col_rot,
-                    col_friction,
-                    alpha,
-                    alpha_prev,
-                )
+            project_supports(x, x_prev, w, params, colliders, env, alpha, alpha_prev, dt)
             if thin:
                 project_vertex_triangle(
                     x,
@@ -430,22 +264,9 @@ def simulate_env(env, num_frames, state, topology, colliders, scratch, settings)
                     0.0,
                     True,
                 )
-                if col_types.shape[0] > 0:
-                    project_colliders(
-                        x,
-                        x_prev,
-                        w,
-                        0.0,
-                        col_types,
-                        col_shapes,
-                        col_pos0,
-                        col_pos1,
-                        col_rot,
-                        no_friction,
-                        alpha,
-                        alpha_prev,
-                    )
-                project_table(x, x_prev, w, table_height, 0.0, 0.0, 0.0)
+                project_bare_supports(
+                    x, x_prev, w, params, colliders, env, alpha, alpha_prev, no_friction
+                )
             inv_dt = 1.0 / dt
             # Verlet-list validity: relative displacement of any two particles since the list
             # was built is at most twice the largest deviation from any common shift.
@@ -470,32 +291,9 @@ def simulate_env(env, num_frames, state, topology, colliders, scratch, settings)
                 shift_z = sum_z / num_particles
                 if 2.0 * math.sqrt(deviation_sq) > skin_length:
                     counters[NEEDS_REBUILD] = 1
-        code = _check_divergence(
-            x,
-            v,
-            constraints,
-            rest_length,
-            settings[MAX_SPEED_LIMIT],
-            settings[MAX_STRAIN_LIMIT],
-            diagnostics,
+        code = frame_status(
+            state, topology, colliders, scratch, settings, env, thin, 0.5 * final_gap, reach
         )
-        if code == OK and col_types.shape[0] > 0:
-            depth = collider_penetration(
-                x, w, col_types, col_shapes, col_pos1, col_rot, table_height
-            )
-            diagnostics[MAX_PENETRATION] = depth
-            if depth > PENETRATION_TOLERANCE:
-                code = PENETRATED
-        if code == OK and thin:
-            crossed = count_inversions(
-                x, triangles, pairs, sides, counters[NUM_PAIRS], 0.5 * final_gap, reach
-            )
-            diagnostics[INVERSIONS] = crossed
-            # A crossing the contact has not undone within the patience is flagged: brief
-            # crossings at sharp creases and corners are pushed back within a few frames.
-            counters[CROSSED_FRAMES] = counters[CROSSED_FRAMES] + 1 if crossed > 0 else 0
-            if counters[CROSSED_FRAMES] > settings[CROSSING_PATIENCE]:
-                code = LAYERS_CROSSED
         if code != OK:
             x[:] = x_backup
             v[:] = v_backup

@@ -85,4 +85,5 @@ def settings_vector(config: SimConfig) -> np.ndarray:
     settings[K.STRAIN_TOLERANCE] = config.strain_tolerance
     settings[K.MAX_SPEED_LIMIT] = config.max_speed
     settings[K.MAX_STRAIN_LIMIT] = config.max_strain
+    settings[K.STRAIN_WARNING] = config.strain_warning
     return settings

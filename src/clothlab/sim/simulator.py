@@ -239,6 +239,12 @@ class ClothSim:
         return self._diagnostics[:, K.INVERSIONS].astype(np.int64)
 
     @property
+    def overstretched_frames(self) -> np.ndarray:
+        """Frames since the last reset whose peak edge strain exceeded
+        ``config.strain_warning``, shape (num_envs,)."""
+        return self._scratch.counters[:, K.STRAINED_FRAMES].copy()
+
+    @property
     def max_penetration(self) -> np.ndarray:
         """Deepest penetration of a particle into the table or a collider's body at the end
         of the last frame [m], shape (num_envs,) (measured when there are colliders)."""
@@ -308,6 +314,7 @@ class ClothSim:
         counters[ids, K.NEEDS_REBUILD] = 1
         counters[ids, K.PAIRS_DROPPED] = 0
         counters[ids, K.CROSSED_FRAMES] = 0
+        counters[ids, K.STRAINED_FRAMES] = 0
         # grippers wait above the cloth centroid
         centroid = positions.mean(axis=1)
         self._grip0[ids] = centroid[:, None, :] + np.array([0.0, 0.0, 0.3])
