@@ -193,12 +193,24 @@ def sim_speed() -> str:
         "| peak edge strain | ratio |",
         "|---|---|---:|---:|---:|---:|---:|---:|---|",
     ]
+    tuned_strain = {
+        (r["scene"], r["grid"]): r["max_strain"]
+        for r in rows
+        if r["engine"] == "mujoco" and r.get("mujoco_config") == "tuned"
+    }
     for r in rows:
         if "speedup_vs_mujoco_tuned" in r:
-            ratio = (
-                f"**{r['speedup_vs_mujoco_tuned']:.0f}× tuned MuJoCo** "
-                f"({r['speedup_vs_mujoco_project']:.0f}× project setting)"
-            )
+            strain = tuned_strain.get((r["scene"], r["grid"]), 0.0)
+            if strain > 0.10:  # the tuned setting blew up in this scene: no fair comparison
+                ratio = (
+                    f"**{r['speedup_vs_mujoco_project']:.0f}× project setting** (tuned MuJoCo "
+                    f"is unstable here: peak strain {100 * strain:.0f} %)"
+                )
+            else:
+                ratio = (
+                    f"**{r['speedup_vs_mujoco_tuned']:.0f}× tuned MuJoCo** "
+                    f"({r['speedup_vs_mujoco_project']:.0f}× project setting)"
+                )
         elif "wall_throughput_vs_one_core" in r:
             ratio = f"{r['wall_throughput_vs_one_core']:.2f}× one core"
         else:
