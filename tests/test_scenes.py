@@ -143,3 +143,21 @@ def test_wrapped_pentagon_starts_near_seed_002_coverage():
     starts = generate_starts(spec, "wrapped", 20, seed=0)
     values = _coverage(starts.positions, spec)
     assert 0.3 < values.mean() < 0.55
+
+
+def test_the_start_sets_the_benchmarks_use_ship_with_the_package(monkeypatch, tmp_path):
+    """Table II's wrapped pentagons load from package data (checksum-verified) without being
+    generated, so a benchmark starts from the same states on any CPU."""
+    import clothlab.scenes.starts as starts_module
+    from clothlab.tasks.flatten import FlattenConfig, FlattenTask
+
+    monkeypatch.setenv("CLOTHLAB_CACHE", str(tmp_path))
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("a shipped start set was generated instead of loaded")
+
+    monkeypatch.setattr(starts_module, "generate_starts", refuse)
+    shipped = sorted(starts_module.SHIPPED_STARTS.glob("starts-*.npz"))
+    assert len(shipped) >= 5
+    task = FlattenTask(FlattenConfig(cloth="pentagon-0.35", start_pool=None, markers=True), 2)
+    task.prepare_starts(list(range(20)))

@@ -68,6 +68,12 @@ class StartSet:
         return int(self.positions.shape[0])
 
 
+#: Start sets the benchmarks use, shipped with the package so that a benchmark starts from the
+#: same states on every machine (generating them depends on the CPU's vector width, and chaotic
+#: drops amplify one ulp into another start). Read-only; checked like any cache file.
+SHIPPED_STARTS = Path(__file__).resolve().parents[1] / "assets" / "starts"
+
+
 def cache_dir() -> Path:
     """Where start sets are cached: ``$CLOTHLAB_CACHE`` or ``~/.cache/clothlab``."""
     return Path(os.environ.get("CLOTHLAB_CACHE", Path.home() / ".cache" / "clothlab"))
@@ -189,7 +195,11 @@ class StartCache:
         indices = _as_indices(indices)
         missing = [int(i) for i in dict.fromkeys(indices.tolist()) if int(i) not in self._memory]
         if missing:
-            self._memory.update(self._read())
+            self._memory.update(self._read(self.path))
+            missing = [i for i in missing if i not in self._memory]
+        if missing and (SHIPPED_STARTS / self.path.name).is_file():
+            shipped = self._read(SHIPPED_STARTS / self.path.name)
+            self._memory.update({i: shipped[i] for i in missing if i in shipped})
             missing = [i for i in missing if i not in self._memory]
         if missing:
             fresh = generate_starts(
@@ -209,30 +219,30 @@ class StartCache:
         return StartSet(positions, held, self.identity, indices)
 
     # ------------------------------------------------------------------ files
-    def _read(self) -> dict[int, tuple[np.ndarray, int]]:
-        """The starts in the cache file; ``{}`` (with a warning) if it cannot be trusted."""
-        if not self.path.is_file():
+    def _read(self, path: Path) -> dict[int, tuple[np.ndarray, int]]:
+        """The starts in a cache file; ``{}`` (with a warning) if it cannot be trusted."""
+        if not path.is_file():
             return {}
         try:
-            with np.load(self.path, allow_pickle=False) as data:
+            with np.load(path, allow_pickle=False) as data:
                 stored = json.loads(str(data["identity"]))
                 indices = np.array(data["indices"])
                 positions = np.array(data["positions"])
                 held = np.array(data["held_particles"])
                 digest = str(data["sha256"])
-            problem = self._check(stored, indices, positions, held, digest)
+            problem = self._check(path, stored, indices, positions, held, digest)
         except Exception as error:  # a damaged file raises many types; all mean "regenerate"
             problem = f"unreadable ({type(error).__name__}: {error})"
         if problem is not None:
             warnings.warn(
-                f"start cache {self.path} is {problem}; regenerating the starts",
+                f"start cache {path} is {problem}; regenerating the starts",
                 RuntimeWarning,
                 stacklevel=3,
             )
             return {}
         return {int(i): (x, int(h)) for i, x, h in zip(indices, positions, held, strict=True)}
 
-    def _check(self, stored, indices, positions, held, digest) -> str | None:
+    def _check(self, path, stored, indices, positions, held, digest) -> str | None:
         """What is wrong with the file's contents, or ``None``."""
         if stored != json.loads(json.dumps(self.identity)):
             return "for another start set"
@@ -246,7 +256,7 @@ class StartCache:
             return f"of the wrong shape (positions {positions.shape}, indices {indices.shape})"
         if _digest(indices, positions, held) != digest:
             return "corrupt (checksum mismatch)"
-        sidecar = self.path.with_suffix(".json")
+        sidecar = path.with_suffix(".json")
         try:
             side = json.loads(sidecar.read_text())
         except (OSError, ValueError) as error:
