@@ -3,8 +3,8 @@
 Why implicit, and why not a constraint: the bending energy ``B / 2 * sum_e |y_e|^2`` with
 ``y_e = sum_n k_en x_n`` (:func:`clothlab.sim.topology.bending_stencils`) is quadratic with a
 constant Hessian ``B H``, ``H = sum_e k_e k_e^T``. Treated as XPBD constraints in a
-Gauss-Seidel sweep it is only as stiff as one sweep can propagate, so a cantilever came out 2-3
-times too soft, and softer on finer meshes; as an explicit force it is unstable on fine meshes
+Gauss-Seidel sweep it is only as stiff as one sweep can propagate, so a cantilever came out far
+too soft, and softer on finer meshes; as an explicit force it is unstable on fine meshes
 at a realistic stiffness. The backward-Euler step of the bending force alone,
 
     (M / dt^2 + B H) dx = -B H x~,
