@@ -13,10 +13,11 @@ from clothlab.sim import layout as K
 from clothlab.sim.bundles import Colliders, State, Topology, empty_scratch
 from clothlab.sim.colliders import Collider, pack_colliders
 from clothlab.sim.config import SimConfig
-from clothlab.sim.grippers import GripperSpec, grasp_particles
+from clothlab.sim.grippers import GripperSpec
+from clothlab.sim.gripping import GrippingMixin
 from clothlab.sim.packing import pack_materials, settings_vector
 from clothlab.sim.topology import build_topology
-from clothlab.sim.validation import as_env_ids, as_gripper_mask, broadcast_array, check_array
+from clothlab.sim.validation import as_env_ids, broadcast_array, check_array
 
 DIVERGENCE_REASONS = {
     K.OK: "",
@@ -28,7 +29,7 @@ DIVERGENCE_REASONS = {
 }
 
 
-class ClothSim:
+class ClothSim(GrippingMixin):
     """``num_envs`` independent copies of one cloth mesh, stepped together in one kernel call.
 
     State is flat struct-of-arrays, batched over environments: positions and velocities have
@@ -377,124 +378,6 @@ class ClothSim:
         self._params[:, K.AIR_VX] = wind[:, 0]
         self._params[:, K.AIR_VY] = wind[:, 1]
         self._params[:, K.AIR_VZ] = wind[:, 2]
-
-    # ----------------------------------------------------------------------------- grippers
-    @property
-    def gripper_positions(self) -> np.ndarray:
-        """Fingertip positions [m], shape (num_envs, num_grippers, 3) (a copy)."""
-        return self._grip0.copy()
-
-    @property
-    def grasped_counts(self) -> np.ndarray:
-        """Particles held by each gripper, shape (num_envs, num_grippers); 0 = empty grasp."""
-        return self._grasped.copy()
-
-    @property
-    def attachments(self) -> np.ndarray:
-        """Gripper holding each particle or -1, shape (num_envs, num_particles) (a copy)."""
-        return self._attached_to.copy()
-
-    def set_gripper_targets(self, targets: np.ndarray) -> None:
-        """Fingertip positions [m] that the next :meth:`step` call reaches at its end, moving
-        linearly, shape (num_envs, num_grippers, 3)."""
-        self._grip1[:] = check_array("targets", targets, self._grip1.shape)
-
-    def teleport_grippers(self, positions: np.ndarray) -> None:
-        """Places open grippers instantly [m], shape (num_envs, num_grippers, 3).
-
-        Raises:
-            ValueError: If a gripper that holds cloth would be teleported.
-        """
-        positions = check_array("positions", positions, self._grip0.shape)
-        moved = np.any(positions != self._grip0, axis=2) & (self._grasped > 0)
-        if np.any(moved):
-            raise ValueError("cannot teleport a gripper that holds cloth; move it with step()")
-        self._grip0[:] = positions
-        self._grip1[:] = positions
-
-    def clamp(self, gripper: int, particles: np.ndarray) -> None:
-        """Holds chosen particles rigidly in a gripper, as a clamp or a weighted bar does.
-
-        Unlike :meth:`close_grippers` the held set is given, not found within reach: a strip
-        under the weight bar of a cantilever tester, a hem sewn to a frame. The particles then
-        move with the gripper; :meth:`open_grippers` releases them.
-
-        Args:
-            gripper: Index of the gripper.
-            particles: Which particles it holds, boolean shape (num_envs, num_particles).
-        """
-        if not 0 <= int(gripper) < self.num_grippers:
-            raise ValueError(f"gripper must lie in [0, {self.num_grippers}), got {gripper}")
-        mask = np.asarray(particles)
-        if mask.dtype != bool or mask.shape != (self.num_envs, self.num_particles):
-            raise ValueError(
-                f"particles must be a boolean mask of shape ({self.num_envs}, "
-                f"{self.num_particles}), got {mask.dtype} {mask.shape}"
-            )
-        g = int(gripper)
-        for e in range(self.num_envs):
-            chosen = mask[e] & (self._attached_to[e] < 0)
-            self._attached_to[e, chosen] = g
-            self._attach_offset[e, chosen] = self._x[e, chosen] - self._grip0[e, g]
-            self._grasped[e, g] += int(chosen.sum())
-
-    def close_grippers(
-        self,
-        grippers: np.ndarray | Sequence[int] | int | None = None,
-        *,
-        top_layer_only: bool | None = None,
-        layers: int | None = None,
-    ) -> np.ndarray:
-        """Closes grippers where they are, grasping the particles within reach.
-
-        Args:
-            grippers: Gripper index for all environments, a list of indices, or a boolean mask
-                of shape (num_envs, num_grippers); default: all grippers.
-            top_layer_only: Overrides the grippers' :class:`GripperSpec` for this grasp:
-                ``False`` pinches everything in reach (a whole folded stack).
-            layers: Overrides the number of layers a top-layer pinch takes from the top.
-
-        Returns:
-            Particles grasped by each gripper, shape (num_envs, num_grippers); a gripper that
-            closed on nothing reports 0.
-        """
-        if layers is not None and (int(layers) != layers or layers < 1):
-            raise ValueError(f"layers must be an integer >= 1, got {layers!r}")
-        mask = as_gripper_mask(grippers, self.num_envs, self.num_grippers)
-        for e, g in zip(*np.nonzero(mask), strict=True):
-            if self._grasped[e, g] > 0 or self._status[e] != K.OK:
-                continue
-            spec = self.gripper_specs[g]
-            by_layer = spec.top_layer_only if top_layer_only is None else bool(top_layer_only)
-            count, seed = grasp_particles(
-                self._x[e],
-                self._rest_uv[e],
-                self._attached_to[e],
-                self._attach_offset[e],
-                self._grip0[e, g],
-                int(g),
-                spec.radius,
-                (spec.layers if layers is None else int(layers)) if by_layer else 0,
-                spec.layer_reach * spec.radius * max(1.0, float(self._scales[e])),
-            )
-            self._grasped[e, g] = count
-            if count > 0:
-                self._tether_anchors[e, g] = seed
-                self._tether_lengths[e, g] = self._geodesic(seed) * self._scales[e]
-        return self._grasped.copy()
-
-    def _geodesic(self, source: int) -> np.ndarray:
-        if source not in self._geodesic_cache:
-            self._geodesic_cache[source] = self.mesh.geodesic_distances(source)
-        return self._geodesic_cache[source]
-
-    def open_grippers(self, grippers: np.ndarray | Sequence[int] | int | None = None) -> None:
-        """Releases what the selected grippers hold (same selection as :meth:`close_grippers`)."""
-        mask = as_gripper_mask(grippers, self.num_envs, self.num_grippers)
-        for e, g in zip(*np.nonzero(mask), strict=True):
-            self._attached_to[e][self._attached_to[e] == g] = -1
-            self._grasped[e, g] = 0
-            self._tether_anchors[e, g] = -1
 
     # ----------------------------------------------------------------------------- colliders
     def set_collider_targets(
