@@ -27,6 +27,40 @@ def _cell_hash(ix: int, iy: int, iz: int, mask: int) -> int:
 
 
 @nb.njit(cache=True, fastmath=FASTMATH)
+def bucket_particles(x, inv_cell, cell_start, cell_items, cell_coords):
+    """Sorts particles into hash buckets of cells of size ``1 / inv_cell`` [m] (counting sort).
+
+    Afterwards the particles of bucket ``h`` are ``cell_items[cell_start[h]:cell_start[h + 1]]``
+    and ``cell_coords[i]`` holds particle ``i``'s integer cell coordinates.
+
+    Args:
+        x: Particle positions [m], shape (P, 3).
+        inv_cell: Inverse cell size [1/m].
+        cell_start: Output bucket starts, shape (H + 1,) with H a power of two.
+        cell_items: Output particles by bucket, shape (P,).
+        cell_coords: Output integer cell coordinates, shape (P, 3).
+    """
+    num_particles = x.shape[0]
+    table_size = cell_start.shape[0] - 1
+    mask = table_size - 1
+    cell_start[:] = 0
+    for i in range(num_particles):
+        for k in range(3):
+            cell_coords[i, k] = int(math.floor(x[i, k] * inv_cell))
+        h = _cell_hash(cell_coords[i, 0], cell_coords[i, 1], cell_coords[i, 2], mask)
+        cell_start[h + 1] += 1
+    for k in range(1, table_size + 1):
+        cell_start[k] += cell_start[k - 1]
+    for i in range(num_particles):
+        h = _cell_hash(cell_coords[i, 0], cell_coords[i, 1], cell_coords[i, 2], mask)
+        cell_items[cell_start[h]] = i
+        cell_start[h] += 1
+    for k in range(table_size, 0, -1):  # undo the fill cursor: cell_start[h] is h's start again
+        cell_start[k] = cell_start[k - 1]
+    cell_start[0] = 0
+
+
+@nb.njit(cache=True, fastmath=FASTMATH)
 def build_pair_list(x, rest_uv, radius, exclusion, cell_start, cell_items, cell_coords, pairs):
     """Lists the particle pairs closer than ``radius`` that are not rest-shape neighbours.
 
@@ -48,24 +82,9 @@ def build_pair_list(x, rest_uv, radius, exclusion, cell_start, cell_items, cell_
         ``(num_pairs, num_dropped)``; pairs beyond the capacity are dropped and counted.
     """
     num_particles = x.shape[0]
-    table_size = cell_start.shape[0] - 1
-    mask = table_size - 1
+    mask = cell_start.shape[0] - 2
     inv_cell = 1.0 / radius
-    cell_start[:] = 0
-    for i in range(num_particles):
-        for k in range(3):
-            cell_coords[i, k] = int(math.floor(x[i, k] * inv_cell))
-        h = _cell_hash(cell_coords[i, 0], cell_coords[i, 1], cell_coords[i, 2], mask)
-        cell_start[h + 1] += 1
-    for k in range(1, table_size + 1):
-        cell_start[k] += cell_start[k - 1]
-    for i in range(num_particles):
-        h = _cell_hash(cell_coords[i, 0], cell_coords[i, 1], cell_coords[i, 2], mask)
-        cell_items[cell_start[h]] = i
-        cell_start[h] += 1
-    for k in range(table_size, 0, -1):  # undo the fill cursor: cell_start[h] is h's start again
-        cell_start[k] = cell_start[k - 1]
-    cell_start[0] = 0
+    bucket_particles(x, inv_cell, cell_start, cell_items, cell_coords)
 
     radius_sq = radius * radius
     exclusion_sq = exclusion * exclusion

@@ -25,7 +25,7 @@ import math
 
 import numba as nb
 
-from clothlab.sim.collision import FASTMATH, _cell_hash
+from clothlab.sim.collision import FASTMATH, _cell_hash, bucket_particles
 
 # Inside this barycentric margin of a triangle's outline a vertex behind it counts as crossed.
 INTERIOR_MARGIN = 0.1
@@ -113,25 +113,9 @@ def build_vertex_triangle_pairs(
     Returns:
         ``(num_pairs, num_dropped)``; pairs beyond the capacity are dropped and counted.
     """
-    num_particles = x.shape[0]
-    table_size = cell_start.shape[0] - 1
-    mask = table_size - 1
+    mask = cell_start.shape[0] - 2
     inv_cell = 1.0 / cell_size
-    cell_start[:] = 0
-    for i in range(num_particles):
-        for k in range(3):
-            cell_coords[i, k] = int(math.floor(x[i, k] * inv_cell))
-        h = _cell_hash(cell_coords[i, 0], cell_coords[i, 1], cell_coords[i, 2], mask)
-        cell_start[h + 1] += 1
-    for k in range(1, table_size + 1):
-        cell_start[k] += cell_start[k - 1]
-    for i in range(num_particles):
-        h = _cell_hash(cell_coords[i, 0], cell_coords[i, 1], cell_coords[i, 2], mask)
-        cell_items[cell_start[h]] = i
-        cell_start[h] += 1
-    for k in range(table_size, 0, -1):
-        cell_start[k] = cell_start[k - 1]
-    cell_start[0] = 0
+    bucket_particles(x, inv_cell, cell_start, cell_items, cell_coords)
 
     radius_sq = radius * radius
     exclusion_sq = exclusion * exclusion
