@@ -95,7 +95,11 @@ def test_a_collider_moving_at_one_metre_per_second_sweeps_cloth_without_tunnelli
     assert not sim.diverged[0], sim.divergence_reasons[0]
     assert sim.max_penetration[0] <= 1e-6
     swept = start[0, :, 0] < -0.05
-    assert np.all(x[swept, 0] > 0.033 - 0.03), "the cloth in its way was pushed ahead"
+    # Tunnelling leaves cloth behind the collider at table level; cloth pushed into a pile
+    # may lean back over the collider's top, which is not tunnelling.
+    top = collider.position[2] + (0.01 if shape == "capsule" else 0.02)
+    behind = x[:, 0] < 0.033 - 0.03
+    assert not np.any(swept & behind & (x[:, 2] < top)), "the cloth in its way was pushed ahead"
 
 
 def _about_z() -> tuple[float, ...]:

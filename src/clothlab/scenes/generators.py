@@ -17,7 +17,7 @@ from clothlab.primitives import follow, lift_and_place, minimum_jerk
 from clothlab.sim import ClothSim, GripperSpec, SimConfig
 
 # Bump whenever a generator changes what it produces: cached start sets are keyed by it.
-GENERATOR_VERSION = 5
+GENERATOR_VERSION = 6
 
 START_KINDS: tuple[str, ...] = ("flat", "crumpled", "wrapped", "folded", "hanging")
 

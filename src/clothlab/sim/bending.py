@@ -23,7 +23,6 @@ import math
 import numba as nb
 import numpy as np
 from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import reverse_cuthill_mckee
 
 from clothlab.sim.collision import FASTMATH
 
@@ -49,7 +48,7 @@ def banded_hessian(
     hessian.sum_duplicates()
     pattern = hessian.copy()
     pattern.data[:] = 1.0
-    order = np.asarray(reverse_cuthill_mckee(pattern, symmetric_mode=True), dtype=np.int64)
+    order = reverse_cuthill_mckee(pattern)
     natural = np.abs(hessian.tocoo().row - hessian.tocoo().col).max(initial=0)
     permuted = hessian[order][:, order].tocoo()
     if np.abs(permuted.row - permuted.col).max(initial=0) >= natural:
@@ -62,6 +61,42 @@ def banded_hessian(
         band, (permuted.row[lower], permuted.row[lower] - permuted.col[lower]), permuted.data[lower]
     )
     return order, band
+
+
+def reverse_cuthill_mckee(pattern) -> np.ndarray:
+    """A bandwidth-reducing order of a symmetric sparsity pattern (reverse Cuthill-McKee).
+
+    Each connected component is searched breadth first from its lowest-degree node, neighbours
+    in order of increasing degree, ties broken by index. Why not scipy's: its ties follow
+    numpy's unstable sort, whose AVX-512 and AVX2 versions order equal keys differently, and a
+    different order changes the rounding of every bending step (and so every start set).
+
+    Args:
+        pattern: Symmetric matrix in CSR form; only its structure is used, shape (P, P).
+
+    Returns:
+        Particle of each row, shape (P,), int64.
+    """
+    indptr, indices = pattern.indptr, pattern.indices
+    size = pattern.shape[0]
+    degree = np.diff(indptr)
+    visited = np.zeros(size, dtype=bool)
+    order: list[int] = []
+    for start in np.lexsort((np.arange(size), degree)):
+        if visited[start]:
+            continue
+        visited[start] = True
+        queue, head = [int(start)], 0
+        while head < len(queue):
+            node = queue[head]
+            head += 1
+            fresh = [int(j) for j in indices[indptr[node] : indptr[node + 1]] if not visited[j]]
+            fresh.sort(key=lambda j: (degree[j], j))
+            for j in fresh:
+                visited[j] = True
+            queue.extend(fresh)
+        order.extend(queue)
+    return np.asarray(order[::-1], dtype=np.int64)
 
 
 @nb.njit(cache=True, fastmath=FASTMATH)
@@ -110,11 +145,11 @@ def factorize(band, order, w, stiffness, dt, factor, factor_t):
 
 
 @nb.njit(cache=True, fastmath=FASTMATH)
-def solve_bending(x, w, stencils, weights, stiffness, rows, factor, factor_t, fraction, z):
-    """Moves the free particles by the implicit bending step ``dx`` of the module docstring.
+def solve_bending(x, w, stencils, weights, stiffness, rows, factor, factor_t, fraction, z, step):
+    """The implicit bending step ``dx`` of the module docstring, spread over the substeps.
 
     Args:
-        x: Predicted positions x~ [m], shape (P, 3), modified in place.
+        x: Predicted positions x~ [m], shape (P, 3).
         w: Effective inverse masses [1/kg], shape (P,).
         stencils: Bending stencils, shape (S, 4).
         weights: Their weights [1/m], shape (S, 4).
@@ -122,10 +157,16 @@ def solve_bending(x, w, stencils, weights, stiffness, rows, factor, factor_t, fr
         rows: Row of each particle in the factor (inverse of ``order``), shape (P,).
         factor: Lower Cholesky factor from :func:`factorize`, shape (P, D + 1).
         factor_t: Its transpose in band storage, shape (P, D + 1).
-        fraction: ``dt / T`` for a step ``T`` taken every ``T / dt`` substeps: the bending
-            force ``M dx / T^2`` acts as an impulse that changes this substep's positions by
-            ``fraction * dx`` (and the velocity by ``dx / T``, carried on by the following
-            substeps), so the equilibrium does not depend on ``T``.
+        fraction: ``dt / T`` for a step ``T`` taken every ``n = T / dt`` substeps. ``step``
+            receives ``fraction**2 * dx``, the position change of one substep under the
+            constant acceleration ``dx / T^2``; the caller adds it in each of the ``n``
+            substeps, so the velocity changes by ``dx / T`` over the step as in backward
+            Euler, and the cloth feels a steady force. Why not all of it at once: a push every
+            ``n``-th substep that contacts and the strain limiter absorb only partly set a
+            resting cloth vibrating at half the substep rate (a crumpled pile at 17 mm/s).
+        z: Scratch, shape (P, 3).
+        step: Output, the per-substep displacement of each particle [m], shape (P, 3); zero
+            for held particles.
         z: Scratch, shape (P, 3).
     """
     size, width = factor.shape[0], factor.shape[1] - 1
@@ -168,12 +209,11 @@ def solve_bending(x, w, stencils, weights, stiffness, rows, factor, factor_t, fr
             s2 -= f * z[r + d, 2]
         inv = 1.0 / factor[r, 0]
         z[r, 0], z[r, 1], z[r, 2] = s0 * inv, s1 * inv, s2 * inv
+    scale = fraction * fraction
     for i in range(size):
-        if w[i] > 0.0:
-            r = rows[i]
-            x[i, 0] += fraction * z[r, 0]
-            x[i, 1] += fraction * z[r, 1]
-            x[i, 2] += fraction * z[r, 2]
+        r = rows[i]
+        for k in range(3):
+            step[i, k] = scale * z[r, k] if w[i] > 0.0 else 0.0
 
 
 @nb.njit(cache=True, fastmath=FASTMATH)

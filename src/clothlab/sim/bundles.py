@@ -117,6 +117,7 @@ class Scratch(NamedTuple):
     bend_factor_t: np.ndarray
     w_factored: np.ndarray
     factored_for: np.ndarray
+    bend_step: np.ndarray
 
 
 def empty_scratch(
@@ -143,4 +144,5 @@ def empty_scratch(
         bend_factor_t=np.zeros((num_envs, num_particles, band_width)),
         w_factored=np.full((num_envs, num_particles), -1.0),
         factored_for=np.zeros((num_envs, 2)),
+        bend_step=np.zeros((num_envs, num_particles, 3)),
     )

@@ -18,7 +18,7 @@ import math
 
 import numba as nb
 
-FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}  # no "nnan": NaN checks must survive
+FASTMATH = False  # strict IEEE: results must not depend on the CPU's vector width
 
 
 @nb.njit(cache=True, inline="always")

@@ -105,6 +105,7 @@ def simulate_env(env, num_frames, state, topology, colliders, scratch, settings)
     lam, pairs, counters = scratch.lam[env], scratch.pairs[env], scratch.counters[env]
     x_ref, w, x_prev, dv = scratch.x_ref[env], scratch.w[env], scratch.x_prev[env], scratch.dv[env]
     sides, inv_denominator = scratch.sides[env], scratch.inv_denominator[env]
+    bend_step = scratch.bend_step[env]
     x_backup, v_backup = scratch.x_backup[env], scratch.v_backup[env]
     num_substeps = int(settings[NUM_SUBSTEPS])
     num_iterations = int(settings[NUM_ITERATIONS])
@@ -172,19 +173,24 @@ def simulate_env(env, num_frames, state, topology, colliders, scratch, settings)
                     v[i, 2] = (v[i, 2] + gravity_z * dt) * damping_factor
                     for k in range(3):
                         x[i, k] += v[i, k] * dt
-            if bend_stiffness > 0.0 and sub % bend_interval == 0:
-                solve_bending(
-                    x,
-                    w,
-                    topology.bend_quads,
-                    topology.bend_weights,
-                    bend_stiffness,
-                    topology.bend_rows,
-                    scratch.bend_factor[env],
-                    scratch.bend_factor_t[env],
-                    1.0 / bend_interval,
-                    dv,
-                )
+            if bend_stiffness > 0.0:
+                if sub % bend_interval == 0:
+                    solve_bending(
+                        x,
+                        w,
+                        topology.bend_quads,
+                        topology.bend_weights,
+                        bend_stiffness,
+                        topology.bend_rows,
+                        scratch.bend_factor[env],
+                        scratch.bend_factor_t[env],
+                        1.0 / bend_interval,
+                        dv,
+                        bend_step,
+                    )
+                for i in range(num_particles):
+                    for k in range(3):
+                        x[i, k] += bend_step[i, k]
             project_supports(x, x_prev, w, params, colliders, env, alpha, alpha_prev, dt)
             if self_collision and counters[NEEDS_REBUILD] != 0:
                 rebuild_self_contacts(
