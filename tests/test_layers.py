@@ -10,7 +10,7 @@ import clothlab
 SRC = Path(clothlab.__file__).resolve().parent
 #: Lowest first. A package may import itself and any package listed before it.
 LAYERS = [
-    {"checks", "progress", "serialization"},
+    {"checks", "numerics", "progress", "serialization"},
     {"cloth"},
     {"sim"},
     {"reference", "render"},

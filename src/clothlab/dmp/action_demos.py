@@ -43,7 +43,7 @@ def human_unfold_demo(
     duration = (0.9 + 1.2 * distance) * rng.uniform(0.9, 1.1)
     t = np.arange(0.0, duration + 0.5 / sample_rate, 1.0 / sample_rate)
     s = np.clip(t / duration, 0.0, 1.0)
-    progress = 10 * s**3 - 15 * s**4 + 6 * s**5
+    progress = s * s * s * (10.0 + s * (6.0 * s - 15.0))  # products: np.power is CPU-dependent
     # The highest point comes late: people carry the flap over the fold, then lay it down.
     peak_at = rng.uniform(0.6, 0.7)
     warped = np.where(s < peak_at, 0.5 * s / peak_at, 0.5 + 0.5 * (s - peak_at) / (1 - peak_at))

@@ -26,6 +26,7 @@ from typing import Literal
 
 import numpy as np
 
+from clothlab import numerics
 from clothlab.checks import require_fields, require_positive
 
 
@@ -76,13 +77,13 @@ class DMPConfig:
 
     def phase(self, t: np.ndarray, duration: float) -> np.ndarray:
         """Canonical phase ``x(t)`` for times ``t`` [s] of a movement lasting ``duration``."""
-        return np.exp(-self.alpha_x * np.asarray(t, dtype=float) / duration)
+        return numerics.exp(-self.alpha_x * np.asarray(t, dtype=float) / duration)
 
     def basis(self) -> tuple[np.ndarray, np.ndarray]:
         """Centres and widths of the basis functions in phase, each shape (num_basis,)."""
-        centres = np.exp(-self.alpha_x * np.linspace(0.0, 1.0, self.num_basis))
+        centres = numerics.exp(-self.alpha_x * np.linspace(0.0, 1.0, self.num_basis))
         widths = np.empty(self.num_basis)
-        widths[:-1] = -np.log(self.basis_overlap) / np.diff(centres) ** 2
+        widths[:-1] = -numerics.log(self.basis_overlap) / np.diff(centres) ** 2
         widths[-1] = widths[-2]
         return centres, widths
 
@@ -90,7 +91,7 @@ class DMPConfig:
         """Normalized basis activations times phase, shape (..., num_basis)."""
         centres, widths = self.basis()
         x = np.asarray(x, dtype=float)[..., None]
-        psi = np.exp(-widths * (x - centres) ** 2)
+        psi = numerics.exp(-widths * (x - centres) ** 2)
         return x * psi / psi.sum(axis=-1, keepdims=True)
 
 
@@ -158,7 +159,7 @@ class DMP:
             weights = np.linalg.solve(gram, design.T @ target).T
         else:
             centres, widths = config.basis()
-            psi = np.exp(-widths * (x[:, None] - centres) ** 2)  # (T, K)
+            psi = numerics.exp(-widths * (x[:, None] - centres) ** 2)  # (T, K)
             numerator = (psi * x[:, None]).T @ target  # (K, D)
             denominator = (psi * x[:, None] ** 2).sum(axis=0) + config.regularization
             weights = (numerator / denominator[:, None]).T

@@ -12,6 +12,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from clothlab import numerics
+
 
 def gmr_mean_trajectory(
     demonstrations: Sequence[np.ndarray],
@@ -61,8 +63,8 @@ def gmr_mean_trajectory(
     mean = gmm.predict(np.array([0]), query[:, None])
     # GMR regresses toward the component means at the ends; pin them with a smooth blend.
     start, goal = np.mean(starts, axis=0), np.mean(goals, axis=0)
-    blend = np.exp(-((query / 0.04) ** 2))[:, None]
+    blend = numerics.exp(-((query / 0.04) ** 2))[:, None]
     mean = blend * start + (1 - blend) * mean
-    blend = np.exp(-(((1 - query) / 0.04) ** 2))[:, None]
+    blend = numerics.exp(-(((1 - query) / 0.04) ** 2))[:, None]
     mean = blend * goal + (1 - blend) * mean
     return query * float(np.mean(durations)), mean

@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from clothlab import numerics
 from clothlab.perception import fabric_features, relative_to_edge
 from clothlab.policies.flatten import FlattenPolicy
 from clothlab.policies.networks import StoredNetwork, forward
@@ -61,9 +62,10 @@ class MDNWeights:
         x = forward(x, self.layers, lambda h: np.maximum(h, 0.0))
         m = self.num_components
         logits = x[:, :m] - x[:, :m].max(axis=1, keepdims=True)
-        alpha = np.exp(logits) / np.exp(logits).sum(axis=1, keepdims=True)
+        weights = numerics.exp(logits)  # not np.exp: the same weights on every CPU
+        alpha = (weights / weights.sum(axis=1, keepdims=True)).astype(np.float32)
         mu = x[:, m : 5 * m].reshape(-1, m, 4) + np.tile(centre, 2)[:, None, :]
-        sigma = np.exp(np.clip(x[:, 5 * m :], -6.0, 1.0))
+        sigma = numerics.exp(np.clip(x[:, 5 * m :], -6.0, 1.0)).astype(np.float32)
         return alpha, mu, sigma
 
 

@@ -12,6 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
+from clothlab import numerics
+
 Layers = list[tuple[np.ndarray, np.ndarray]]
 
 
@@ -88,9 +90,13 @@ def _check_layers(layers: Layers) -> None:
 
 
 def forward(x: np.ndarray, layers: Layers, activation: Callable[[np.ndarray], np.ndarray]):
-    """The network's output: ``activation`` after every layer but the last."""
+    """The network's output: ``activation`` after every layer but the last, in float64.
+
+    Each layer is :func:`clothlab.numerics.linear`, not a BLAS matmul: the same observation
+    must give the same action on every CPU, or benchmark episodes diverge.
+    """
     for i, (weight, bias) in enumerate(layers):
-        x = x @ weight.T + bias
+        x = numerics.linear(x, weight, bias)
         if i < len(layers) - 1:
             x = activation(x)
     return x

@@ -21,7 +21,9 @@ def minimum_jerk(start: np.ndarray, end: np.ndarray, num_frames: int) -> np.ndar
         raise ValueError(f"num_frames must be >= 1, got {num_frames}")
     start, end = np.asarray(start, dtype=float), np.asarray(end, dtype=float)
     s = np.arange(1, num_frames + 1) / num_frames
-    blend = 10 * s**3 - 15 * s**4 + 6 * s**5
+    # 10 s^3 - 15 s^4 + 6 s^5 in products only: numpy's power differs in the last bit between
+    # its AVX2 and AVX-512 paths, and start sets must not depend on the CPU.
+    blend = s * s * s * (10.0 + s * (6.0 * s - 15.0))
     blend = blend.reshape((-1,) + (1,) * start.ndim)
     return start[None] + blend * (end - start)[None]
 
