@@ -105,3 +105,16 @@ def test_bench_cli_writes_json(tmp_path, capsys):
     )
     results = json.loads(out.read_text())
     assert results["episodes"][0]["actions"] == 1
+
+
+def test_a_material_preset_replaces_the_cloths_own_and_names_its_own_start_set():
+    from clothlab.cloth import MATERIALS
+    from clothlab.tasks.flatten import FlattenTask
+
+    towel = FlattenTask(FlattenConfig(cloth="pentagon-0.35"), 1)
+    shirt = FlattenTask(FlattenConfig(cloth="pentagon-0.35", material="cotton-shirt"), 1)
+    assert shirt.cloth_spec().material == MATERIALS["cotton-shirt"]
+    assert towel.cloth_spec().material != shirt.cloth_spec().material
+    assert towel.start_cache().path != shirt.start_cache().path
+    with pytest.raises(ValueError, match="unknown material 'silk'"):
+        FlattenConfig(material="silk")

@@ -40,6 +40,9 @@ class FlattenBench(CommandConfig):
     cloth_scale: float = 1.0
     """Size factor of the cloth (seed 002's small / normal / big); the camera keeps the view
     of the unscaled cloth."""
+    material: str | None = None
+    """Material preset replacing the cloth's own (cotton-towel, cotton-shirt, denim,
+    polyester); default: the cloth's."""
     json: str | None = None
     """Write the results as JSON to this path, or '-' for standard output."""
     progress: bool = True
@@ -53,6 +56,13 @@ class FlattenBench(CommandConfig):
         require_flag("num-envs", self.num_envs >= 1, "must be >= 1", self.num_envs)
         require_flag("max-actions", self.max_actions >= 1, "must be >= 1", self.max_actions)
         require_flag("cloth-scale", self.cloth_scale > 0, "must be positive", self.cloth_scale)
+        if self.material is not None:
+            from clothlab.cloth import MATERIALS
+
+            names = sorted(MATERIALS)
+            require_flag(
+                "material", self.material in MATERIALS, f"must be one of {names}", self.material
+            )
         require_writable("json", self.json)
 
 
@@ -76,6 +86,7 @@ def run_flatten_bench(args: FlattenBench, env_config=None) -> dict:
             init=args.init,
             max_actions=args.max_actions,
             cloth_scale=args.cloth_scale,
+            material=args.material,
             color=args.color,
             view_extent=_unscaled_view(args.cloth) if args.cloth_scale != 1.0 else None,
         )

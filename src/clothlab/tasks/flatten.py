@@ -8,14 +8,14 @@ Version history:
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import ClassVar, Literal
 
 import numpy as np
 from gymnasium import spaces
 
 from clothlab.checks import require_positive
-from clothlab.cloth import build_mesh, make_cloth
+from clothlab.cloth import build_mesh, make_cloth, material
 from clothlab.metrics import coverage
 from clothlab.primitives import PickPlaceConfig, pick_and_place
 from clothlab.render import Appearance, Camera, Renderer
@@ -34,6 +34,8 @@ class FlattenConfig:
     Attributes:
         cloth: Registered cloth name (``clothlab.cloth.CLOTHS``).
         cloth_scale: Size factor applied to that cloth (seed 002's small / normal / big).
+        material: A material preset (``clothlab.cloth.MATERIALS``) replacing the cloth's own;
+            ``None`` keeps it.
         color: Fabric colour of seed 002's Table I (``"white"``, ``"purple"``, ``"yellow"``,
             same on both sides); ``None``: white if ``markers``, else the default two-sided
             red/blue appearance (whose colours the marker detector would confuse with marks).
@@ -64,6 +66,7 @@ class FlattenConfig:
 
     cloth: str = "square-0.5"
     cloth_scale: float = 1.0
+    material: str | None = None
     color: str | None = None
     markers: bool = False
     init: str = "wrapped"
@@ -84,6 +87,8 @@ class FlattenConfig:
     def __post_init__(self) -> None:
         make_cloth(self.cloth)  # raises for unknown names
         require_positive("cloth_scale", self.cloth_scale)
+        if self.material is not None:
+            material(self.material)  # raises for unknown presets
         if self.color is not None:
             Appearance.fabric(self.color)  # raises for unknown colours
         if self.init not in START_KINDS or self.init == "hanging":
@@ -217,8 +222,11 @@ class FlattenTask:
 
     # ----------------------------------------------------------------------------- episodes
     def cloth_spec(self):
-        """The cloth of this task (the registered cloth times ``cloth_scale``)."""
+        """The cloth of this task (the registered cloth times ``cloth_scale``, of
+        ``material`` if set)."""
         spec = make_cloth(self.config.cloth)
+        if self.config.material is not None:
+            spec = replace(spec, material=material(self.config.material))
         return spec if self.config.cloth_scale == 1.0 else spec.scaled(self.config.cloth_scale)
 
     def start_cache(self) -> StartCache:
