@@ -7,7 +7,9 @@
   at two resolutions;
 * air: the terminal velocity of a sheet falling flat, the glide ratio of a sheet launched on
   its steady glide path;
-* cost at rest: CPU time of a cloth draped on a sphere over one at rest on the table.
+* at rest: the particle speeds of a crumpled pile and of a drape on a sphere after they have
+  settled (a cloth at rest must not vibrate), and the CPU time of the drape over that of a
+  cloth at rest on the table.
 
 Tests (``tests/test_thin_layers.py``) assert the same quantities; this prints and writes them.
 
@@ -130,6 +132,36 @@ def material_checks() -> list[dict]:
     return rows
 
 
+def resting_speeds() -> list[dict]:
+    """Mean and 99th-percentile particle speed over 1 s after 2 s of settling, and the net
+    drift over that second: speed without drift is vibration."""
+    from sim_speed import _spec, scene_start
+
+    crumple = ClothSim(_spec(20), grippers=0)
+    crumple.reset(scene_start("crumple", 20)[None])
+    drape = ClothSim(square(0.4, 15), grippers=0, colliders=[Sphere(0.1, (0.0, 0.0, 0.1))])
+    drape.reset(drape.flat_positions(height=0.3))
+    rows = []
+    for label, sim in (("crumpled pile (20x20)", crumple), ("drape on a sphere", drape)):
+        sim.step(120)
+        start, speeds = sim.positions[0].copy(), []
+        for _ in range(60):
+            sim.step(1)
+            speeds.append(np.linalg.norm(sim.velocities[0], axis=1))
+        speeds = np.concatenate(speeds)
+        rows.append(
+            {
+                "check": f"speed at rest: {label}",
+                "measured": float(speeds.mean()),
+                "p99": float(np.percentile(speeds, 99)),
+                "drift": float(np.linalg.norm(sim.positions[0] - start, axis=1).mean()),
+                "expected": "0 at rest (mean particle speed over 1 s after 2 s of settling)",
+                "unit": "m/s at rest",
+            }
+        )
+    return rows
+
+
 def rest_cost() -> dict:
     """CPU seconds per simulated second of a draped cloth over a cloth at rest on the table."""
     spec = square(0.4, 15)
@@ -153,7 +185,7 @@ def main(args: Args) -> dict:
     from clothlab.serialization import git_revision, machine
 
     revision = git_revision()
-    rows = fold_checks() + press_checks() + material_checks() + [rest_cost()]
+    rows = fold_checks() + press_checks() + material_checks() + resting_speeds() + [rest_cost()]
     for row in rows:
         print(json.dumps(row), flush=True)
     report = {"rows": rows, "git_revision": revision, "machine": machine()}

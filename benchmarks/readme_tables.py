@@ -248,6 +248,11 @@ def physics_checks() -> str:
             measured = f"{1000 * r['measured']:.1f} mm"
             if "max" in r:
                 measured += f" (max {1000 * r['max']:.1f} mm)"
+        elif r["unit"] == "m/s at rest":
+            measured = (
+                f"{1000 * r['measured']:.1f} mm/s mean, {1000 * r['p99']:.1f} mm/s p99; net drift"
+                f" {1000 * r['drift']:.2f} mm"
+            )
         elif r["unit"] == "m/s":
             measured = f"{r['measured']:.3f} m/s"
         else:

@@ -1,0 +1,94 @@
+"""Where the solver's time goes: the cost per substep of each scene with one part switched off.
+
+Each scene of ``sim_speed.py`` (20x20 and 32x32, one environment) runs with everything on,
+then without bending, without self-contact and without strain limiting (the scenes have air
+off, as MuJoCo's flex has no aerodynamics); the
+difference to the full run is what that part costs (parts interact: switching one off changes
+how hard the others work, so the differences need not add up). Each figure is the best of
+``--repeats`` runs (CPU time per substep).
+
+    python benchmarks/sim_breakdown.py --out benchmarks/results/sim_breakdown.json
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass, replace
+
+import tyro
+
+from clothlab.sim import ClothSim, SimConfig
+from sim_speed import SECONDS, _spec, scene_start
+
+VARIANTS = ("all", "no bending", "no self-contact", "no strain limiting")
+
+
+@dataclass
+class Args:
+    """Time each scene with one solver part switched off."""
+
+    grids: tuple[int, ...] = (20, 32)
+    """Vertices per side."""
+    scenes: tuple[str, ...] = ("drop", "crumple", "fold")
+    """Scenes of sim_speed.py."""
+    repeats: int = 3
+    """Runs per variant; the fastest counts."""
+    out: str | None = None
+    """Also write the results as JSON to this file."""
+
+
+def _variant(name: str, grid: int) -> tuple:
+    spec, config = _spec(grid), SimConfig()
+    if name == "no bending":
+        spec = replace(spec, material=replace(spec.material, bending_stiffness=0.0))
+    elif name == "no self-contact":
+        config = replace(config, self_collision=False)
+    elif name == "no strain limiting":
+        config = replace(config, strain_limiting=0)
+    return spec, config
+
+
+def time_variant(scene: str, grid: int, name: str, start) -> float:
+    """CPU seconds per substep of ``scene`` with variant ``name``."""
+    spec, config = _variant(name, grid)
+    sim = ClothSim(spec, 1, grippers=0, config=config)
+    sim.reset(start[None])
+    sim.step(1)  # compile outside the timing
+    sim.reset(start[None])
+    frames = int(round(SECONDS[scene] / config.frame_dt))
+    began = time.process_time()
+    sim.step(frames)
+    return (time.process_time() - began) / (frames * config.substeps)
+
+
+def main(args: Args) -> dict:
+    from clothlab.serialization import git_revision, machine
+
+    revision = git_revision()
+    rows = []
+    for grid in args.grids:
+        for scene in args.scenes:
+            start = scene_start(scene, grid)
+            best = {name: float("inf") for name in VARIANTS}
+            for _ in range(args.repeats):
+                for name in VARIANTS:
+                    best[name] = min(best[name], time_variant(scene, grid, name, start))
+            row = {"scene": scene, "grid": grid, "us_per_substep": {}, "part_us": {}}
+            for name in VARIANTS:
+                row["us_per_substep"][name] = round(1e6 * best[name], 1)
+                if name != "all":
+                    row["part_us"][name.removeprefix("no ")] = round(
+                        1e6 * (best["all"] - best[name]), 1
+                    )
+            rows.append(row)
+            print(json.dumps(row), flush=True)
+    report = {"rows": rows, "git_revision": revision, "machine": machine()}
+    if args.out:
+        with open(args.out, "w") as handle:
+            json.dump(report, handle, indent=2)
+    return report
+
+
+if __name__ == "__main__":
+    main(tyro.cli(Args))
