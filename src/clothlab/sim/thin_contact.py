@@ -29,6 +29,8 @@ from clothlab.sim.collision import FASTMATH, _cell_hash, bucket_particles
 
 # Inside this barycentric margin of a triangle's outline a vertex behind it counts as crossed.
 INTERIOR_MARGIN = 0.1
+# Relative margin of the quick out-of-reach test in project_vertex_triangle [-].
+SKIP_MARGIN = 1e-6
 
 
 @nb.njit(cache=True, fastmath=FASTMATH, inline="always")
@@ -192,6 +194,29 @@ def build_vertex_triangle_pairs(
 
 
 @nb.njit(cache=True, fastmath=FASTMATH, inline="always")
+def _clearly_apart(x, a, b, c, px, py, pz, side, front_sq, behind_sq, track_sides):
+    """Whether p lies farther than the thickness in front of triangle abc's plane (on its
+    listed side), or, unless sides are being tracked, farther than the reach behind it.
+
+    Either way :func:`project_vertex_triangle` leaves the pair alone: in front, the gap (or,
+    outside the outline, the distance to the nearest edge, which is at least the distance to
+    the plane) exceeds the thickness and the side stays as listed; behind, the pair is beyond
+    reach. Squared and unnormalized (no square root, no division); the margins in
+    ``front_sq`` and ``behind_sq`` cover the different rounding.
+    """
+    e1x, e1y, e1z = x[b, 0] - x[a, 0], x[b, 1] - x[a, 1], x[b, 2] - x[a, 2]
+    e2x, e2y, e2z = x[c, 0] - x[a, 0], x[c, 1] - x[a, 1], x[c, 2] - x[a, 2]
+    nx = e1y * e2z - e1z * e2y
+    ny = e1z * e2x - e1x * e2z
+    nz = e1x * e2y - e1y * e2x
+    area_sq = nx * nx + ny * ny + nz * nz
+    along = side * ((px - x[a, 0]) * nx + (py - x[a, 1]) * ny + (pz - x[a, 2]) * nz)
+    if along > 0.0:
+        return along * along > front_sq * area_sq
+    return not track_sides and along * along > behind_sq * area_sq
+
+
+@nb.njit(cache=True, fastmath=FASTMATH, inline="always")
 def _push(x, w, p, a, b, c, u, v, wc, nx, ny, nz, depth, denominator):
     """Moves vertex p by ``+depth`` along n and the triangle's corners against it, by the
     PBD weights of the barycentric constraint gradient."""
@@ -232,12 +257,20 @@ def project_vertex_triangle(
         The number of pairs that were in contact.
     """
     active = 0
+    # Pairs clearly out of reach are skipped before the barycentric coordinates (most listed
+    # pairs are: the list holds everything within thickness + skin). The test uses the
+    # unnormalized normal and a relative margin, so a pair it skips is one the full test
+    # below skips too: results are the same bit for bit.
+    front_sq = (thickness * (1.0 + SKIP_MARGIN)) ** 2
+    behind_sq = (reach * (1.0 + SKIP_MARGIN)) ** 2
     for k in range(num_pairs):
         p, t = pairs[k, 0], pairs[k, 1]
         a, b, c = triangles[t, 0], triangles[t, 1], triangles[t, 2]
         if w[p] + w[a] + w[b] + w[c] == 0.0:
             continue
         px, py, pz = x[p, 0], x[p, 1], x[p, 2]
+        if _clearly_apart(x, a, b, c, px, py, pz, sides[k], front_sq, behind_sq, track_sides):
+            continue
         u, v, wc, nx, ny, nz, signed, area = _barycentric(x, a, b, c, px, py, pz)
         if area == 0.0:
             continue
