@@ -19,6 +19,7 @@ LAYERS = [
     {"scenes"},
     {"dmp"},
     {"perception"},
+    {"robots"},
     {"tasks"},
     {"policies"},
     {"data"},

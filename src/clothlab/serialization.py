@@ -3,8 +3,14 @@ results record."""
 
 from __future__ import annotations
 
+import os
 import subprocess
 from pathlib import Path
+
+
+def cache_root() -> Path:
+    """clothlab's cache folder: ``$CLOTHLAB_CACHE``, else ``~/.cache/clothlab``."""
+    return Path(os.environ.get("CLOTHLAB_CACHE") or Path.home() / ".cache" / "clothlab")
 
 
 def jsonable(value):

@@ -36,7 +36,7 @@ from clothlab.scenes.generators import (
     StartConfig,
     generate_batch,
 )
-from clothlab.serialization import jsonable
+from clothlab.serialization import cache_root, jsonable
 from clothlab.sim import SimConfig
 
 FORMAT_VERSION = 2
@@ -76,7 +76,7 @@ SHIPPED_STARTS = Path(__file__).resolve().parents[1] / "assets" / "starts"
 
 def cache_dir() -> Path:
     """Where start sets are cached: ``$CLOTHLAB_CACHE`` or ``~/.cache/clothlab``."""
-    return Path(os.environ.get("CLOTHLAB_CACHE", Path.home() / ".cache" / "clothlab"))
+    return cache_root()
 
 
 def start_identity(
