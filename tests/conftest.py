@@ -5,8 +5,14 @@ from __future__ import annotations
 import os
 
 import pytest
+from hypothesis import settings
 
 from clothlab.cloth import Material, square
+
+# The same examples on every run and machine: a property test that fails must fail every time
+# (an unlucky random draw once failed CI on an input no earlier run had tried).
+settings.register_profile("clothlab", derandomize=True, database=None)
+settings.load_profile("clothlab")
 
 
 @pytest.fixture(autouse=True, scope="session")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -25,12 +26,7 @@ moves = st.lists(
 )
 
 
-@settings(max_examples=25, deadline=None)
-@given(moves=moves)
-def test_robot_speed_gripper_motions_never_diverge_and_keep_edges_near_rest_length(moves):
-    """At speeds a robot arm reaches (at most 3 m/s) the solver must not give up (diverge) and
-    strain limiting must hold every edge within 8 % of its rest length (a cloth of physical
-    membrane stiffness, 1e4 N/m, whipped at 3 m/s; engine v1's near-rigid edges kept 5 %)."""
+def _run_moves(moves) -> None:
     sim = ClothSim(CLOTH, grippers=1)
     frame_dt = sim.config.frame_dt
     for particle, tx, ty, tz, frames, release in moves:
@@ -47,6 +43,27 @@ def test_robot_speed_gripper_motions_never_diverge_and_keep_edges_near_rest_leng
         assert sim.edge_strain()[0] < 0.08
         if release:
             sim.open_grippers()
+
+
+@settings(max_examples=25, deadline=None)
+@given(moves=moves)
+def test_robot_speed_gripper_motions_never_diverge_and_keep_edges_near_rest_length(moves):
+    """At speeds a robot arm reaches (at most 3 m/s) the solver must not give up (diverge) and
+    strain limiting must hold every edge within 8 % of its rest length (a cloth of physical
+    membrane stiffness, 1e4 N/m, whipped at 3 m/s; engine v1's near-rigid edges kept 5 %)."""
+    _run_moves(moves)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="known miss: a 3 m/s whip of a grasped particle left an edge 12.4 % long at the end "
+    "of the move; the 16 strain-limiting sweeps per substep are not enough (32 give 1.0 %), "
+    "and raising the cap doubles the cost of a crumpled pile, which runs at the cap",
+)
+def test_a_fast_whip_found_by_fuzzing_keeps_edges_within_8_percent():
+    _run_moves(
+        [(12, 0.3989611932994501, 0.0, 0.375, 1, False), (0, 0.390625, 0.0, 0.265625, 1, False)]
+    )
 
 
 @settings(max_examples=15, deadline=None)

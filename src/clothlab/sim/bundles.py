@@ -32,6 +32,8 @@ class State(NamedTuple):
         params: Parameter rows (``layout`` columns), shape (E, NUM_PARAMS).
         status: Divergence code, shape (E,).
         diagnostics: Peak strain and speed of the last frame, shape (E, NUM_DIAGNOSTICS).
+        reaction: Impulses the cloth gave each gripper, then each collider, during the last
+            frame [N s], shape (E, G + K, 3).
     """
 
     x: np.ndarray
@@ -48,6 +50,7 @@ class State(NamedTuple):
     params: np.ndarray
     status: np.ndarray
     diagnostics: np.ndarray
+    reaction: np.ndarray
 
 
 class Topology(NamedTuple):

@@ -1,4 +1,11 @@
-"""Distance constraints, strain limiting and long-range attachments (compiled)."""
+"""Distance constraints, strain limiting and long-range attachments (compiled).
+
+Each projection also records what the cloth does to the grippers: where one end of a
+constraint is held (inverse mass 0, ``attached_to >= 0``), the momentum its correction gives
+the free end, ``s * d`` (the free particle's mass times its displacement), is the impulse the
+held particle (and so its gripper) receives, with the opposite sign, times ``1 / dt``. The
+sums over a frame are the forces :attr:`ClothSim.gripper_forces` reports.
+"""
 
 from __future__ import annotations
 
@@ -20,6 +27,21 @@ def _move_apart(x, w, i, j, s, dx, dy, dz):
     x[j, 2] -= w[j] * s * dz
 
 
+@nb.njit(cache=True, fastmath=FASTMATH, inline="always")
+def _record_reaction(reaction, attached_to, w, i, j, s, dx, dy, dz, scale):
+    """Adds the impulse on the held end of constraint (i, j) to its gripper's row of
+    ``reaction``: ``+s * d * scale`` if ``i`` is held, ``-s * d * scale`` if ``j`` is."""
+    if w[i] == 0.0 and attached_to[i] >= 0:
+        g, sign = attached_to[i], 1.0
+    elif w[j] == 0.0 and attached_to[j] >= 0:
+        g, sign = attached_to[j], -1.0
+    else:
+        return
+    reaction[g, 0] += sign * s * dx * scale
+    reaction[g, 1] += sign * s * dy * scale
+    reaction[g, 2] += sign * s * dz * scale
+
+
 @nb.njit(cache=True, fastmath=FASTMATH)
 def prepare_denominators(w, constraints, kinds, params, dt, inv_denominator):
     """``1 / (w_i + w_j + compliance / dt^2)`` per constraint; 0 where both ends are fixed."""
@@ -32,11 +54,14 @@ def prepare_denominators(w, constraints, kinds, params, dt, inv_denominator):
 
 
 @nb.njit(cache=True, fastmath=FASTMATH)
-def project_distances(x, w, constraints, rest_length, inv_denominator, stop, reverse):
+def project_distances(
+    x, w, constraints, rest_length, inv_denominator, stop, reverse, attached_to, reaction, inv_dt
+):
     """One Gauss-Seidel sweep over constraints ``[0, stop)``, forwards or backwards.
 
     With one iteration per substep the XPBD multiplier starts at zero, so the update is
-    ``dlambda = -C / (w_i + w_j + alpha / dt^2)`` and no multipliers need storing.
+    ``dlambda = -C / (w_i + w_j + alpha / dt^2)`` and no multipliers need storing. Impulses
+    on held particles are added to ``reaction`` (rows per gripper) [N s].
     """
     for step in range(stop):
         c = stop - 1 - step if reverse else step
@@ -47,14 +72,19 @@ def project_distances(x, w, constraints, rest_length, inv_denominator, stop, rev
             continue
         # dlambda / length, with one division: (rest / length - 1) / (w_sum + alpha~)
         s = (rest_length[c] / math.sqrt(length_sq) - 1.0) * inv_denominator[c]
+        if w[i] == 0.0 or w[j] == 0.0:
+            _record_reaction(reaction, attached_to, w, i, j, s, dx, dy, dz, inv_dt)
         _move_apart(x, w, i, j, s, dx, dy, dz)
 
 
 @nb.njit(cache=True, fastmath=FASTMATH)
-def limit_strain(x, w, constraints, rest_length, stop, reverse, tolerance):
+def limit_strain(
+    x, w, constraints, rest_length, stop, reverse, tolerance, attached_to, reaction, inv_dt
+):
     """Shortens edges ``[0, stop)`` stretched beyond ``(1 + tolerance)`` times their rest length
     back to that limit (unilateral strain limiting, Provot 1995); compressed edges are left to
-    bending and contact. Returns the largest strain found before correction."""
+    bending and contact. Returns the largest strain found before correction. Impulses on held
+    particles are added to ``reaction`` [N s]."""
     worst = 0.0
     limit_factor = 1.0 + tolerance
     for step in range(stop):
@@ -70,13 +100,18 @@ def limit_strain(x, w, constraints, rest_length, stop, reverse, tolerance):
             continue
         worst = max(worst, length / rest_length[c] - 1.0)
         s = (limit / length - 1.0) / w_sum
+        if w[i] == 0.0 or w[j] == 0.0:
+            _record_reaction(reaction, attached_to, w, i, j, s, dx, dy, dz, inv_dt)
         _move_apart(x, w, i, j, s, dx, dy, dz)
     return worst
 
 
 @nb.njit(cache=True, fastmath=FASTMATH)
-def project_distances_xpbd(x, w, constraints, kinds, rest_length, lam, params, dt, reverse):
-    """A sweep that accumulates XPBD multipliers ``lam``, for several iterations per substep."""
+def project_distances_xpbd(
+    x, w, constraints, kinds, rest_length, lam, params, dt, reverse, attached_to, reaction
+):
+    """A sweep that accumulates XPBD multipliers ``lam``, for several iterations per substep
+    (impulses on held particles added to ``reaction`` [N s])."""
     inv_dt_sq = 1.0 / (dt * dt)
     count = constraints.shape[0]
     for step in range(count):
@@ -93,11 +128,13 @@ def project_distances_xpbd(x, w, constraints, kinds, rest_length, lam, params, d
         d_lambda = (rest_length[c] - length - alpha * lam[c]) / (w_sum + alpha)
         lam[c] += d_lambda
         s = d_lambda / length
+        if w[i] == 0.0 or w[j] == 0.0:
+            _record_reaction(reaction, attached_to, w, i, j, s, dx, dy, dz, 1.0 / dt)
         _move_apart(x, w, i, j, s, dx, dy, dz)
 
 
 @nb.njit(cache=True, fastmath=FASTMATH)
-def project_tethers(x, w, anchors, lengths):
+def project_tethers(x, w, anchors, lengths, reaction, inv_dt):
     """Long-range attachments (Kim et al., "Long Range Attachments", SCA 2012).
 
     A free particle may be no farther from a grasped anchor particle than its geodesic rest
@@ -109,6 +146,9 @@ def project_tethers(x, w, anchors, lengths):
         w: Effective inverse masses, shape (P,).
         anchors: Anchor particle per gripper or -1, shape (G,).
         lengths: Maximum distance of each particle from each anchor [m], shape (G, P).
+        reaction: Impulses on the grippers [N s], shape (G + K, 3); gripper g's row gains
+            minus the momentum each correction gives a free particle.
+        inv_dt: 1 / substep [1/s].
     """
     for g in range(anchors.shape[0]):
         a = anchors[g]
@@ -126,3 +166,7 @@ def project_tethers(x, w, anchors, lengths):
             x[i, 0] += s * dx
             x[i, 1] += s * dy
             x[i, 2] += s * dz
+            momentum = s * inv_dt / w[i]
+            reaction[g, 0] -= momentum * dx
+            reaction[g, 1] -= momentum * dy
+            reaction[g, 2] -= momentum * dz

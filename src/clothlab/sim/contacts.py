@@ -48,7 +48,20 @@ def project_table(x, x_prev, w, height, friction, belt_dx, belt_dy):
 
 @nb.njit(cache=True, fastmath=FASTMATH)
 def project_colliders(
-    x, x_prev, w, offset, types, shapes, pos0, pos1, rotations, frictions, alpha, alpha_prev
+    x,
+    x_prev,
+    w,
+    offset,
+    types,
+    shapes,
+    pos0,
+    pos1,
+    rotations,
+    frictions,
+    alpha,
+    alpha_prev,
+    reaction,
+    inv_dt,
 ):
     """Pushes free particles out of spheres, capsules and boxes.
 
@@ -68,6 +81,9 @@ def project_colliders(
         frictions: Friction coefficients, shape (K,).
         alpha: Fraction of the frame reached at the end of this substep.
         alpha_prev: Fraction at its start.
+        reaction: Impulses the cloth gives each collider [N s], shape (K, 3): minus the
+            momentum of every push-out (normal and friction), accumulated.
+        inv_dt: 1 / substep [1/s].
     """
     for k in range(types.shape[0]):
         cx = pos0[k, 0] + alpha * (pos1[k, 0] - pos0[k, 0])
@@ -83,6 +99,7 @@ def project_colliders(
             if w[i] == 0.0:
                 continue
             px, py, pz = x[i, 0] - cx, x[i, 1] - cy, x[i, 2] - cz
+            nx, ny, nz, depth = 0.0, 0.0, 0.0, 0.0
             if types[k] == SPHERE or types[k] == CAPSULE:
                 if types[k] == CAPSULE:  # closest point on the segment along the local x axis
                     ax, ay, az = rot[0, 0], rot[1, 0], rot[2, 0]
@@ -94,19 +111,7 @@ def project_colliders(
                 if distance_sq >= reach * reach or distance_sq < 1e-24:
                     continue
                 distance = math.sqrt(distance_sq)
-                _push_out(
-                    x,
-                    x_prev,
-                    i,
-                    px / distance,
-                    py / distance,
-                    pz / distance,
-                    reach - distance,
-                    mu,
-                    sdx,
-                    sdy,
-                    sdz,
-                )
+                nx, ny, nz, depth = px / distance, py / distance, pz / distance, reach - distance
             elif types[k] == BOX:
                 best_axis, best_depth, best_sign = -1, 1e30, 1.0
                 for a in range(3):
@@ -120,19 +125,18 @@ def project_colliders(
                         best_sign = 1.0 if local >= 0.0 else -1.0
                 if best_axis < 0:
                     continue
-                _push_out(
-                    x,
-                    x_prev,
-                    i,
-                    best_sign * rot[0, best_axis],
-                    best_sign * rot[1, best_axis],
-                    best_sign * rot[2, best_axis],
-                    best_depth,
-                    mu,
-                    sdx,
-                    sdy,
-                    sdz,
-                )
+                nx = best_sign * rot[0, best_axis]
+                ny = best_sign * rot[1, best_axis]
+                nz = best_sign * rot[2, best_axis]
+                depth = best_depth
+            else:
+                continue
+            bx, by, bz = x[i, 0], x[i, 1], x[i, 2]
+            _push_out(x, x_prev, i, nx, ny, nz, depth, mu, sdx, sdy, sdz)
+            momentum = inv_dt / w[i]
+            reaction[k, 0] -= (x[i, 0] - bx) * momentum
+            reaction[k, 1] -= (x[i, 1] - by) * momentum
+            reaction[k, 2] -= (x[i, 2] - bz) * momentum
 
 
 @nb.njit(cache=True, fastmath=FASTMATH)

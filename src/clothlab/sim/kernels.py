@@ -106,6 +106,9 @@ def simulate_env(env, num_frames, state, topology, colliders, scratch, settings)
     x_ref, w, x_prev, dv = scratch.x_ref[env], scratch.w[env], scratch.x_prev[env], scratch.dv[env]
     sides, inv_denominator = scratch.sides[env], scratch.inv_denominator[env]
     bend_step = scratch.bend_step[env]
+    reaction = state.reaction[env]
+    num_grippers = grip0.shape[0]
+    collider_reaction = reaction[num_grippers:]
     x_backup, v_backup = scratch.x_backup[env], scratch.v_backup[env]
     num_substeps = int(settings[NUM_SUBSTEPS])
     num_iterations = int(settings[NUM_ITERATIONS])
@@ -136,9 +139,11 @@ def simulate_env(env, num_frames, state, topology, colliders, scratch, settings)
         refactorize_if_changed(w, bend_stiffness, dt * bend_interval, topology, scratch, env)
     shift_x, shift_y, shift_z = 0.0, 0.0, 0.0
     no_friction = np.zeros_like(colliders.friction)
+    inv_dt = 1.0 / dt
     for frame in range(num_frames):
         x_backup[:] = x
         v_backup[:] = v
+        reaction[:] = 0.0
         for sub in range(num_substeps):
             step_index = frame * num_substeps + sub
             alpha = (step_index + 1) / total_substeps
@@ -191,7 +196,9 @@ def simulate_env(env, num_frames, state, topology, colliders, scratch, settings)
                 for i in range(num_particles):
                     for k in range(3):
                         x[i, k] += bend_step[i, k]
-            project_supports(x, x_prev, w, params, colliders, env, alpha, alpha_prev, dt)
+            project_supports(
+                x, x_prev, w, params, colliders, env, alpha, alpha_prev, dt, collider_reaction
+            )
             if self_collision and counters[NEEDS_REBUILD] != 0:
                 rebuild_self_contacts(
                     x, x_prev, rest_uv, triangles, scratch, env, params, thin, reach
@@ -212,10 +219,21 @@ def simulate_env(env, num_frames, state, topology, colliders, scratch, settings)
                         params,
                         dt,
                         iteration % 2 == 1,
+                        attached_to,
+                        reaction,
                     )
                 else:
                     project_distances(
-                        x, w, constraints, rest_length, inv_denominator, len(constraints), False
+                        x,
+                        w,
+                        constraints,
+                        rest_length,
+                        inv_denominator,
+                        len(constraints),
+                        False,
+                        attached_to,
+                        reaction,
+                        inv_dt,
                     )
                 if thin:
                     diagnostics[SELF_CONTACTS] = project_vertex_triangle(
@@ -235,7 +253,7 @@ def simulate_env(env, num_frames, state, topology, colliders, scratch, settings)
                     diagnostics[SELF_CONTACTS] = project_self_collisions(
                         x, x_prev, w, pairs, counters[NUM_PAIRS], distance, params[SELF_FRICTION]
                     )
-            project_tethers(x, w, tether_anchors, tether_lengths)
+            project_tethers(x, w, tether_anchors, tether_lengths, reaction, inv_dt)
             for sweep in range(strain_limiting_sweeps):
                 worst = limit_strain(
                     x,
@@ -245,6 +263,9 @@ def simulate_env(env, num_frames, state, topology, colliders, scratch, settings)
                     topology.num_edges,
                     sweep % 2 == 0,
                     strain_tolerance,
+                    attached_to,
+                    reaction,
+                    inv_dt,
                 )
                 if worst <= 2.0 * strain_tolerance:
                     break
@@ -255,7 +276,9 @@ def simulate_env(env, num_frames, state, topology, colliders, scratch, settings)
             # draped on a sphere creeps off it). Then layer order at a reduced gap, then the
             # bare surfaces of colliders and table, so that a stack pressed thinner than its
             # thickness is compressed, never inverted or pushed through a support.
-            project_supports(x, x_prev, w, params, colliders, env, alpha, alpha_prev, dt)
+            project_supports(
+                x, x_prev, w, params, colliders, env, alpha, alpha_prev, dt, collider_reaction
+            )
             if thin:
                 project_vertex_triangle(
                     x,
@@ -271,9 +294,18 @@ def simulate_env(env, num_frames, state, topology, colliders, scratch, settings)
                     True,
                 )
                 project_bare_supports(
-                    x, x_prev, w, params, colliders, env, alpha, alpha_prev, no_friction
+                    x,
+                    x_prev,
+                    w,
+                    params,
+                    colliders,
+                    env,
+                    alpha,
+                    alpha_prev,
+                    no_friction,
+                    collider_reaction,
+                    inv_dt,
                 )
-            inv_dt = 1.0 / dt
             # Verlet-list validity: relative displacement of any two particles since the list
             # was built is at most twice the largest deviation from any common shift.
             sum_x, sum_y, sum_z, deviation_sq = 0.0, 0.0, 0.0, 0.0

@@ -125,6 +125,7 @@ class ClothSim(GrippingMixin):
         self._col_rot = np.repeat(rotations[None], e, axis=0)
         self._status = np.zeros(e, dtype=np.int32)
         self._diagnostics = np.zeros((e, K.NUM_DIAGNOSTICS))
+        self._reaction = np.zeros((e, g + len(self.colliders), 3))
         self._settings = settings_vector(self.config)
         max_pairs = self.config.max_pairs_per_particle * p
         self._scratch = empty_scratch(e, p, c, max_pairs, topo.bend_band.shape[1])
@@ -146,6 +147,7 @@ class ClothSim(GrippingMixin):
             self._params,
             self._status,
             self._diagnostics,
+            self._reaction,
         )
         self._kernel_topology = Topology(
             topo.pairs,
@@ -225,6 +227,30 @@ class ClothSim(GrippingMixin):
     def peak_strain(self) -> np.ndarray:
         """Largest edge strain at the end of the last frame, shape (num_envs,) [-]."""
         return self._diagnostics[:, K.MAX_STRAIN].copy()
+
+    @property
+    def gripper_forces(self) -> np.ndarray:
+        """Force the cloth exerts on each gripper, averaged over the last frame [N], shape
+        (num_envs, num_grippers, 3): the pull of the constraints and long-range attachments on
+        the held particles, plus the weight of the held particles themselves (their inertia
+        is not counted). A cloth hanging still from one gripper reads ``m g``; the tension a
+        towel held by two grippers carries is the horizontal part."""
+        g = len(self.gripper_specs)
+        pull = self._reaction[:, :g] / self.config.frame_dt
+        masses = np.where(self._inv_mass > 0, 1.0 / np.maximum(self._inv_mass, 1e-300), 0.0)
+        weight = np.zeros_like(pull)
+        gravity = np.asarray(self.config.gravity)
+        for gripper in range(g):
+            held = (self._attached_to == gripper) & (self._inv_mass > 0)
+            weight[:, gripper] = (masses * held).sum(axis=1)[:, None] * gravity
+        return pull + weight
+
+    @property
+    def collider_forces(self) -> np.ndarray:
+        """Force the cloth exerts on each collider, averaged over the last frame [N], shape
+        (num_envs, num_colliders, 3) (a finger pressing down on a cloth reads an upward
+        force)."""
+        return self._reaction[:, len(self.gripper_specs) :] / self.config.frame_dt
 
     @property
     def self_contacts(self) -> np.ndarray:

@@ -49,8 +49,9 @@ PENETRATION_TOLERANCE = 1e-4
 
 
 @nb.njit(cache=True, fastmath=FASTMATH)
-def project_supports(x, x_prev, w, params, colliders, env, alpha, alpha_prev, dt):
-    """Table, then colliders, at half the cloth's thickness, with friction."""
+def project_supports(x, x_prev, w, params, colliders, env, alpha, alpha_prev, dt, reaction):
+    """Table, then colliders, at half the cloth's thickness, with friction; the impulses on
+    the colliders are added to ``reaction`` (one row per collider) [N s]."""
     project_table(
         x,
         x_prev,
@@ -74,12 +75,17 @@ def project_supports(x, x_prev, w, params, colliders, env, alpha, alpha_prev, dt
             colliders.friction,
             alpha,
             alpha_prev,
+            reaction,
+            1.0 / dt,
         )
 
 
 @nb.njit(cache=True, fastmath=FASTMATH)
-def project_bare_supports(x, x_prev, w, params, colliders, env, alpha, alpha_prev, no_friction):
-    """Colliders' bodies, then the table plane, without offset or friction: the last word."""
+def project_bare_supports(
+    x, x_prev, w, params, colliders, env, alpha, alpha_prev, no_friction, reaction, inv_dt
+):
+    """Colliders' bodies, then the table plane, without offset or friction: the last word
+    (impulses on the colliders added to ``reaction`` [N s])."""
     if colliders.types.shape[0] > 0:
         project_colliders(
             x,
@@ -94,6 +100,8 @@ def project_bare_supports(x, x_prev, w, params, colliders, env, alpha, alpha_pre
             no_friction,
             alpha,
             alpha_prev,
+            reaction,
+            inv_dt,
         )
     project_table(x, x_prev, w, params[TABLE_HEIGHT], 0.0, 0.0, 0.0)
 
