@@ -62,7 +62,8 @@ def test_unknown_robot_and_description_errors_name_the_problem():
 
 def test_tiago_collada_meshes_are_converted_and_joints_frozen(scenes):
     scene = scenes["tiago_dual"]
-    assert scene.model.nq == 17  # torso, head (2), two 7-DoF arms; wheels and hands fixed
+    # torso, head (2), two 7-DoF arms, two fingers per parallel gripper; wheels fixed, hands off
+    assert scene.model.nq == 21
     assert "head" in [scene.model.camera(i).name.split("/")[-1] for i in range(scene.model.ncam)]
 
 

@@ -211,12 +211,19 @@ class IKSolver:
         scene: The robot scene (its model; the solver keeps its own data).
         arms: Arms whose joints may move; default all.
         config: Solver settings.
+        touching_table: Geoms allowed to touch the table in a collision-checked solution
+            (fingertips that press on the cloth).
     """
 
     def __init__(
-        self, scene: RobotScene, arms: Sequence[str] | None = None, config: IKConfig | None = None
+        self,
+        scene: RobotScene,
+        arms: Sequence[str] | None = None,
+        config: IKConfig | None = None,
+        touching_table: frozenset[int] = frozenset(),
     ) -> None:
         self.scene = scene
+        self.touching_table = touching_table
         self.config = config or IKConfig()
         self.arms = tuple(arms) if arms is not None else tuple(scene.arms)
         self.joints, self.lower, self.upper = scene.group(self.arms)
@@ -306,7 +313,9 @@ class IKSolver:
             errors = self._errors(targets, extra_tasks)
             if errors[0] <= config.position_tolerance and errors[1] <= config.orientation_tolerance:
                 solution = configuration.q.copy()
-                if config.check_collisions and self.scene.in_collision(solution):
+                if config.check_collisions and self.scene.in_collision(
+                    solution, self.touching_table
+                ):
                     best, best_error = solution, errors
                     continue
                 return IKResult(True, solution, errors[0], errors[1], iterations, attempt + 1)

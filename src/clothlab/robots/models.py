@@ -54,6 +54,10 @@ class ArmSpec:
             frame's z axis is aligned with it).
         max_speed: Joint speed limit for time parametrization [rad/s] (datasheet values).
         max_acceleration: Joint acceleration limit [rad/s^2].
+        cloth_links: Bodies near the cloth whose collision geoms become moving cloth
+            colliders (a built gripper's palm and fingers are added to them).
+        drop_links: Links of the description removed with their subtrees (a hand that the
+            built gripper replaces).
     """
 
     name: str
@@ -66,6 +70,8 @@ class ArmSpec:
     approach_axis: tuple[float, float, float] = (0.0, 0.0, 1.0)
     max_speed: float = 1.5
     max_acceleration: float = 3.0
+    cloth_links: tuple[str, ...] = ()
+    drop_links: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -135,14 +141,20 @@ def _tiago_joints(side: str) -> tuple[str, ...]:
 
 
 def _tiago_arm(side: str) -> ArmSpec:
+    # Seed 001's TIAGo++ carries "two grippers as end-effectors"; example-robot-data's
+    # description has five-finger hands instead, replaced here by a parallel gripper on the
+    # wrist force/torque sensor (PAL's gripper: about 0.16 m long, 0.09 m stroke).
     return ArmSpec(
         name=side,
         joints=_tiago_joints(side),
-        flange=f"hand_{side}_grasping_frame",
+        flange=f"wrist_{side}_ft_tool_link",
+        gripper=ParallelGripperSpec(length=0.16, max_opening=0.09),
         wrist_frame=f"wrist_{side}_ft_tool_link",
         approach_axis=(1.0, 0.0, 0.0),
         max_speed=1.5,
         max_acceleration=3.0,
+        cloth_links=(f"arm_{side}_7_link", f"arm_{side}_6_link"),
+        drop_links=(f"hand_{side}_palm_link", f"hand_{side}_safety_box"),
     )
 
 
@@ -155,6 +167,7 @@ def _ur5_arm(name: str = "arm") -> ArmSpec:
         wrist_frame="tool0",
         max_speed=3.15,
         max_acceleration=5.0,
+        cloth_links=("wrist_3_link",),
     )
 
 
@@ -186,6 +199,9 @@ ROBOTS: dict[str, RobotSpec] = {
                 wrist_frame="panda_link8",
                 max_speed=2.1,
                 max_acceleration=5.0,
+                # The hand mesh's bounding box reaches past the fingertips; the fingers and the
+                # last link stand in for it.
+                cloth_links=("panda_leftfinger", "panda_rightfinger", "panda_link7"),
             ),
         ),
         example=tuple(zip(PANDA_JOINTS, PANDA_EXAMPLE, strict=True)),

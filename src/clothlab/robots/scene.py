@@ -71,7 +71,10 @@ def _add_parallel_gripper(spec, arm: ArmSpec) -> None:
     import mujoco
 
     gripper = arm.gripper
-    flange = spec.body(arm.flange)
+    # The gripper's own frame: z along the flange's approach axis.
+    flange = spec.body(arm.flange).add_body(
+        name=f"{arm.name}_gripper", quat=_quat_from_z(arm.approach_axis)
+    )
     palm = flange.add_body(name=f"{arm.name}_palm", pos=[0, 0, gripper.palm_size[2]])
     palm.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=list(gripper.palm_size), mass=0.6)
     finger_z = gripper.length - gripper.finger_size[2]
@@ -103,7 +106,8 @@ def _add_parallel_gripper(spec, arm: ArmSpec) -> None:
 def _load_robot(robot: RobotSpec):
     import mujoco
 
-    spec = load_urdf(robot.description, robot.driven_joints)
+    drop = [link for arm in robot.arms for link in arm.drop_links]
+    spec = load_urdf(robot.description, robot.driven_joints, drop)
     for arm in robot.arms:
         if arm.gripper is not None:
             _add_parallel_gripper(spec, arm)
@@ -320,12 +324,26 @@ class RobotScene:
                 found.append((b1, b2, float(contact.dist)))
         return found
 
-    def in_collision(self, q: np.ndarray | None = None) -> bool:
-        """Whether configuration ``q`` (default: the current one) has any contact."""
+    def in_collision(
+        self, q: np.ndarray | None = None, touching_table: frozenset[int] = frozenset()
+    ) -> bool:
+        """Whether configuration ``q`` (default: the current one) has any contact, except
+        contacts of the geoms ``touching_table`` (fingertips) with the table."""
         if q is not None:
             self.data.qpos[:] = q
             self.forward()
-        return bool(np.any(self.data.contact.dist[: self.data.ncon] < 0.0))
+        contacts = self.data.contact[: self.data.ncon]
+        if not touching_table:
+            return bool(np.any(contacts.dist < 0.0))
+        table = self.model.geom("table").id
+        for contact in contacts:
+            if contact.dist >= 0.0:
+                continue
+            pair = (int(contact.geom1), int(contact.geom2))
+            if table in pair and (pair[0] in touching_table or pair[1] in touching_table):
+                continue
+            return True
+        return False
 
 
 def _prefix(robot: RobotSpec, mount: Mount) -> str:

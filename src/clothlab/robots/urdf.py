@@ -56,13 +56,19 @@ def converted_mesh(source: Path) -> Path:
     return target
 
 
-def urdf_text(relative_path: str, keep_joints: Collection[str] | None = None) -> str:
+def urdf_text(
+    relative_path: str,
+    keep_joints: Collection[str] | None = None,
+    drop_links: Collection[str] = (),
+) -> str:
     """The URDF at ``relative_path`` (inside the robots folder), ready for MuJoCo.
 
     Args:
         relative_path: e.g. ``"ur_description/urdf/ur5_robot.urdf"``.
         keep_joints: Movable joints to keep; every other movable joint becomes fixed (at its
             zero position). ``None`` keeps all.
+        drop_links: Links removed with everything mounted below them (a hand replaced by
+            another gripper).
 
     Raises:
         FileNotFoundError: If the description is not in the package.
@@ -75,6 +81,7 @@ def urdf_text(relative_path: str, keep_joints: Collection[str] | None = None) ->
     for tag in FOREIGN_ELEMENTS:
         for element in root.findall(tag):
             root.remove(element)
+    _drop_subtrees(root, set(drop_links), relative_path)
     for link in root.findall("link"):
         for visual in link.findall("visual"):
             link.remove(visual)
@@ -104,6 +111,30 @@ def urdf_text(relative_path: str, keep_joints: Collection[str] | None = None) ->
     return ET.tostring(root, encoding="unicode")
 
 
+def _drop_subtrees(root: ET.Element, drop: set[str], relative_path: str) -> None:
+    """Removes the links in ``drop``, every link below them and the joints leading there."""
+    links = {link.get("name") for link in root.findall("link")}
+    if drop - links:
+        raise ValueError(f"{relative_path} has no links {sorted(drop - links)}")
+    children: dict[str, list[str]] = {}
+    for joint in root.findall("joint"):
+        children.setdefault(joint.find("parent").get("link"), []).append(
+            joint.find("child").get("link")
+        )
+    removed, stack = set(), list(drop)
+    while stack:
+        link = stack.pop()
+        if link not in removed:
+            removed.add(link)
+            stack.extend(children.get(link, []))
+    for link in root.findall("link"):
+        if link.get("name") in removed:
+            root.remove(link)
+    for joint in root.findall("joint"):
+        if joint.find("child").get("link") in removed:
+            root.remove(joint)
+
+
 def _repair_inertia(inertia: ET.Element) -> None:
     """Replaces an inertia tensor that is not positive definite (TIAGo's antenna links carry
     off-diagonal terms larger than the diagonal ones) by the diagonal of its magnitudes;
@@ -122,8 +153,12 @@ def _repair_inertia(inertia: ET.Element) -> None:
         inertia.set(name, repr(float(value)))
 
 
-def load_urdf(relative_path: str, keep_joints: Collection[str] | None = None):
+def load_urdf(
+    relative_path: str,
+    keep_joints: Collection[str] | None = None,
+    drop_links: Collection[str] = (),
+):
     """A :class:`mujoco.MjSpec` of a robot description (see :func:`urdf_text`)."""
     import mujoco
 
-    return mujoco.MjSpec.from_string(urdf_text(relative_path, keep_joints))
+    return mujoco.MjSpec.from_string(urdf_text(relative_path, keep_joints, drop_links))

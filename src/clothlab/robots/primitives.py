@@ -1,0 +1,276 @@
+"""Manipulation primitives on arms: Cartesian moves through IK, guarded descent by force,
+pick-and-place, and the two-arm motions.
+
+They are the arm versions of :mod:`clothlab.primitives`: the same phases and timing config
+(:class:`clothlab.primitives.pick_place.PickPlaceConfig`), the same minimum-jerk paths
+(:func:`clothlab.primitives.trajectory.minimum_jerk`) and the same absolute/relative
+coordinates (:mod:`clothlab.primitives.bimanual`), executed by joint targets that IK computes
+every frame instead of by kinematic pinch points. The pick-and-place follows the TIAGo++
+routine of seed ``001_b15a5bf560fb09e7.txt``: pre-pick and pre-place 0.15 m above the points,
+fingers pointing down, yaw perpendicular to the pick-to-place line, +-10 degree relaxation,
+a descent until the vertical wrist force changes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from clothlab.primitives.bimanual import from_absolute_relative
+from clothlab.primitives.trajectory import minimum_jerk
+from clothlab.robots.coupling import ArmClothScene
+from clothlab.robots.ik import IKConfig, IKSolver, PoseTarget
+
+#: Seed 001: pre-pick and pre-place poses are 0.15 m above the points.
+APPROACH_HEIGHT = 0.15
+
+
+@dataclass(frozen=True)
+class DescentResult:
+    """Outcome of a guarded descent.
+
+    Attributes:
+        contact: Whether the force changed by more than the threshold, shape (E,).
+        height: TCP height where the descent stopped [m], shape (E,).
+        force_change: Change of the vertical wrist force at the stop [N], shape (E,).
+        frames: Frames spent.
+    """
+
+    contact: np.ndarray
+    height: np.ndarray
+    force_change: np.ndarray
+    frames: int
+
+
+def grasp_rotation(pick: np.ndarray, place: np.ndarray) -> np.ndarray:
+    """TCP rotation pointing down with the jaw across the pick-to-place line (seed 001's yaw
+    "perpendicular to the line connecting the pick and place points"), shape (3, 3)."""
+    direction = np.asarray(place, float)[:2] - np.asarray(pick, float)[:2]
+    norm = np.linalg.norm(direction)
+    along = np.array([1.0, 0.0]) if norm < 1e-9 else direction / norm
+    jaw = np.array([-along[1], along[0], 0.0])  # the fingers close across the line
+    down = np.array([0.0, 0.0, -1.0])
+    return np.column_stack([jaw, np.cross(down, jaw), down])
+
+
+class ArmController:
+    """Moves the arms of an :class:`ArmClothScene` by TCP targets (IK per environment).
+
+    Args:
+        scene: The coupled scene.
+        ik_config: IK settings (each frame starts from the last solution, so few iterations
+            are needed).
+        on_frame: Called after every simulated frame (recording).
+    """
+
+    def __init__(
+        self,
+        scene: ArmClothScene,
+        ik_config: IKConfig | None = None,
+        on_frame: Callable[[], None] | None = None,
+    ) -> None:
+        self.scene = scene
+        config = ik_config or IKConfig(
+            position_tolerance=5e-5, orientation_tolerance=1e-3, restarts=4, check_collisions=True
+        )
+        fingertips = frozenset(scene.fingertip_geoms)
+        self.solvers = {
+            arm: IKSolver(scene.robot, [arm], config, fingertips) for arm in scene.arm_names
+        }
+        self.on_frame = on_frame
+        self.ik_failures = 0
+
+    def solve(
+        self, arm: str, positions: np.ndarray, rotation: np.ndarray, relaxed: bool = False
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Joint targets that put ``arm``'s TCP at ``positions`` [m] (shape (E, 3)) with
+        ``rotation`` (3, 3) in every environment, starting from the current targets; returns
+        the targets (E, nq) and which environments succeeded (E,)."""
+        solver = self.solvers[arm]
+        targets = self.scene.q_target.copy()
+        reached = np.zeros(self.scene.num_envs, dtype=bool)
+        for e, position in enumerate(np.asarray(positions, dtype=float)):
+            target = PoseTarget(arm, position, rotation)
+            if relaxed:
+                result = solver.solve_relaxed(target, initial=targets[e])
+            else:
+                result = solver.solve([target], targets[e])
+            reached[e] = result.success
+            if result.success:
+                targets[e] = result.configuration
+        self.ik_failures += int((~reached).sum())
+        return targets, reached
+
+    def step(self, frames: int = 1) -> None:
+        """Steps the scene, calling ``on_frame`` after each frame."""
+        for _ in range(frames):
+            self.scene.step(1)
+            if self.on_frame is not None:
+                self.on_frame()
+
+    def move_to(
+        self, arm: str, positions: np.ndarray, rotation: np.ndarray, seconds: float
+    ) -> np.ndarray:
+        """Joint-space minimum-jerk motion to the IK solution of a pose (free-space moves;
+        collision-free planning is :class:`clothlab.robots.planning.MotionPlanner`)."""
+        goal, reached = self.solve(arm, positions, rotation, relaxed=True)
+        start = self.scene.q_target.copy()
+        # A minimum-jerk move peaks at 1.875 distance / duration: stretch the duration so
+        # that no joint outruns its servo's speed limit.
+        fastest = float(np.max(np.abs(goal - start) / self.scene.max_speed))
+        seconds = max(seconds, 1.875 * fastest)
+        frames = max(1, int(np.ceil(seconds / self.scene.sim.config.frame_dt)))
+        for waypoint in minimum_jerk(start, goal, frames):
+            self.scene.set_joint_targets(waypoint)
+            self.step(1)
+        return reached
+
+    def move_cartesian(self, arm: str, path: np.ndarray, rotation: np.ndarray) -> None:
+        """Follows TCP waypoints [m], shape (F, E, 3), one per frame, with IK every frame."""
+        for waypoint in np.asarray(path, dtype=float):
+            targets, _ = self.solve(arm, waypoint, rotation)
+            self.scene.set_joint_targets(targets)
+            self.step(1)
+
+    def guarded_descent(
+        self,
+        arm: str,
+        rotation: np.ndarray,
+        speed: float = 0.05,
+        max_travel: float = 0.25,
+        threshold: float = 1.0,
+    ) -> DescentResult:
+        """Lowers the TCP at ``speed`` [m/s] until the vertical wrist force changes by more
+        than ``threshold`` [N] (seed 001's "descend until a variation in the vertical force")
+        or ``max_travel`` [m] is covered; each environment stops on its own."""
+        if not (speed > 0 and max_travel > 0 and threshold > 0):
+            raise ValueError("speed, max_travel and threshold must be positive")
+        scene, index = self.scene, self.scene.arm_names.index(arm)
+        step = speed * scene.sim.config.frame_dt
+        baseline = scene.wrist_forces()[:, index, 2].copy()
+        moving = np.ones(scene.num_envs, dtype=bool)
+        change = np.zeros(scene.num_envs)
+        spent = 0
+        for _ in range(int(np.ceil(max_travel / step))):
+            spent += 1
+            tcp = scene.tcp_positions()[:, index]
+            goal = tcp - np.array([0.0, 0.0, step]) * moving[:, None]
+            targets, _ = self.solve(arm, goal, rotation)
+            scene.set_joint_targets(np.where(moving[:, None], targets, scene.q))
+            self.step(1)
+            change = scene.wrist_forces()[:, index, 2] - baseline
+            moving &= np.abs(change) <= threshold
+            if not moving.any():
+                break
+        # Hold where contact was felt (the servo target is the present configuration).
+        scene.set_joint_targets(scene.q)
+        return DescentResult(~moving, scene.tcp_positions()[:, index, 2], change, spent)
+
+
+def arm_pick_and_place(
+    controller: ArmController,
+    arm: str,
+    pick: np.ndarray,
+    place: np.ndarray,
+    place_height: float = 0.02,
+    seconds: float = 1.0,
+) -> tuple[np.ndarray, DescentResult]:
+    """Seed 001's routine with one arm in every environment: pre-pick, guarded descent,
+    close, back to pre-pick, to pre-place, down to ``place_height`` [m] above the place point,
+    open, back up.
+
+    Args:
+        controller: The arm controller.
+        arm: Arm to use.
+        pick: Pick points [m], shape (E, 3).
+        place: Place points [m], shape (E, 3).
+        place_height: Release height above the place point [m].
+        seconds: Duration of each free-space move [s].
+
+    Returns:
+        Particles grasped per environment (E,) and the descent's result.
+    """
+    pick, place = np.asarray(pick, dtype=float), np.asarray(place, dtype=float)
+    scene = controller.scene
+    if pick.shape != (scene.num_envs, 3) or place.shape != pick.shape:
+        raise ValueError(f"pick and place must have shape ({scene.num_envs}, 3)")
+    if not (np.all(np.isfinite(pick)) and np.all(np.isfinite(place))):
+        raise ValueError("pick and place contain NaN or infinite values")
+    rotation = grasp_rotation(pick[0], place[0])
+    above = np.array([0.0, 0.0, APPROACH_HEIGHT])
+    controller.move_to(arm, pick + above, rotation, seconds)
+    descent = controller.guarded_descent(arm, rotation)
+    grasped = scene.close(arm)
+    index = scene.arm_names.index(arm)
+    frames = max(1, int(round(0.5 * seconds / scene.sim.config.frame_dt)))
+    tcp = scene.tcp_positions()[:, index]
+    controller.move_cartesian(arm, minimum_jerk(tcp, tcp + above, frames), rotation)
+    controller.move_to(arm, place + above, rotation, seconds)
+    tcp = scene.tcp_positions()[:, index]
+    release = place + np.array([0.0, 0.0, place_height])
+    controller.move_cartesian(arm, minimum_jerk(tcp, release, frames), rotation)
+    scene.open(arm)
+    tcp = scene.tcp_positions()[:, index]
+    controller.move_cartesian(arm, minimum_jerk(tcp, tcp + above, frames), rotation)
+    return grasped, descent
+
+
+def move_bimanual(
+    controller: ArmController,
+    arms: tuple[str, str],
+    absolute: np.ndarray,
+    relative: np.ndarray,
+    rotation: np.ndarray,
+) -> None:
+    """Moves the absolute frame of two TCPs along ``absolute`` [m] (shape (F, E, 3)) keeping
+    their relative position ``relative`` [m] (shape (E, 3)), both TCPs at ``rotation``."""
+    first, second = arms
+    for y_a in np.asarray(absolute, dtype=float):
+        y1, y2, _, _ = from_absolute_relative(y_a, relative)
+        targets, _ = controller.solve(first, y1, rotation)
+        controller.scene.set_joint_targets(targets)
+        targets, _ = controller.solve(second, y2, rotation)
+        controller.scene.set_joint_targets(targets)
+        controller.step(1)
+
+
+def stretch_until(
+    controller: ArmController,
+    arms: tuple[str, str],
+    rotation: np.ndarray,
+    tension: float = 2.0,
+    speed: float = 0.02,
+    max_travel: float = 0.3,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Moves two grippers apart along the line between them, the absolute frame fixed, until
+    the cloth's tension (the pull along that line, mean of both grippers) exceeds ``tension``
+    [N] (ICRA 2024 unfolding protocol: "stretch until tension > 2 N").
+
+    Returns:
+        The tension reached [N] and whether it was reached, each shape (E,).
+    """
+    scene = controller.scene
+    first, second = (scene.arm_names.index(a) for a in arms)
+    step = speed * scene.sim.config.frame_dt
+    reached = np.zeros(scene.num_envs, dtype=bool)
+    pull = np.zeros(scene.num_envs)
+    for _ in range(int(np.ceil(max_travel / step))):
+        tcp = scene.tcp_positions()
+        line = tcp[:, second] - tcp[:, first]
+        line[:, 2] = 0.0
+        line /= np.maximum(np.linalg.norm(line, axis=1, keepdims=True), 1e-9)
+        forces = scene.sim.gripper_forces
+        pull = 0.5 * (
+            np.sum(forces[:, second] * line, axis=1) * -1.0
+            + np.sum(forces[:, first] * line, axis=1)
+        )
+        reached |= pull > tension
+        if reached.all():
+            break
+        widen = (step * ~reached)[:, None] * line
+        y_a = 0.5 * (tcp[:, first] + tcp[:, second])
+        relative = tcp[:, second] - tcp[:, first] + 2.0 * widen
+        move_bimanual(controller, arms, y_a[None], relative, rotation)
+    return pull, reached
