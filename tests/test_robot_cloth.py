@@ -140,3 +140,39 @@ def test_bad_joint_targets_and_arm_names_are_refused():
         scene.close("left")
     with pytest.raises(ValueError, match="shape"):
         scene.set_joint_targets(np.zeros(3))
+
+
+def test_cameras_see_the_arms_in_front_of_the_cloth():
+    from clothlab.render import Renderer
+    from clothlab.robots.render import RobotMesh, scene_camera
+
+    scene = ArmClothScene("ur5", square(0.35, 11))
+    controller = ArmController(scene)
+    controller.move_to("arm", np.array([[0.0, 0.0, 0.05]]), DOWN, 1.0)
+    camera = scene_camera(scene.robot, "top", scene.datas[0], 160, 120)
+    renderer = Renderer(camera, scene.sim.mesh)
+    bare = renderer.render(scene.sim.positions)
+    seen = renderer.render(
+        scene.sim.positions, occluders=RobotMesh(scene.robot).occluders(scene.datas)
+    )
+    assert not bare.occluder_mask.any()
+    hidden = bare.mask & seen.occluder_mask
+    assert hidden.sum() > 50  # the gripper and wrist hide part of the cloth
+    assert not (seen.mask & seen.occluder_mask).any()
+    assert np.all(seen.depth[seen.occluder_mask] < bare.depth[seen.occluder_mask])
+    assert np.array_equal(bare.layers, seen.layers)  # layers count cloth only
+
+
+def test_tiago_head_camera_sees_the_cloth_on_the_table():
+    from clothlab.render import Renderer
+    from clothlab.robots.render import RobotMesh, scene_camera
+
+    scene = ArmClothScene("tiago_dual", square(0.35, 11))
+    camera = scene_camera(scene.robot, "head", scene.datas[0], 160, 120)
+    out = Renderer(camera, scene.sim.mesh).render(
+        scene.sim.positions,
+        occluders=RobotMesh(scene.robot, hidden=("head",)).occluders(scene.datas),
+    )
+    assert out.mask.mean() > 0.05 and out.occluder_mask.any()
+    with pytest.raises(KeyError, match="cameras"):
+        scene_camera(scene.robot, "wrist")

@@ -46,6 +46,9 @@ def rasterize_env(
     depth,
     mask,
     layers,
+    num_cloth,
+    num_marked,
+    occluder_mask,
 ):
     """Rasterizes one environment.
 
@@ -63,6 +66,11 @@ def rasterize_env(
         depth: Output depth [m], shape (H, W), float32.
         mask: Output cloth mask, shape (H, W), bool.
         layers: Output count of cloth layers, shape (H, W), uint8.
+        num_cloth: The first ``num_cloth`` triangles are cloth; the rest are occluders (robot
+            links, the table's body): they hide what is behind them but are not cloth.
+        num_marked: Occluder triangles before this index mark ``occluder_mask`` (robots);
+            later ones (the table's body) mark nothing.
+        occluder_mask: Output occluder pixels, shape (H, W), bool.
     """
     height, width = depth.shape
     zbuffer = np.empty((height, width))
@@ -71,9 +79,11 @@ def rasterize_env(
             zbuffer[i, j] = np.inf
             layers[i, j] = 0
             mask[i, j] = False
+            occluder_mask[i, j] = False
             for k in range(3):
                 rgb[i, j, k] = np.uint8(min(255.0, background[k] * 255.0 + 0.5))
     for t in range(triangles.shape[0]):
+        cloth = t < num_cloth
         a, b, c = triangles[t, 0], triangles[t, 1], triangles[t, 2]
         za, zb, zc = camera_points[a, 2], camera_points[b, 2], camera_points[c, 2]
         if perspective and (za <= 0.0 or zb <= 0.0 or zc <= 0.0):
@@ -142,7 +152,7 @@ def rasterize_env(
                 wa *= inv_area
                 wb *= inv_area
                 wc *= inv_area
-                if layers[i, j] < 255:
+                if cloth and layers[i, j] < 255:
                     layers[i, j] += 1
                 if perspective:
                     z = 1.0 / (wa / za + wb / zb + wc / zc)
@@ -151,14 +161,15 @@ def rasterize_env(
                 if z >= zbuffer[i, j]:
                     continue
                 zbuffer[i, j] = z
-                mask[i, j] = True
+                mask[i, j] = cloth
+                occluder_mask[i, j] = not cloth and t < num_marked
                 for k in range(3):
                     value = (wa * colors[a, k] + wb * colors[b, k] + wc * colors[c, k]) * shade
                     rgb[i, j, k] = np.uint8(min(255.0, max(0.0, value * 255.0 + 0.5)))
     for i in range(height):
         for j in range(width):
             z = zbuffer[i, j]
-            if not mask[i, j]:
+            if not math.isfinite(z):  # nothing drawn here: the table plane
                 z = plane_depth[i, j]
             depth[i, j] = np.float32(z if math.isfinite(z) else 0.0)
 
@@ -178,6 +189,9 @@ def rasterize_batch(
     depth,
     mask,
     layers,
+    num_cloth,
+    num_marked,
+    occluder_mask,
 ):
     """:func:`rasterize_env` for every environment in parallel; arrays lead with num_envs
     (``plane_depth`` too, since table heights differ)."""
@@ -196,6 +210,9 @@ def rasterize_batch(
             depth[e],
             mask[e],
             layers[e],
+            num_cloth,
+            num_marked,
+            occluder_mask[e],
         )
 
 
@@ -214,6 +231,9 @@ def rasterize_batch_serial(
     depth,
     mask,
     layers,
+    num_cloth,
+    num_marked,
+    occluder_mask,
 ):
     """:func:`rasterize_batch` on the calling thread (for one environment)."""
     for e in range(camera_points.shape[0]):
@@ -231,4 +251,7 @@ def rasterize_batch_serial(
             depth[e],
             mask[e],
             layers[e],
+            num_cloth,
+            num_marked,
+            occluder_mask[e],
         )

@@ -89,12 +89,34 @@ class RenderOutput:
             where there is no cloth, 0 where a ray hits nothing.
         mask: Cloth pixels, shape (num_envs, H, W), bool.
         layers: Number of cloth layers along each pixel's ray, shape (num_envs, H, W), uint8.
+        occluder_mask: Pixels where an occluder (a robot link) is the nearest surface, shape
+            (num_envs, H, W), bool; all False without occluders.
     """
 
     rgb: np.ndarray
     depth: np.ndarray
     mask: np.ndarray
     layers: np.ndarray
+    occluder_mask: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class Occluders:
+    """Opaque triangles drawn with the cloth (robot links): they hide the cloth behind them.
+
+    Attributes:
+        vertices: World positions [m], shape (num_envs, V, 3).
+        triangles: Vertex indices, shape (T, 3).
+        colors: Linear RGB in [0, 1] per vertex, shape (num_envs, V, 3) or (V, 3).
+        num_marked: The first ``num_marked`` triangles are reported in
+            ``RenderOutput.occluder_mask`` (robots); the rest only hide what is behind them
+            (the table's body, which hides a robot's base below the table top). ``None``: all.
+    """
+
+    vertices: np.ndarray
+    triangles: np.ndarray
+    colors: np.ndarray
+    num_marked: int | None = None
 
 
 class Renderer:
@@ -151,6 +173,7 @@ class Renderer:
         *,
         scales: np.ndarray | None = None,
         front_colors: np.ndarray | None = None,
+        occluders: Occluders | None = None,
     ) -> RenderOutput:
         """Renders every environment.
 
@@ -160,6 +183,7 @@ class Renderer:
             scales: Cloth size factor per environment (scales the texture), shape (num_envs,).
             front_colors: Optional per-vertex front colours overriding the appearance,
                 shape (num_envs, num_particles, 3), in [0, 1] (e.g. marked corners).
+            occluders: Robot links or other opaque geometry drawn with the cloth.
 
         Returns:
             The images.
@@ -189,6 +213,14 @@ class Renderer:
             front = np.clip(front_colors, 0.0, 1.0)
         background = np.array([a.background_color for a in appearances], dtype=float)
         plane = np.stack([self._plane_depth(float(h)) for h in heights])
+        triangles = self.mesh.triangles
+        num_marked = len(triangles)
+        if occluders is not None:
+            marked = occluders.num_marked
+            num_marked += len(occluders.triangles) if marked is None else int(marked)
+            positions, triangles, front, back = _with_occluders(
+                positions, triangles, front, back, occluders
+            )
         camera_points = self.camera.world_to_camera(positions)
         pixels, _ = self.camera.project(positions)
         h, w = self.camera.height, self.camera.width
@@ -197,14 +229,15 @@ class Renderer:
             depth=np.empty((num_envs, h, w), dtype=np.float32),
             mask=np.empty((num_envs, h, w), dtype=bool),
             layers=np.empty((num_envs, h, w), dtype=np.uint8),
+            occluder_mask=np.empty((num_envs, h, w), dtype=bool),
         )
         kernel = rasterize_batch if num_envs > 1 else rasterize_batch_serial
         kernel(
             np.ascontiguousarray(camera_points),
             np.ascontiguousarray(pixels),
-            self.mesh.triangles,
-            front,
-            back,
+            np.ascontiguousarray(triangles),
+            np.ascontiguousarray(front),
+            np.ascontiguousarray(back),
             background,
             plane,
             self.camera.projection == "pinhole",
@@ -213,6 +246,9 @@ class Renderer:
             out.depth,
             out.mask,
             out.layers,
+            len(self.mesh.triangles),
+            num_marked,
+            out.occluder_mask,
         )
         return out
 
@@ -229,3 +265,30 @@ class Renderer:
         if height not in self._plane_cache:
             self._plane_cache[height] = self.camera.plane_depth(height)
         return self._plane_cache[height]
+
+
+def _with_occluders(positions, triangles, front, back, occluders: Occluders):
+    """Cloth and occluder vertices, triangles and colours in one mesh (occluders last)."""
+    vertices = np.asarray(occluders.vertices, dtype=float)
+    num_envs = positions.shape[0]
+    if vertices.ndim != 3 or vertices.shape[0] != num_envs or vertices.shape[2] != 3:
+        raise ValueError(
+            f"occluder vertices must have shape ({num_envs}, V, 3), got {vertices.shape}"
+        )
+    if not np.all(np.isfinite(vertices)):
+        raise ValueError("occluder vertices contain NaN or infinite values")
+    faces = np.asarray(occluders.triangles)
+    if (
+        faces.ndim != 2
+        or faces.shape[1] != 3
+        or (faces.size and (faces.min() < 0 or faces.max() >= vertices.shape[1]))
+    ):
+        raise ValueError("occluder triangles must have shape (T, 3) and index the vertices")
+    colors = np.broadcast_to(np.asarray(occluders.colors, dtype=float), vertices.shape)
+    combined = np.concatenate([triangles, faces.astype(triangles.dtype) + positions.shape[1]])
+    return (
+        np.concatenate([positions, vertices], axis=1),
+        combined,
+        np.concatenate([front, colors], axis=1),
+        np.concatenate([back, colors], axis=1),
+    )

@@ -14,7 +14,7 @@ a descent until the vertical wrist force changes.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -60,8 +60,10 @@ class ArmController:
 
     Args:
         scene: The coupled scene.
-        ik_config: IK settings (each frame starts from the last solution, so few iterations
-            are needed).
+        ik_config: IK settings of free-space moves (:meth:`move_to`, with random restarts);
+            moves that follow a path every frame (:meth:`move_cartesian`, descents) solve
+            from the last solution without restarts, as a jump to another IK branch would
+            swing the arm through the workspace.
         on_frame: Called after every simulated frame (recording).
     """
 
@@ -76,8 +78,12 @@ class ArmController:
             position_tolerance=5e-5, orientation_tolerance=1e-3, restarts=4, check_collisions=True
         )
         fingertips = frozenset(scene.fingertip_geoms)
+        tracking = replace(config, restarts=0)
         self.solvers = {
             arm: IKSolver(scene.robot, [arm], config, fingertips) for arm in scene.arm_names
+        }
+        self.trackers = {
+            arm: IKSolver(scene.robot, [arm], tracking, fingertips) for arm in scene.arm_names
         }
         self.on_frame = on_frame
         self.ik_failures = 0
@@ -87,8 +93,10 @@ class ArmController:
     ) -> tuple[np.ndarray, np.ndarray]:
         """Joint targets that put ``arm``'s TCP at ``positions`` [m] (shape (E, 3)) with
         ``rotation`` (3, 3) in every environment, starting from the current targets; returns
-        the targets (E, nq) and which environments succeeded (E,)."""
-        solver = self.solvers[arm]
+        the targets (E, nq) and which environments succeeded (E,); an environment whose solve
+        fails keeps its targets. ``relaxed``: a free-space goal (restarts and seed 001's
+        orientation relaxation); otherwise a step along a path (from the last solution)."""
+        solver = self.solvers[arm] if relaxed else self.trackers[arm]
         targets = self.scene.q_target.copy()
         reached = np.zeros(self.scene.num_envs, dtype=bool)
         for e, position in enumerate(np.asarray(positions, dtype=float)):
@@ -152,11 +160,13 @@ class ArmController:
         baseline = scene.wrist_forces()[:, index, 2].copy()
         moving = np.ones(scene.num_envs, dtype=bool)
         change = np.zeros(scene.num_envs)
+        # Open loop along the vertical from where the descent starts: reading the TCP back
+        # every frame would let the servo's lag accumulate into a sideways drift.
+        goal = scene.tcp_positions()[:, index].copy()
         spent = 0
         for _ in range(int(np.ceil(max_travel / step))):
             spent += 1
-            tcp = scene.tcp_positions()[:, index]
-            goal = tcp - np.array([0.0, 0.0, step]) * moving[:, None]
+            goal[moving, 2] -= step
             targets, _ = self.solve(arm, goal, rotation)
             scene.set_joint_targets(np.where(moving[:, None], targets, scene.q))
             self.step(1)
