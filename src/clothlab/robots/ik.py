@@ -26,6 +26,11 @@ from scipy.spatial.transform import Rotation
 from clothlab.primitives.bimanual import absolute_relative_jacobian, to_absolute_relative
 from clothlab.robots.scene import RobotScene
 
+#: A start is abandoned when its error has not fallen by 10 % in this many iterations.
+STAGNATION_WINDOW = 5
+#: Length that weighs orientation error against position error in that test [m/rad].
+STAGNATION_RADIUS = 0.1
+
 
 @dataclass(frozen=True)
 class PoseTarget:
@@ -81,7 +86,7 @@ class IKConfig:
     position_tolerance: float = 1e-3
     orientation_tolerance: float = 1e-2
     max_iterations: int = 25
-    restarts: int = 10
+    restarts: int = 20
     posture_weight: float = 1e-3
     damping: float = 1e-3
     check_collisions: bool = False
@@ -290,6 +295,7 @@ class IKSolver:
             if attempt > 0:
                 q[self.joints] = self._rng.uniform(self.lower, self.upper)
             configuration.update(q)
+            history: list[float] = []
             for _ in range(config.max_iterations):
                 errors = self._errors(targets, extra_tasks)
                 if errors < best_error:
@@ -297,6 +303,14 @@ class IKSolver:
                 if (
                     errors[0] <= config.position_tolerance
                     and errors[1] <= config.orientation_tolerance
+                ):
+                    break
+                # A start stuck in a local minimum (a joint limit, the wrong elbow) is given
+                # up early for the next one: the error has not fallen by 10 % in 5 iterations.
+                history.append(errors[0] + errors[1] * STAGNATION_RADIUS)
+                if (
+                    len(history) > STAGNATION_WINDOW
+                    and history[-1] > 0.9 * history[-1 - STAGNATION_WINDOW]
                 ):
                     break
                 iterations += 1

@@ -85,10 +85,31 @@ def project_colliders(
             momentum of every push-out (normal and friction), accumulated.
         inv_dt: 1 / substep [1/s].
     """
+    # Broad phase: a collider whose bounding sphere misses the box around the cloth touches
+    # no particle (robot links mostly hover far from the cloth).
+    low_x, low_y, low_z = 1e300, 1e300, 1e300
+    high_x, high_y, high_z = -1e300, -1e300, -1e300
+    for i in range(x.shape[0]):
+        if w[i] != 0.0:
+            low_x, high_x = min(low_x, x[i, 0]), max(high_x, x[i, 0])
+            low_y, high_y = min(low_y, x[i, 1]), max(high_y, x[i, 1])
+            low_z, high_z = min(low_z, x[i, 2]), max(high_z, x[i, 2])
     for k in range(types.shape[0]):
         cx = pos0[k, 0] + alpha * (pos1[k, 0] - pos0[k, 0])
         cy = pos0[k, 1] + alpha * (pos1[k, 1] - pos0[k, 1])
         cz = pos0[k, 2] + alpha * (pos1[k, 2] - pos0[k, 2])
+        if types[k] == BOX:
+            bound = math.sqrt(shapes[k, 0] ** 2 + shapes[k, 1] ** 2 + shapes[k, 2] ** 2)
+        elif types[k] == CAPSULE:
+            bound = shapes[k, 0] + shapes[k, 1]
+        else:
+            bound = shapes[k, 0]
+        bound += offset
+        gap_x = max(low_x - cx, cx - high_x, 0.0)
+        gap_y = max(low_y - cy, cy - high_y, 0.0)
+        gap_z = max(low_z - cz, cz - high_z, 0.0)
+        if gap_x * gap_x + gap_y * gap_y + gap_z * gap_z > bound * bound:
+            continue
         step = alpha - alpha_prev
         sdx = step * (pos1[k, 0] - pos0[k, 0])
         sdy = step * (pos1[k, 1] - pos0[k, 1])
