@@ -11,7 +11,9 @@ Per robot (one JSON line each):
   ``--plan-pairs`` random collision-free start/goal pairs, in the robot's scene with a
   hanging cloth (a 0.4 m square held by a corner 0.6 m above the table, simulated, its
   particles as 64 obstacle spheres), 2 s budget per plan; the median counts failures as the
-  budget.
+  budget. ``plan_failures_solved_with_20s``: how many of the failed pairs a second plan with a
+  20 s budget solves (none means they are out of RRT-Connect's practical reach: narrow or
+  disconnected free space between random configurations).
 * ``coupled_frame_cost_ratio``: CPU time of a frame of arms and cloth
   (:class:`clothlab.robots.coupling.ArmClothScene`, the arms' link colliders included) over a
   frame of the same cloth alone (a 0.35 m square at 20x20), both on the table.
@@ -101,20 +103,24 @@ def measure_ik(scene: RobotScene, poses: int, rng, update) -> tuple[float, float
     return successes / poses, 1e3 * float(np.mean(times)), 1e3 * float(np.median(times))
 
 
-def measure_planning(scene: RobotScene, pairs: int, rng, update) -> tuple[float, float]:
+def measure_planning(scene: RobotScene, pairs: int, rng, update) -> tuple[float, float, int]:
     points, radius = hanging_cloth()
     scene.set_obstacles(points, radius)
     config = PlanConfig(time_limit=2.0)
     planner = MotionPlanner(scene, config=config)
-    successes, times = 0, []
+    successes, times, failed = 0, [], []
     for _ in range(pairs):
         start = _random_configuration(scene, planner.arms, rng, planner.lower, planner.upper)
         goal = _random_configuration(scene, planner.arms, rng, planner.lower, planner.upper)
         result = planner.plan(start, goal)
         successes += bool(result.success)
         times.append(result.planning_time if result.success else config.time_limit)
+        if not result.success:
+            failed.append((start, goal))
         update(1)
-    return successes / pairs, float(np.median(times))
+    patient = MotionPlanner(scene, config=PlanConfig(time_limit=20.0))
+    solved_later = sum(bool(patient.plan(start, goal).success) for start, goal in failed)
+    return successes / pairs, float(np.median(times)), solved_later
 
 
 def main(args: Args) -> list[dict]:
@@ -128,7 +134,9 @@ def main(args: Args) -> list[dict]:
         with progress_bar(not args.json, f"{name}: IK", args.ik_poses) as update:
             ik_rate, ik_ms, ik_median = measure_ik(scene, args.ik_poses, rng, update)
         with progress_bar(not args.json, f"{name}: planning", args.plan_pairs) as update:
-            plan_rate, plan_median = measure_planning(scene, args.plan_pairs, rng, update)
+            plan_rate, plan_median, solved_later = measure_planning(
+                scene, args.plan_pairs, rng, update
+            )
         coupled, alone, ratio = frame_cost_ratio(name, square(0.35, 20))
         row = {
             "robot": name,
@@ -137,6 +145,7 @@ def main(args: Args) -> list[dict]:
             "ik_ms_median": round(ik_median, 3),
             "plan_success_rate": round(plan_rate, 4),
             "plan_median_s": round(plan_median, 4),
+            "plan_failures_solved_with_20s": solved_later,
             "coupled_frame_cost_ratio": round(ratio, 3),
             "coupled_frame_ms": round(1e3 * coupled, 3),
             "cloth_frame_ms": round(1e3 * alone, 3),
