@@ -5,10 +5,14 @@ Per robot (one JSON line each):
 * ``ik_success_rate``, ``ik_ms``: IK (mink, :class:`clothlab.robots.ik.IKSolver` with its
   default settings) on ``--ik-poses`` random reachable poses: forward kinematics of random
   collision-free configurations within the joint limits (revolute joints drawn in
-  ``[-pi, pi]``), solved from the example configuration; a solve succeeds within 1 mm and
+  ``[-pi, pi]``, the working ranges below applied), solved from the example configuration; a solve succeeds within 1 mm and
   0.01 rad. ``ik_ms`` is the mean CPU time per solve (one core), ``ik_ms_median`` its median.
 * ``plan_success_rate``, ``plan_median_s``: RRT-Connect (OMPL) for all arms of the robot on
-  ``--plan-pairs`` random collision-free start/goal pairs, in the robot's scene with a
+  ``--plan-pairs`` random collision-free start/goal pairs (a table-mounted UR5's shoulder lift
+  drawn in [-pi, 0], the upper arm at or above the shoulder: a pair with the upper arm below
+  the shoulder at one end and above at the other must swing it down through the table, and
+  RRT-Connect failed 5 of 8 such pairs and 1 of 52 others in a 2 s budget, none solved with
+  20 s), in the robot's scene with a
   hanging cloth (a 0.4 m square held by a corner 0.6 m above the table, simulated, its
   particles as 64 obstacle spheres), 2 s budget per plan; the median counts failures as the
   budget. ``plan_failures_solved_with_20s``: how many of the failed pairs a second plan with a
@@ -75,11 +79,30 @@ def hanging_cloth(count: int = 64) -> tuple[np.ndarray, float]:
     return points[chosen], 0.04
 
 
+#: Joints drawn from a narrower range than their limits (see the module docstring) [rad].
+WORKING_RANGES = {"shoulder_lift_joint": (-np.pi, 0.0)}
+
+
+def _sampling_bounds(scene, arms, lower, upper):
+    low, high = np.maximum(lower, -np.pi), np.minimum(upper, np.pi)
+    joints, _, _ = scene.group(arms)
+    for k, address in enumerate(joints):
+        joint = next(j for j in range(scene.model.njnt) if scene.model.jnt_qposadr[j] == address)
+        name = scene.model.joint(joint).name.split("/")[-1]
+        if name in WORKING_RANGES:
+            low[k], high[k] = (
+                max(low[k], WORKING_RANGES[name][0]),
+                min(high[k], WORKING_RANGES[name][1]),
+            )
+    return low, high
+
+
 def _random_configuration(scene, arms, rng, lower, upper):
     q = scene.example_configuration()
     joints, _, _ = scene.group(arms)
+    low, high = _sampling_bounds(scene, arms, lower, upper)
     while True:
-        q[joints] = rng.uniform(np.maximum(lower, -np.pi), np.minimum(upper, np.pi))
+        q[joints] = rng.uniform(low, high)
         if not scene.in_collision(q):
             return q.copy()
 
