@@ -5,8 +5,9 @@ Per robot (one JSON line each):
 * ``ik_success_rate``, ``ik_ms``: IK (mink, :class:`clothlab.robots.ik.IKSolver` with its
   default settings) on ``--ik-poses`` random reachable poses: forward kinematics of random
   collision-free configurations within the joint limits (revolute joints drawn in
-  ``[-pi, pi]``, the working ranges below applied), solved from the example configuration; a solve succeeds within 1 mm and
-  0.01 rad. ``ik_ms`` is the mean CPU time per solve (one core), ``ik_ms_median`` its median.
+  ``[-pi, pi]``, the working ranges below applied), solved from the example configuration;
+  a solve succeeds within 1 mm and 0.01 rad. ``ik_ms`` is the mean CPU time per solve (one
+  core), ``ik_ms_median`` its median.
 * ``plan_success_rate``, ``plan_median_s``: RRT-Connect (OMPL) for all arms of the robot on
   ``--plan-pairs`` random collision-free start/goal pairs (a table-mounted UR5's shoulder lift
   drawn in [-pi, 0], the upper arm at or above the shoulder: a pair with the upper arm below

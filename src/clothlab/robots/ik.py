@@ -247,6 +247,10 @@ class IKSolver:
         frozen = [d for d in range(model.nv) if d not in dofs]
         self._constraints = [mink.DofFreezingTask(model, dof_indices=frozen)] if frozen else []
         self._rng = np.random.default_rng(self.config.seed)
+        # Restarts within one turn: a revolute joint reaches every pose in [-pi, pi], and
+        # starts spread over a +-2 pi range (UR5) land far from the solution more often.
+        self._restart_low = np.maximum(self.lower, -np.pi)
+        self._restart_high = np.minimum(self.upper, np.pi)
 
     def solve(
         self,
@@ -293,7 +297,7 @@ class IKSolver:
         for attempt in range(config.restarts + 1):
             q = start.copy()
             if attempt > 0:
-                q[self.joints] = self._rng.uniform(self.lower, self.upper)
+                q[self.joints] = self._rng.uniform(self._restart_low, self._restart_high)
             configuration.update(q)
             history: list[float] = []
             for _ in range(config.max_iterations):
