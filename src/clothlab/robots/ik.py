@@ -76,7 +76,9 @@ class IKConfig:
         orientation_tolerance: Converged below this orientation error [rad].
         max_iterations: Iterations per start.
         restarts: Random restarts after the first start.
-        posture_weight: Cost of the distance to the example configuration [1/rad].
+        posture_weight: Cost of the distance to the example configuration [1/rad]; small, so
+            that it only picks among solutions (at 1e-3 it held about 1 % of near-singular
+            poses a centimetre short).
         damping: Levenberg-Marquardt damping of the TCP tasks [-].
         check_collisions: A converged solution in collision counts as a failure (and the
             next start is tried).
@@ -87,7 +89,7 @@ class IKConfig:
     orientation_tolerance: float = 1e-2
     max_iterations: int = 25
     restarts: int = 20
-    posture_weight: float = 1e-3
+    posture_weight: float = 1e-4
     damping: float = 1e-3
     check_collisions: bool = False
     seed: int = 0
