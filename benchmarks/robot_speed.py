@@ -20,8 +20,10 @@ Per robot (one JSON line each):
   20 s budget solves (none means they are out of RRT-Connect's practical reach: narrow or
   disconnected free space between random configurations).
 * ``coupled_frame_cost_ratio``: CPU time of a frame of arms and cloth
-  (:class:`clothlab.robots.coupling.ArmClothScene`, the arms' link colliders included) over a
-  frame of the same cloth alone (a 0.35 m square at 20x20), both on the table.
+  (:class:`clothlab.robots.coupling.ArmClothScene`: MuJoCo stepping the arms' servos, the
+  link colliders in the cloth solve) over a frame of the same cloth alone (a 0.35 m square at
+  20x20), both on the table, arms holding still; the fastest of 5 alternating runs of 120
+  frames each.
 
     python benchmarks/robot_speed.py --json --out benchmarks/results/robot_speed.json
 """

@@ -1,12 +1,15 @@
 """Arms and cloth stepped together: TCPs drive pinch grippers, links become cloth colliders.
 
-Every frame, each environment's arms move towards their joint targets as ideal position
-servos (each joint at most ``max_speed * frame_dt`` per frame: industrial arms track
-position commands and the cloth's pull does not deflect them), MuJoCo computes the link poses
-(one ``MjData`` per environment), each arm's TCP becomes the target of one clothlab pinch
-gripper, and the collision geoms of the links near the cloth (fingers, palm, wrist) become
-oriented boxes the cloth collides with (each geom's bounding box in its own frame). Then one
-:meth:`ClothSim.step` advances all environments' cloths in one solver call.
+Every frame, each environment's joint commands move towards their targets (each joint at
+most ``max_speed * frame_dt`` per frame) and MuJoCo steps the arms (one ``MjData`` per
+environment, ``frame_dt / timestep`` steps): a position servo per joint, gravity compensated,
+with contacts against the table and between the arms (``arms="kinematic"`` instead sets the
+joints to the commands, ideal servos). The cloth does not push the arms back (industrial
+arms track position commands; its pull is what the wrist force reads). Each arm's TCP
+becomes the target of one clothlab pinch gripper, and the collision geoms of the links near
+the cloth (fingers, palm, wrist) become oriented boxes the cloth collides with (each geom's
+bounding box in its own frame). Then one :meth:`ClothSim.step` advances all environments'
+cloths in one solver call.
 
 The wrist force of an arm (:meth:`ArmClothScene.wrist_forces`) is what the cloth does to it:
 the pull on the particles its gripper holds (plus their weight) and the contact forces on its
@@ -32,6 +35,8 @@ from clothlab.sim import Box, ClothSim, GripperSpec, SimConfig
 #: the penetration depth, like a compliant finger pad (5 N per millimetre). A built gripper's
 #: fingertips press on the top of the cloth (its thickness included) where there is cloth.
 CONTACT_STIFFNESS = 5000.0
+#: Joint targets this close beyond a limit are clipped to it [rad or m].
+LIMIT_SLACK = 1e-3
 #: Cloth within this many thicknesses above the table counts as lying on it (a folded stack).
 STACK_LAYERS = 10
 
@@ -83,6 +88,9 @@ class ArmClothScene:
         num_envs: Environments (each with its own arm state and cloth).
         sim_config: Cloth solver settings.
         gripper: Pinch gripper spec used for every TCP (reach, layers).
+        arms: ``"dynamic"``: MuJoCo steps the arms' position servos (the table stops a
+            finger); ``"kinematic"``: the joints follow the commands exactly (faster, nothing
+            stops the arm; the table's push is then read as a pad spring on the depth).
     """
 
     def __init__(
@@ -92,15 +100,25 @@ class ArmClothScene:
         num_envs: int = 1,
         sim_config: SimConfig | None = None,
         gripper: GripperSpec | None = None,
+        arms: str = "dynamic",
     ) -> None:
-        self.robot = robot if isinstance(robot, RobotScene) else RobotScene(robot)
+        if arms not in ("dynamic", "kinematic"):
+            raise ValueError(f"arms must be 'dynamic' or 'kinematic', got {arms!r}")
+        self.dynamic = arms == "dynamic"
+        # No obstacle spheres unless the caller builds the scene: they would only lengthen
+        # MuJoCo's broad phase every step.
+        self.robot = robot if isinstance(robot, RobotScene) else RobotScene(robot, 0)
         self.arm_names = tuple(self.robot.arms)
         self.colliders = link_colliders(self.robot)
+        self._collider_geoms = np.array([c.geom for c in self.colliders], dtype=np.int64)
+        self._collider_centres = np.array([c.center for c in self.colliders]).reshape(-1, 3)
         self.num_envs = int(num_envs)
         model = self.robot.model
         self.datas = [mujoco.MjData(model) for _ in range(self.num_envs)]
         self.q = np.tile(self.robot.example_configuration(), (self.num_envs, 1))
         self.q_target = self.q.copy()
+        self.command = self.q.copy()
+        self._servo_qpos = model.jnt_qposadr[model.actuator_trnid[:, 0]]
         arm_speeds = np.full(model.nq, np.inf)
         for arm in self.robot.arms.values():
             arm_speeds[arm.qpos] = arm.spec.max_speed
@@ -134,25 +152,44 @@ class ArmClothScene:
 
     # ------------------------------------------------------------------ arm state
     def _kinematics(self) -> None:
+        model = self.robot.model
         for data, q in zip(self.datas, self.q, strict=True):
             data.qpos[:] = q
-            mujoco.mj_kinematics(self.robot.model, data)
+            data.qvel[:] = 0.0
+            data.ctrl[:] = q[self._servo_qpos]
+            mujoco.mj_forward(model, data)
+
+    def _advance_arms(self) -> None:
+        """One frame of the arms towards their commands."""
+        model, dt = self.robot.model, self.sim.config.frame_dt
+        limit = self.max_speed * dt
+        self.command = self.command + np.clip(self.q_target - self.command, -limit, limit)
+        if not self.dynamic:
+            self.q = self.command.copy()
+            for data, q in zip(self.datas, self.q, strict=True):
+                data.qpos[:] = q
+                mujoco.mj_kinematics(model, data)
+            return
+        steps = max(1, int(round(dt / model.opt.timestep)))
+        for e, data in enumerate(self.datas):
+            data.ctrl[:] = self.command[e, self._servo_qpos]
+            for _ in range(steps):
+                mujoco.mj_step(model, data)
+            mujoco.mj_kinematics(model, data)  # link poses of the final state
+            self.q[e] = data.qpos
 
     def tcp_positions(self) -> np.ndarray:
         """TCP positions of every arm [m], shape (num_envs, num_arms, 3)."""
         sites = [self.robot.arm(a).tcp_site for a in self.arm_names]
-        return np.array([[d.site_xpos[s] for s in sites] for d in self.datas])
+        return np.stack([d.site_xpos[sites] for d in self.datas])
 
     def collider_poses(self) -> tuple[np.ndarray, np.ndarray]:
         """Centres [m], shape (num_envs, K, 3), and rotations, shape (num_envs, K, 3, 3), of
         the link colliders now."""
-        positions = np.zeros((self.num_envs, len(self.colliders), 3))
-        rotations = np.zeros((self.num_envs, len(self.colliders), 3, 3))
-        for e, data in enumerate(self.datas):
-            for k, collider in enumerate(self.colliders):
-                rotation = data.geom_xmat[collider.geom].reshape(3, 3)
-                positions[e, k] = data.geom_xpos[collider.geom] + rotation @ collider.center
-                rotations[e, k] = rotation
+        rotations = np.stack([d.geom_xmat[self._collider_geoms] for d in self.datas])
+        rotations = rotations.reshape(self.num_envs, -1, 3, 3)
+        centres = np.stack([d.geom_xpos[self._collider_geoms] for d in self.datas])
+        positions = centres + np.einsum("ekij,kj->eki", rotations, self._collider_centres)
         return positions, rotations
 
     def set_joint_targets(self, targets: np.ndarray) -> None:
@@ -169,23 +206,23 @@ class ArmClothScene:
         lower, upper = self.robot.model.jnt_range[:, 0], self.robot.model.jnt_range[:, 1]
         limited = self.robot.model.jnt_limited.astype(bool)
         addresses = self.robot.model.jnt_qposadr
+        targets = targets.copy()
         for j in np.nonzero(limited)[0]:
             column = targets[:, addresses[j]]
-            if np.any(column < lower[j] - 1e-9) or np.any(column > upper[j] + 1e-9):
+            # A servo holds a joint within a hair of its limit: clip that, refuse the rest.
+            if np.any(column < lower[j] - LIMIT_SLACK) or np.any(column > upper[j] + LIMIT_SLACK):
                 name = self.robot.model.joint(j).name
                 raise ValueError(
                     f"joint target of {name} outside its limits [{lower[j]:.3f}, {upper[j]:.3f}]"
                 )
-        self.q_target = targets.copy()
+            targets[:, addresses[j]] = np.clip(column, lower[j], upper[j])
+        self.q_target = targets
 
     # ------------------------------------------------------------------ stepping
     def step(self, frames: int = 1) -> None:
         """Advances arms and cloth by ``frames`` frames of the cloth's frame time."""
-        dt = self.sim.config.frame_dt
         for _ in range(int(frames)):
-            limit = self.max_speed * dt
-            self.q = self.q + np.clip(self.q_target - self.q, -limit, limit)
-            self._kinematics()
+            self._advance_arms()
             self.sim.set_gripper_targets(self.tcp_positions())
             positions, rotations = self.collider_poses()
             self.sim.set_collider_targets(positions, rotations)
@@ -256,14 +293,35 @@ class ArmClothScene:
         near = (d_sq < radius**2) & free[:, None, :]
         top = np.where(near, x[:, None, :, 2], -np.inf).max(axis=2)
         half_thickness = 0.5 * self.sim.thickness[:, None]
+        if self.dynamic:  # MuJoCo's contact with the table is read in table_forces
+            return top + half_thickness
         return np.maximum(top + half_thickness, self.sim.table_heights[:, None])
 
     def table_forces(self) -> np.ndarray:
-        """The table's push on each arm [N], shape (num_envs, num_arms, 3): per robot geom
+        """The table's push on each arm [N], shape (num_envs, num_arms, 3): with dynamic arms
+        MuJoCo's contact forces of the last step; with kinematic arms, per robot geom
         touching the table, the stiffness times its deepest contact point's depth (MuJoCo
         reports several points per touching pair; summing them would count the depth twice)."""
         model = self.robot.model
         forces = np.zeros((self.num_envs, len(self.arm_names), 3))
+        if self.dynamic:
+            wrench = np.zeros(6)
+            for e, data in enumerate(self.datas):
+                for index, contact in enumerate(data.contact[: data.ncon]):
+                    if self._table not in (contact.geom1, contact.geom2):
+                        continue
+                    robot_geom = int(
+                        contact.geom2 if contact.geom1 == self._table else contact.geom1
+                    )
+                    if self._geom_arm[robot_geom] < 0:
+                        continue
+                    mujoco.mj_contactForce(model, data, index, wrench)
+                    # The contact frame's rows are the normal (geom1 -> geom2) and tangents;
+                    # the force acts on geom2 along it.
+                    force = np.asarray(contact.frame).reshape(3, 3).T @ wrench[:3]
+                    sign = 1.0 if contact.geom2 == robot_geom else -1.0
+                    forces[e, self._geom_arm[robot_geom]] += sign * force
+            return forces
         for e, data in enumerate(self.datas):
             mujoco.mj_collision(model, data)
             deepest: dict[int, tuple[float, np.ndarray]] = {}
@@ -300,22 +358,29 @@ def _geom_arms(scene: RobotScene) -> np.ndarray:
 
 
 def frame_cost_ratio(
-    robot: str, cloth: ClothSpec, frames: int = 120, sim_config: SimConfig | None = None
+    robot: str,
+    cloth: ClothSpec,
+    frames: int = 120,
+    sim_config: SimConfig | None = None,
+    repeats: int = 5,
 ) -> tuple[float, float, float]:
     """CPU seconds per frame of a coupled arm+cloth scene, of the same cloth alone, and their
-    ratio (the arms holding still above the cloth)."""
+    ratio (the arms holding still above the cloth); the fastest of ``repeats`` alternating
+    runs of ``frames`` frames each counts (timing noise on a shared machine is one-sided)."""
     import time
 
     coupled = ArmClothScene(robot, cloth, sim_config=sim_config)
     alone = ClothSim(cloth, 1, config=sim_config, grippers=len(coupled.arm_names))
     coupled.step(1)
     alone.step(1)
-    began = time.process_time()
-    coupled.step(frames)
-    coupled_cost = (time.process_time() - began) / frames
-    began = time.process_time()
-    alone.step(frames)
-    alone_cost = (time.process_time() - began) / frames
+    coupled_cost, alone_cost = np.inf, np.inf
+    for _ in range(repeats):
+        began = time.process_time()
+        coupled.step(frames)
+        coupled_cost = min(coupled_cost, (time.process_time() - began) / frames)
+        began = time.process_time()
+        alone.step(frames)
+        alone_cost = min(alone_cost, (time.process_time() - began) / frames)
     return coupled_cost, alone_cost, coupled_cost / alone_cost
 
 

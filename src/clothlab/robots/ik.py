@@ -332,7 +332,7 @@ class IKSolver:
                 configuration.integrate_inplace(velocity, 1.0)
             errors = self._errors(targets, extra_tasks)
             if errors[0] <= config.position_tolerance and errors[1] <= config.orientation_tolerance:
-                solution = configuration.q.copy()
+                solution = self._nearest_turn(configuration.q.copy(), start)
                 if config.check_collisions and self.scene.in_collision(
                     solution, self.touching_table
                 ):
@@ -349,6 +349,24 @@ class IKSolver:
         return IKResult(
             False, best, best_error[0], best_error[1], iterations, config.restarts + 1, reason
         )
+
+    def _nearest_turn(self, q: np.ndarray, start: np.ndarray) -> np.ndarray:
+        """``q`` with every revolute joint whose range spans more than a turn (a UR5's +-2 pi)
+        moved by whole turns to the value nearest ``start``: the same pose, and a joint path
+        from ``start`` that does not swing a link a full turn (through the table)."""
+        model = self.scene.model
+        for j in range(model.njnt):
+            address = model.jnt_qposadr[j]
+            if model.jnt_type[j] != mujoco.mjtJoint.mjJNT_HINGE or address not in self.joints:
+                continue
+            low, high = model.jnt_range[j]
+            if high - low <= 2 * np.pi:
+                continue
+            turns = np.round((start[address] - q[address]) / (2 * np.pi))
+            candidate = q[address] + 2 * np.pi * turns
+            if low <= candidate <= high:
+                q[address] = candidate
+        return q
 
     def _errors(self, targets, extra_tasks) -> tuple[float, float]:
         """Largest position [m] and orientation [rad] error over targets and extra tasks."""

@@ -22,6 +22,7 @@ from clothlab.primitives.bimanual import from_absolute_relative
 from clothlab.primitives.trajectory import minimum_jerk
 from clothlab.robots.coupling import ArmClothScene
 from clothlab.robots.ik import IKConfig, IKSolver, PoseTarget
+from clothlab.robots.planning import MotionPlanner
 
 #: Seed 001: pre-pick and pre-place poses are 0.15 m above the points.
 APPROACH_HEIGHT = 0.15
@@ -75,7 +76,11 @@ class ArmController:
     ) -> None:
         self.scene = scene
         config = ik_config or IKConfig(
-            position_tolerance=5e-5, orientation_tolerance=1e-3, restarts=4, check_collisions=True
+            position_tolerance=5e-5,
+            orientation_tolerance=1e-3,
+            max_iterations=100,
+            restarts=4,
+            check_collisions=True,
         )
         fingertips = frozenset(scene.fingertip_geoms)
         tracking = replace(config, restarts=0)
@@ -87,6 +92,7 @@ class ArmController:
         }
         self.on_frame = on_frame
         self.ik_failures = 0
+        self.planners: dict[str, MotionPlanner] = {}
 
     def solve(
         self, arm: str, positions: np.ndarray, rotation: np.ndarray, relaxed: bool = False
@@ -121,19 +127,53 @@ class ArmController:
     def move_to(
         self, arm: str, positions: np.ndarray, rotation: np.ndarray, seconds: float
     ) -> np.ndarray:
-        """Joint-space minimum-jerk motion to the IK solution of a pose (free-space moves;
-        collision-free planning is :class:`clothlab.robots.planning.MotionPlanner`)."""
-        goal, reached = self.solve(arm, positions, rotation, relaxed=True)
-        start = self.scene.q_target.copy()
-        # A minimum-jerk move peaks at 1.875 distance / duration: stretch the duration so
-        # that no joint outruns its servo's speed limit.
-        fastest = float(np.max(np.abs(goal - start) / self.scene.max_speed))
-        seconds = max(seconds, 1.875 * fastest)
-        frames = max(1, int(np.ceil(seconds / self.scene.sim.config.frame_dt)))
-        for waypoint in minimum_jerk(start, goal, frames):
-            self.scene.set_joint_targets(waypoint)
+        """A free-space move of ``arm`` to the IK solution of a pose: a collision-free
+        joint-space path (:class:`clothlab.robots.planning.MotionPlanner`, RRT-Connect) timed
+        under the joint limits and not faster than ``seconds``, or the straight minimum-jerk
+        joint path where that is collision-free. Returns which environments reached the pose
+        (IK solved and a path found; the others stay where they are)."""
+        goals, reached = self.solve(arm, positions, rotation, relaxed=True)
+        joints = self.scene.robot.arm(arm).qpos
+        paths = []
+        for e in range(self.scene.num_envs):
+            start = self.scene.q_target[e].copy()
+            path = self._free_path(arm, start, goals[e], seconds) if reached[e] else None
+            reached[e] = path is not None
+            paths.append(path if path is not None else start[None])
+        for frame in range(max(len(p) for p in paths)):
+            targets = self.scene.q_target.copy()
+            for e, path in enumerate(paths):
+                targets[e, joints] = path[min(frame, len(path) - 1), joints]
+            self.scene.set_joint_targets(targets)
             self.step(1)
         return reached
+
+    def _free_path(
+        self, arm: str, start: np.ndarray, goal: np.ndarray, seconds: float
+    ) -> np.ndarray | None:
+        """Per-frame configurations from ``start`` to ``goal`` (shape (F, nq)) avoiding the
+        table and the robot itself, or ``None``."""
+        planner = self.planners.setdefault(arm, MotionPlanner(self.scene.robot, [arm]))
+        joints = planner.joints
+        dt = self.scene.sim.config.frame_dt
+        straight = np.stack([start[joints], goal[joints]])
+        if planner.first_collision(straight) is None:
+            # A minimum-jerk move peaks at 1.875 distance / duration: stretch the duration so
+            # that no joint outruns its servo's speed limit.
+            fastest = float(np.max(np.abs(goal - start) / self.scene.max_speed))
+            frames = max(1, int(np.ceil(max(seconds, 1.875 * fastest) / dt)))
+            return minimum_jerk(start, goal, frames)
+        result = planner.plan(start, goal[joints])
+        if not result.success:
+            return None
+        samples = result.trajectory.sample(dt)
+        minimum = int(np.ceil(seconds / dt))
+        if len(samples) < minimum:  # slow down to the requested duration
+            times = np.linspace(0.0, result.trajectory.duration, minimum)
+            samples = np.array([result.trajectory.position(t) for t in times])
+        path = np.repeat(start[None], len(samples), axis=0)
+        path[:, joints] = samples
+        return path
 
     def move_cartesian(self, arm: str, path: np.ndarray, rotation: np.ndarray) -> None:
         """Follows TCP waypoints [m], shape (F, E, 3), one per frame, with IK every frame."""

@@ -20,6 +20,14 @@ from clothlab.robots.urdf import load_urdf
 #: Obstacle spheres (the cloth as a cloud of particle spheres) parked here when unused [m].
 PARKED = (0.0, 0.0, -10.0)
 ROBOT_GROUP, WORLD_GROUP = 1, 2
+#: Position servo gains of the joints: stiffness [N m/rad or N/m] and damping ratio [-].
+#: Industrial arms track position commands closely; with gravity compensated by MuJoCo
+#: (``gravcomp``) the tracking error is a fraction of a degree at the arms' top speeds.
+SERVO_STIFFNESS = {"hinge": 3000.0, "slide": 500.0}
+SERVO_DAMPING_RATIO = 1.0
+#: Reflected rotor inertia added to every driven joint [kg m^2]: it keeps the stiff servos
+#: stable at the 1/600 s step.
+ARMATURE = 0.1
 
 
 @dataclass(frozen=True)
@@ -131,13 +139,39 @@ def _root_body(spec) -> str:
     return spec.worldbody.first_body().name
 
 
+def _add_servos(world) -> None:
+    """A position servo on every hinge and slide joint, gravity compensation on every body."""
+    import mujoco
+
+    world.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    for body in world.bodies:
+        body.gravcomp = 1.0
+    for joint in world.joints:
+        kind = {mujoco.mjtJoint.mjJNT_HINGE: "hinge", mujoco.mjtJoint.mjJNT_SLIDE: "slide"}.get(
+            joint.type
+        )
+        if kind is None:
+            continue
+        joint.armature = ARMATURE
+        servo = world.add_actuator(
+            name=f"{joint.name}_servo", target=joint.name, trntype=mujoco.mjtTrn.mjTRN_JOINT
+        )
+        stiffness = SERVO_STIFFNESS[kind]
+        servo.set_to_position(
+            kp=stiffness, kv=2.0 * SERVO_DAMPING_RATIO * float(np.sqrt(stiffness * ARMATURE))
+        )
+
+
 def build_spec(robot: RobotSpec, max_obstacles: int = 64):
-    """The scene's :class:`mujoco.MjSpec` (uncompiled)."""
+    """The scene's :class:`mujoco.MjSpec` (uncompiled): robots with a position servo per
+    joint, the table, obstacle spheres, cameras."""
     import mujoco
 
     world = mujoco.MjSpec()
     world.modelname = f"clothlab_{robot.name}"
-    world.option.timestep = 1.0 / 600.0
+    # Four MuJoCo steps per 1/60 s cloth frame: the stiffest servo (3000 N m/rad on a 0.1
+    # kg m^2 armature, 173 rad/s) stays well inside the step's stability limit (0.7 < 2).
+    world.option.timestep = 1.0 / 240.0
     world.compiler.degree = False
     body = world.worldbody
     body.add_geom(
@@ -170,6 +204,7 @@ def build_spec(robot: RobotSpec, max_obstacles: int = 64):
         world.attach(robot_part, prefix=prefix, frame=frame)
         world.add_exclude(bodyname1="world", bodyname2=prefix + base)
         world.add_exclude(bodyname1="obstacles", bodyname2=prefix + base)
+    _add_servos(world)
     return world
 
 
