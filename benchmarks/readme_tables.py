@@ -268,6 +268,25 @@ def physics_checks() -> str:
     return "\n".join(lines)
 
 
+def robot_speed() -> str:
+    report = load("robot_speed")
+    lines = [
+        "| robot | IK success (goal 99 %) | IK ms per solve, mean / median (goal 5) "
+        "| RRT-Connect success (goal 95 %) | plan median s (goal 0.5) "
+        "| failed pairs solved with 20 s | coupled frame / cloth frame (goal 2) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in report["rows"]:
+        lines.append(
+            f"| {r['robot']} | {100 * r['ik_success_rate']:.1f} % | {r['ik_ms']:.2f} / "
+            f"{r['ik_ms_median']:.2f} | {100 * r['plan_success_rate']:.0f} % | "
+            f"{r['plan_median_s']:.3f} | {r.get('plan_failures_solved_with_20s', '-')} | "
+            f"{r['coupled_frame_cost_ratio']:.2f} |"
+        )
+    lines += ["", f"Measured at commit {_revision(report)}."]
+    return "\n".join(lines)
+
+
 TABLES: dict[str, Callable[[], str]] = {
     "flatten-table2": flatten_table2,
     "flatten-table1": flatten_table1,
@@ -276,6 +295,7 @@ TABLES: dict[str, Callable[[], str]] = {
     "bc-sweep": bc_sweep,
     "sim-speed": sim_speed,
     "physics": physics_checks,
+    "robot-speed": robot_speed,
 }
 
 
