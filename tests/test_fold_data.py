@@ -1,0 +1,77 @@
+"""Seed 001's fold datasets: the on-disk format and the synthetic corner-fold generator."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from clothlab.data.alma import read_fold_dataset, write_fold_dataset
+from clothlab.data.fold_images import CLOTH_SIZE, synthetic_fold, synthetic_folds
+
+
+def test_a_dataset_written_in_the_seeds_format_reads_back_identically(tmp_path):
+    dataset = synthetic_folds(5, seed=3, first_index=10000)
+    write_fold_dataset(tmp_path, dataset)
+    lines = (tmp_path / "labels.txt").read_text().splitlines()
+    assert lines[0].startswith("image10000.png, ") and len(lines) == 5
+    back = read_fold_dataset(tmp_path)
+    assert back.names == dataset.names
+    assert np.array_equal(back.images, dataset.images)
+    assert np.array_equal(back.labels, dataset.labels)
+    import imageio.v3 as iio
+
+    stored = iio.imread(tmp_path / "image10000.png")
+    assert stored.shape == (100, 100, 3) and set(np.unique(stored)) <= {0, 100, 200}
+
+
+def test_bad_label_files_name_the_file_and_line(tmp_path):
+    write_fold_dataset(tmp_path, synthetic_folds(2))
+    labels = tmp_path / "labels.txt"
+    good = labels.read_text().splitlines()
+    labels.write_text(good[0] + "\nimage1.png, 3, x, 4, 5\n")
+    with pytest.raises(ValueError, match=r"labels.txt, line 2: coordinates must be integer"):
+        read_fold_dataset(tmp_path)
+    labels.write_text(good[0] + "\nimage1.png, 3, 4\n")
+    with pytest.raises(ValueError, match=r"line 2: expected 'image<N>.png"):
+        read_fold_dataset(tmp_path)
+    labels.write_text(good[0] + "\nimage1.png, 3, 4, 5, 120\n")
+    with pytest.raises(ValueError, match=r"line 2: coordinates must lie in"):
+        read_fold_dataset(tmp_path)
+    labels.write_text(good[0] + "\nimage7.png, 3, 4, 5, 6\n")
+    with pytest.raises(FileNotFoundError, match=r"line 2: image .*image7.png is missing"):
+        read_fold_dataset(tmp_path)
+    labels.unlink()
+    with pytest.raises(FileNotFoundError, match="no labels.txt"):
+        read_fold_dataset(tmp_path)
+
+
+def test_synthetic_folds_put_the_pick_on_the_flap_and_the_place_off_the_cloth():
+    dataset = synthetic_folds(200, seed=0)
+    pick_on_flap = place_on_background = 0
+    for image, (px, py, qx, qy) in zip(dataset.images, dataset.labels, strict=True):
+        assert set(np.unique(image)) == {0, 1, 2}
+        pick_on_flap += image[max(py - 1, 0) : py + 2, max(px - 1, 0) : px + 2].max() == 2
+        place_on_background += image[qy, qx] == 0
+    assert pick_on_flap == 200  # the flap's tip is on (or next to) a flap pixel
+    assert place_on_background >= 190  # "usually on background", as in the seed
+
+
+def test_folding_covers_less_than_the_flat_rectangle_and_at_least_it_minus_the_flap():
+    for index in range(20):
+        image, _, geometry = synthetic_fold(np.random.default_rng([0, index]))
+        flat = geometry["scale"] ** 2 * CLOTH_SIZE[0] * CLOTH_SIZE[1]
+        corner, (p, q) = geometry["corner"], geometry["fold"]
+        (ux, uy), (vx, vy) = p - corner, q - corner
+        flap = 0.5 * abs(ux * vy - uy * vx)
+        # The flap lies on the cloth or partly beyond its edge: the visible area is between
+        # the rectangle without the flap's triangle and the whole rectangle.
+        assert 0.97 * (flat - flap) <= np.count_nonzero(image) <= 1.02 * flat
+
+
+def test_sample_i_depends_only_on_the_seed_and_i():
+    a = synthetic_folds(3, seed=5, first_index=7)
+    b = synthetic_folds(10, seed=5, first_index=0).subset([7, 8, 9])
+    assert np.array_equal(a.images, b.images) and np.array_equal(a.labels, b.labels)
+    assert not np.array_equal(synthetic_folds(1, seed=6).images, synthetic_folds(1, seed=5).images)
+    with pytest.raises(ValueError, match="count"):
+        synthetic_folds(0)
