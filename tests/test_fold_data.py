@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from clothlab.data.alma import read_fold_dataset, write_fold_dataset
-from clothlab.data.fold_images import CLOTH_SIZE, synthetic_fold, synthetic_folds
+from clothlab.perception.fold_images import CLOTH_SIZE, synthetic_fold, synthetic_folds
 
 
 def test_a_dataset_written_in_the_seeds_format_reads_back_identically(tmp_path):
@@ -75,3 +75,25 @@ def test_sample_i_depends_only_on_the_seed_and_i():
     assert not np.array_equal(synthetic_folds(1, seed=6).images, synthetic_folds(1, seed=5).images)
     with pytest.raises(ValueError, match="count"):
         synthetic_folds(0)
+
+
+def test_fake_folding_rewards_the_negative_squared_pixel_error(tmp_path):
+    import clothlab
+    from clothlab.tasks.fake_folding import actions_from_pixels
+
+    write_fold_dataset(tmp_path, synthetic_folds(4, seed=2))
+    env = clothlab.make("clothlab/FakeFolding-v0", data=str(tmp_path))
+    observation, info = env.reset(seed=3)
+    assert observation.shape == (100, 100) and set(np.unique(observation)) <= {0, 100, 200}
+    label = read_fold_dataset(tmp_path).labels[info["sample"]]
+    _, reward, terminated, _, step_info = env.step(actions_from_pixels(label))
+    assert terminated and reward == pytest.approx(0.0, abs=1e-9)
+    env.reset(seed=3)
+    off = label + np.array([3, 0, 0, 4])
+    _, reward, _, _, step_info = env.step(actions_from_pixels(off))
+    assert reward == pytest.approx(-(9 + 16)) and step_info["reward/squared_error"] == reward
+    assert step_info["pick_x_error"] == pytest.approx(3) and step_info[
+        "place_y_error"
+    ] == pytest.approx(4)
+    with pytest.raises(FileNotFoundError, match="no labels.txt"):
+        clothlab.make("clothlab/FakeFolding-v0", data=str(tmp_path / "missing"))

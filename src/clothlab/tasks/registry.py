@@ -59,6 +59,12 @@ ENVS: dict[str, EnvEntry] = {
             "image_size": 32,
         },
     ),
+    "clothlab/FakeFolding-v0": EnvEntry(
+        "clothlab/FakeFolding-v0",
+        "clothlab.tasks.fake_folding:FakeFoldingTask",
+        "pick and place pixels of a folded corner from a 100x100 layer image (seed 001)",
+        smoke_kwargs={"synthetic_count": 20},
+    ),
 }
 
 

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from clothlab.data.alma import IMAGE_SIZE, FoldDataset
+from clothlab.perception.fold_dataset import IMAGE_SIZE, FoldDataset
 
 #: The seed's cloth: width, height and top-left corner [px].
 CLOTH_SIZE = (70.0, 56.0)
