@@ -97,3 +97,53 @@ def test_fake_folding_rewards_the_negative_squared_pixel_error(tmp_path):
     ] == pytest.approx(4)
     with pytest.raises(FileNotFoundError, match="no labels.txt"):
         clothlab.make("clothlab/FakeFolding-v0", data=str(tmp_path / "missing"))
+
+
+def _folded_corner_depth():
+    from clothlab.cloth import square
+    from clothlab.primitives import follow, lift_and_place
+    from clothlab.render import Camera, Renderer
+    from clothlab.sim import ClothSim
+
+    sim = ClothSim(square(0.35, 25), 1, grippers=1)
+    corner = sim.positions[:, sim.mesh.corner_indices[[0]]]
+    sim.teleport_grippers(corner)
+    sim.close_grippers()
+    target = 0.2 * corner
+    target[..., 2] = 0.01
+    follow(sim, lift_and_place(corner, target, lift_height=0.08, num_frames=60))
+    sim.open_grippers()
+    sim.step(60)
+    camera = Camera.top_down(resolution=300, extent=0.6, projection="pinhole", height=1.0)
+    out = Renderer(camera, sim.mesh).render(sim.positions)
+    return out.depth[0], out.layers[0], camera, float(sim.thickness[0])
+
+
+def test_the_layer_pipeline_labels_95_percent_of_pixels_under_3_mm_depth_noise():
+    from clothlab.perception.layer_image import layer_image, rectify
+    from clothlab.perception.real import fit_table_plane
+
+    depth, layers, camera, thickness = _folded_corner_depth()
+    plane = fit_table_plane(depth, camera)
+    truth = np.clip(np.nan_to_num(rectify(layers, camera, plane, 0.5)), 0, 2).astype(np.uint8)
+    assert np.count_nonzero(truth == 2) > 300  # the folded flap is there
+    noisy = depth + np.random.default_rng(0).normal(0.0, 0.003, depth.shape)
+    # clothlab draws the cloth's mid-surface: one layer reads half a thickness (surface=0.5)
+    image = layer_image(noisy, camera, thickness, extent=0.5, surface=0.5)
+    assert image.shape == (100, 100) and image.dtype == np.uint8
+    assert np.mean(image == truth) >= 0.95
+    assert np.mean(layer_image(depth, camera, thickness, extent=0.5, surface=0.5) == truth) > 0.98
+
+
+def test_the_layer_pipeline_refuses_bad_settings():
+    from clothlab.perception.layer_image import layer_image
+
+    depth, _, camera, thickness = _folded_corner_depth()
+    with pytest.raises(ValueError, match="thickness"):
+        layer_image(depth, camera, 0.0, extent=0.5)
+    with pytest.raises(ValueError, match="extent"):
+        layer_image(depth, camera, thickness, extent=-1.0)
+    with pytest.raises(ValueError, match="surface"):
+        layer_image(depth, camera, thickness, extent=0.5, surface=2.0)
+    with pytest.raises(ValueError, match="depth must be one image"):
+        layer_image(depth[None], camera, thickness, extent=0.5)

@@ -1,0 +1,126 @@
+"""Layer images from depth (seed ``001_b15a5bf560fb09e7.txt``): the rectified, top-down
+100x100 image whose pixels say how many layers of cloth lie there (0 none, 1 one, 2 a
+folded flap), computed the same way from a real depth sensor and from clothlab's renderer.
+
+Pipeline: fit the table plane (RANSAC on the image border, :func:`fit_table_plane`), the
+height of every pixel above it, a top-down rectification (each cell of a square grid on the
+table plane is looked up at the pixel its point projects to, with the camera's intrinsics and
+the plane), a median filter over the cell's neighbourhood against sensor noise, and height
+clustering: a cell is cloth above half a thickness and has ``round(height / thickness)``
+layers, at most ``max_layers``.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from clothlab.perception.real import TablePlane, fit_table_plane, height_above_table
+from clothlab.render.camera import Camera
+
+
+def table_frame(plane: TablePlane, camera: Camera) -> tuple[np.ndarray, np.ndarray]:
+    """An orthonormal frame on the table plane in camera coordinates: its origin (the point
+    under the optical axis), shape (3,), and axes (u, v) as rows, shape (2, 3); u follows the
+    image's columns and v its rows, as seen from above."""
+    normal = plane.normal
+    axis = np.array([0.0, 0.0, 1.0])
+    along = axis @ normal
+    if abs(along) < 1e-9:
+        raise ValueError("the camera's optical axis is parallel to the table; cannot rectify")
+    origin = axis * (-plane.offset / along)
+    u = np.array([1.0, 0.0, 0.0]) - normal * normal[0]
+    u /= np.linalg.norm(u)
+    v = np.cross(normal, u)
+    if v[1] < 0:  # v along the image rows (camera y)
+        v = -v
+    return origin, np.stack([u, v])
+
+
+def rectify(
+    image: np.ndarray,
+    camera: Camera,
+    plane: TablePlane,
+    extent: float,
+    size: int = 100,
+    center: tuple[float, float] = (0.0, 0.0),
+) -> np.ndarray:
+    """Any per-pixel image (heights, labels) resampled on a ``size`` x ``size`` top-down grid
+    of side ``extent`` [m] on the table plane, centred ``center`` [m] (table-frame u, v) from
+    the point under the optical axis (nearest pixel; NaN outside the image). Rows follow v,
+    columns u."""
+    if not (np.isfinite(extent) and extent > 0):
+        raise ValueError(f"extent must be a positive length [m], got {extent}")
+    origin, axes = table_frame(plane, camera)
+    step = extent / size
+    offsets = (np.arange(size) + 0.5) * step - extent / 2
+    grid_v, grid_u = np.meshgrid(offsets + center[1], offsets + center[0], indexing="ij")
+    points = origin + grid_u[..., None] * axes[0] + grid_v[..., None] * axes[1]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        columns = camera.fx * points[..., 0] / points[..., 2] + camera.cx
+        rows = camera.fy * points[..., 1] / points[..., 2] + camera.cy
+    return cv2.remap(
+        np.asarray(image, dtype=np.float32),
+        columns.astype(np.float32),
+        rows.astype(np.float32),
+        interpolation=cv2.INTER_NEAREST,
+        borderMode=cv2.BORDER_CONSTANT,
+        borderValue=float("nan"),
+    )
+
+
+def layer_image(
+    depth: np.ndarray,
+    camera: Camera,
+    thickness: float,
+    extent: float,
+    size: int = 100,
+    center: tuple[float, float] = (0.0, 0.0),
+    surface: float = 1.0,
+    smoothing: int = 5,
+    max_layers: int = 2,
+    plane: TablePlane | None = None,
+) -> np.ndarray:
+    """The layer image, shape (size, size), uint8 in [0, max_layers].
+
+    Args:
+        depth: Depth [m], shape (H, W) (0 or NaN: no reading), from a pinhole camera.
+        camera: The depth camera's intrinsics (its pose is not needed: the table plane is
+            fitted in the camera frame).
+        thickness: Thickness of one layer of the cloth [m].
+        extent: Side of the table square the image covers [m].
+        size: Image side [px] (the seed: 100).
+        center: Centre of the square on the table [m], from the point under the optical axis.
+        surface: Height of the surface a sensor sees on one layer, in thicknesses: 1 for a
+            real sensor (the top of the cloth), 0.5 for clothlab's renderer (it draws the
+            cloth's mid-surface); ``n`` layers then read ``(n - 1 + surface) * thickness``.
+        smoothing: Median filter side [px] over the depth image and again over the grid
+            (3 or 5; 1 = none).
+        max_layers: Largest level (the seed's images mark at most the flap: 2).
+        plane: A known table plane (default: fitted).
+    """
+    if not (np.isfinite(thickness) and thickness > 0):
+        raise ValueError(f"thickness must be positive [m], got {thickness}")
+    if not 0 < surface <= 1:
+        raise ValueError(f"surface must lie in (0, 1] [thicknesses], got {surface}")
+    plane = fit_table_plane(depth, camera) if plane is None else plane
+    height = height_above_table(depth, camera, plane)
+    height = np.where(np.isfinite(height), height, 0.0).astype(np.float32)
+    if smoothing > 1:  # against sensor noise, in the image and again on the grid
+        height = cv2.medianBlur(height, min(int(smoothing) | 1, 5))
+    filled = np.nan_to_num(rectify(height, camera, plane, extent, size, center)).astype(np.float32)
+    if smoothing > 1:
+        filled = cv2.medianBlur(filled, min(int(smoothing) | 1, 5))
+    levels = np.maximum(np.rint(filled / thickness - surface + 1.0), 1.0)
+    levels = np.where(filled < 0.5 * surface * thickness, 0.0, levels)
+    levels = np.clip(levels, 0, max_layers).astype(np.uint8)
+    # Height clusters are regions: each level's region is opened and closed (3x3), which
+    # removes the specks and pinholes that noise leaves at the thresholds.
+    kernel = np.ones((3, 3), np.uint8)
+    cleaned = np.zeros_like(levels)
+    for level in range(1, max_layers + 1):
+        region = (levels >= level).astype(np.uint8)
+        region = cv2.morphologyEx(region, cv2.MORPH_OPEN, kernel)
+        region = cv2.morphologyEx(region, cv2.MORPH_CLOSE, kernel)
+        cleaned[region.astype(bool)] = level
+    return cleaned
