@@ -75,7 +75,7 @@ def test_a_box_pressing_a_cloth_on_the_table_feels_it_and_one_in_the_air_does_no
     readings = []
     for k in range(40):
         target = start.copy()
-        target[..., 2] = 0.1 - 0.0985 * (k + 1) / 40  # bottom face to 1.5 mm above the table
+        target[..., 2] = 0.1 - 0.0785 * (k + 1) / 40  # bottom face (half height 2 cm) to 1.5 mm
         sim.set_collider_targets(target)
         sim.step(1)
         readings.append(sim.collider_forces[0, 0, 2])
@@ -83,6 +83,8 @@ def test_a_box_pressing_a_cloth_on_the_table_feels_it_and_one_in_the_air_does_no
     touching = np.nonzero(readings > 1e-3)[0]
     assert len(touching) > 0 and touching[0] > 30  # nothing until the box reaches the cloth
     assert readings[-1] > 0.0  # the cloth pushes the box up
+    force = sim.collider_forces[0, 0]
+    assert abs(force[2]) > 5 * np.hypot(force[0], force[1])  # a press, not a drag
 
 
 def test_a_cloth_draped_on_a_box_above_the_table_rests_its_weight_on_it(towel):

@@ -39,6 +39,8 @@ def _random_configuration(scene, arm, rng):
 def test_every_robot_compiles_collision_free_above_the_table(scenes, name):
     scene = scenes[name]
     assert not scene.in_collision(scene.example_configuration()), scene.contacts()
+    # Excluded pairs (touching at the example configuration) are links of one robot only.
+    assert all(a.split("/")[0] == b.split("/")[0] for a, b in scene.default_exclusions)
     for arm in scene.arms:
         position, rotation = scene.tcp_pose(arm)
         assert 0.1 < position[2] < 0.6, (arm, position)
@@ -109,6 +111,10 @@ def test_ik_failures_are_results_and_bad_targets_raise(scenes):
         PoseTarget("arm", [np.nan, 0.0, 0.3])
     with pytest.raises(ValueError, match="rotation matrix"):
         PoseTarget("arm", [0.1, 0.0, 0.3], np.ones((3, 3)))
+    with pytest.raises(ValueError, match="determinant"):
+        PoseTarget("arm", [0.1, 0.0, 0.3], np.diag([1.0, 1.0, -1.0]))  # a reflection
+    with pytest.raises(ValueError, match="finite"):
+        scene.in_collision(np.full(scene.model.nq, np.nan))
     with pytest.raises(ValueError, match="not one of"):
         solver.solve([PoseTarget("left", [0.1, 0.0, 0.3])])
 
@@ -138,11 +144,11 @@ def test_bimanual_absolute_relative_task_reaches_both_poses(scenes):
     solver = IKSolver(scene, ["left", "right"], IKConfig(max_iterations=60))
     result = solver.solve([], scene.example_configuration(), extra_tasks=[task])
     assert result.success, result.reason
-    for arm, (position, _) in zip(("left", "right"), ((y1, r1), (y2, r2)), strict=True):
-        assert (
-            np.linalg.norm(forward_kinematics(scene, result.configuration, arm)[0] - position)
-            < 2e-3
-        )
+    for arm, (position, rotation) in zip(("left", "right"), ((y1, r1), (y2, r2)), strict=True):
+        got_position, got_rotation = forward_kinematics(scene, result.configuration, arm)
+        assert np.linalg.norm(got_position - position) < 2e-3
+        angle = np.arccos(np.clip((np.trace(got_rotation.T @ rotation) - 1) / 2, -1, 1))
+        assert angle < 0.02
 
 
 def _wall_scene():

@@ -60,8 +60,12 @@ class PoseTarget:
             rotation = np.asarray(self.rotation, dtype=float)
             if rotation.shape != (3, 3) or not np.all(np.isfinite(rotation)):
                 raise ValueError("target rotation must be a finite 3x3 matrix")
-            if not np.allclose(rotation @ rotation.T, np.eye(3), atol=1e-6):
-                raise ValueError("target rotation must be a rotation matrix (orthonormal)")
+            if not np.allclose(rotation @ rotation.T, np.eye(3), atol=1e-6) or not (
+                np.linalg.det(rotation) > 0
+            ):
+                raise ValueError(
+                    "target rotation must be a rotation matrix (orthonormal, determinant +1)"
+                )
             object.__setattr__(self, "rotation", rotation)
         if not (self.position_weight > 0 and self.orientation_weight >= 0):
             raise ValueError("position_weight must be > 0 and orientation_weight >= 0")
@@ -296,6 +300,11 @@ class IKSolver:
             tasks.append(task)
         config, configuration = self.config, self._configuration
         best, best_error, iterations = start.copy(), (np.inf, np.inf), 0
+        colliding = False  # a start converged, but only into collision
+
+        def score(errors: tuple[float, float]) -> float:
+            return errors[0] + STAGNATION_RADIUS * errors[1]
+
         for attempt in range(config.restarts + 1):
             q = start.copy()
             if attempt > 0:
@@ -304,7 +313,7 @@ class IKSolver:
             history: list[float] = []
             for _ in range(config.max_iterations):
                 errors = self._errors(targets, extra_tasks)
-                if errors < best_error:
+                if not colliding and score(errors) < score(best_error):
                     best, best_error = configuration.q.copy(), errors
                 if (
                     errors[0] <= config.position_tolerance
@@ -336,7 +345,7 @@ class IKSolver:
                 if config.check_collisions and self.scene.in_collision(
                     solution, self.touching_table
                 ):
-                    best, best_error = solution, errors
+                    best, best_error, colliding = solution, errors, True
                     continue
                 return IKResult(True, solution, errors[0], errors[1], iterations, attempt + 1)
         reason = (
@@ -344,7 +353,7 @@ class IKSolver:
             f"orientation error {np.degrees(best_error[1]):.1f} deg after "
             f"{config.restarts + 1} starts (target out of reach or against joint limits)"
         )
-        if config.check_collisions and best_error[0] <= config.position_tolerance:
+        if colliding:
             reason = "every solution found is in collision"
         return IKResult(
             False, best, best_error[0], best_error[1], iterations, config.restarts + 1, reason
@@ -397,7 +406,8 @@ class IKSolver:
             raise ValueError("solve_relaxed needs a target with a rotation")
         if not (0 <= max_degrees <= 45 and step_degrees > 0):
             raise ValueError("max_degrees must lie in [0, 45] and step_degrees be positive")
-        steps = np.arange(-max_degrees, max_degrees + 1e-9, step_degrees)
+        half = np.arange(0.0, max_degrees + 1e-9, step_degrees)
+        steps = np.unique(np.concatenate([-half, half]))  # 0 always among them
         offsets = sorted(
             ((float(p), float(y)) for p in steps for y in steps),
             key=lambda o: (abs(o[0]) + abs(o[1]), abs(o[0]), o),

@@ -44,12 +44,14 @@ class ArmSpec:
         name: ``"arm"``, ``"left"`` or ``"right"``.
         joints: The arm's joints, base to tip.
         flange: Body the tool is mounted on.
-        tcp_offset: Tool centre point in the flange frame [m] (for the built gripper, its
-            length is added along the flange's z axis).
+        tcp_offset: Tool centre point in the flange frame [m] for a description's own hand
+            (a built gripper puts the TCP at its fingertips, ``length`` along
+            ``approach_axis``, and ignores it).
         finger_joints: Joints of the description's own fingers (opened/closed, not planned).
         gripper: A built parallel gripper on the flange, or ``None`` if the description
             has its own hand.
-        wrist_frame: Body whose frame the wrist force/torque is expressed in.
+        wrist_frame: Body that carries the wrist force/torque sensor (for reference: wrist
+            forces are reported in the world frame).
         approach_axis: Axis of the flange frame that points out of the gripper (the TCP
             frame's z axis is aligned with it).
         max_speed: Joint speed limit for time parametrization [rad/s] (datasheet values).

@@ -115,6 +115,14 @@ class MotionPlanner:
         self._base = scene.configuration
         self.checks = 0
 
+    def hold(self, q: np.ndarray) -> None:
+        """Sets where the joints this planner does not move are, from a full configuration,
+        shape (nq,) (a full ``start`` passed to :meth:`plan` does the same)."""
+        q = np.asarray(q, dtype=float)
+        if q.shape != (self.scene.model.nq,) or not np.all(np.isfinite(q)):
+            raise ValueError(f"q must be finite with shape ({self.scene.model.nq},)")
+        self._base = q.copy()
+
     # ------------------------------------------------------------------ validity
     def _collision_free(self, q: np.ndarray) -> bool:
         self.checks += 1

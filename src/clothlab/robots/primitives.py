@@ -98,15 +98,17 @@ class ArmController:
         self, arm: str, positions: np.ndarray, rotation: np.ndarray, relaxed: bool = False
     ) -> tuple[np.ndarray, np.ndarray]:
         """Joint targets that put ``arm``'s TCP at ``positions`` [m] (shape (E, 3)) with
-        ``rotation`` (3, 3) in every environment, starting from the current targets; returns
+        ``rotation`` (shape (3, 3), or (E, 3, 3) per environment), starting from the current
+        targets; returns
         the targets (E, nq) and which environments succeeded (E,); an environment whose solve
         fails keeps its targets. ``relaxed``: a free-space goal (restarts and seed 001's
         orientation relaxation); otherwise a step along a path (from the last solution)."""
         solver = self.solvers[arm] if relaxed else self.trackers[arm]
         targets = self.scene.q_target.copy()
         reached = np.zeros(self.scene.num_envs, dtype=bool)
+        rotations = np.broadcast_to(np.asarray(rotation, dtype=float), (self.scene.num_envs, 3, 3))
         for e, position in enumerate(np.asarray(positions, dtype=float)):
-            target = PoseTarget(arm, position, rotation)
+            target = PoseTarget(arm, position, rotations[e])
             if relaxed:
                 result = solver.solve_relaxed(target, initial=targets[e])
             else:
@@ -132,6 +134,8 @@ class ArmController:
         under the joint limits and not faster than ``seconds``, or the straight minimum-jerk
         joint path where that is collision-free. Returns which environments reached the pose
         (IK solved and a path found; the others stay where they are)."""
+        if not (np.isfinite(seconds) and seconds > 0):
+            raise ValueError(f"seconds must be a positive duration [s], got {seconds}")
         goals, reached = self.solve(arm, positions, rotation, relaxed=True)
         joints = self.scene.robot.arm(arm).qpos
         paths = []
@@ -153,7 +157,10 @@ class ArmController:
     ) -> np.ndarray | None:
         """Per-frame configurations from ``start`` to ``goal`` (shape (F, nq)) avoiding the
         table and the robot itself, or ``None``."""
-        planner = self.planners.setdefault(arm, MotionPlanner(self.scene.robot, [arm]))
+        if arm not in self.planners:
+            self.planners[arm] = MotionPlanner(self.scene.robot, [arm])
+        planner = self.planners[arm]
+        planner.hold(start)  # the other arms where they are now
         joints = planner.joints
         dt = self.scene.sim.config.frame_dt
         straight = np.stack([start[joints], goal[joints]])
@@ -248,7 +255,7 @@ def arm_pick_and_place(
         raise ValueError(f"pick and place must have shape ({scene.num_envs}, 3)")
     if not (np.all(np.isfinite(pick)) and np.all(np.isfinite(place))):
         raise ValueError("pick and place contain NaN or infinite values")
-    rotation = grasp_rotation(pick[0], place[0])
+    rotation = np.stack([grasp_rotation(a, b) for a, b in zip(pick, place, strict=True)])
     above = np.array([0.0, 0.0, APPROACH_HEIGHT])
     controller.move_to(arm, pick + above, rotation, seconds)
     descent = controller.guarded_descent(arm, rotation)
@@ -275,7 +282,8 @@ def move_bimanual(
     rotation: np.ndarray,
 ) -> None:
     """Moves the absolute frame of two TCPs along ``absolute`` [m] (shape (F, E, 3)) keeping
-    their relative position ``relative`` [m] (shape (E, 3)), both TCPs at ``rotation``."""
+    their relative position ``relative`` [m] (shape (E, 3)), both TCPs at ``rotation``
+    (shape (3, 3) or (E, 3, 3))."""
     first, second = arms
     for y_a in np.asarray(absolute, dtype=float):
         y1, y2, _, _ = from_absolute_relative(y_a, relative)
@@ -301,6 +309,9 @@ def stretch_until(
     Returns:
         The tension reached [N] and whether it was reached, each shape (E,).
     """
+    for name, value in (("tension", tension), ("speed", speed), ("max_travel", max_travel)):
+        if not (np.isfinite(value) and value > 0):
+            raise ValueError(f"{name} must be positive, got {value}")
     scene = controller.scene
     first, second = (scene.arm_names.index(a) for a in arms)
     step = speed * scene.sim.config.frame_dt

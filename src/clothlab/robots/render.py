@@ -186,10 +186,14 @@ class SceneRecorder:
             images.append(out.rgb[0])
         return np.concatenate(images, axis=1)
 
-    def save_gif(self, path, fps: float = 30.0) -> None:
-        """Writes the recorded frames to ``path`` (a GIF)."""
+    def save_gif(self, path, speed: float = 1.0) -> None:
+        """Writes the recorded frames to ``path`` (a GIF) playing at ``speed`` times real
+        time."""
         import imageio.v3 as iio
 
         if not self.frames:
             raise ValueError("no frames recorded")
-        iio.imwrite(path, np.stack(self.frames), duration=1000.0 * self.every / fps / 2, loop=0)
+        if not (np.isfinite(speed) and speed > 0):
+            raise ValueError(f"speed must be positive, got {speed}")
+        frame_ms = 1000.0 * self.every * self.scene.sim.config.frame_dt / speed
+        iio.imwrite(path, np.stack(self.frames), duration=frame_ms, loop=0)

@@ -230,8 +230,9 @@ class RobotScene:
                 name = _arm_name(mount, arm)
                 self.arms[name] = self._arm(_prefix(self.robot, mount), name, arm)
         self.obstacle_geoms = np.array(
-            [self.model.geom(f"obstacle_{k}").id for k in range(max_obstacles)]
+            [self.model.geom(f"obstacle_{k}").id for k in range(max_obstacles)], dtype=np.int64
         )
+        self._probe = mujoco.MjData(self.model)  # collision queries leave self.data alone
         self.data.qpos[:] = self.example_configuration()
         self.forward()
 
@@ -267,7 +268,10 @@ class RobotScene:
             b1 = self.model.geom_bodyid[contact.geom1]
             b2 = self.model.geom_bodyid[contact.geom2]
             if b1 != 0 and b2 != 0 and b1 != self.model.body("obstacles").id:
-                pairs.add((self.model.body(b1).name, self.model.body(b2).name))
+                first, second = self.model.body(b1).name, self.model.body(b2).name
+                # Only links of one mounted robot: two arms touching is a real collision.
+                if first.split("/")[0] == second.split("/")[0]:
+                    pairs.add((first, second))
         for first, second in sorted(pairs):
             spec.add_exclude(bodyname1=first, bodyname2=second)
         self.default_exclusions = sorted(pairs)
@@ -363,11 +367,22 @@ class RobotScene:
         self, q: np.ndarray | None = None, touching_table: frozenset[int] = frozenset()
     ) -> bool:
         """Whether configuration ``q`` (default: the current one) has any contact, except
-        contacts of the geoms ``touching_table`` (fingertips) with the table."""
+        contacts of the geoms ``touching_table`` (fingertips) with the table. A given ``q`` is
+        checked on a separate ``MjData``: the scene's configuration does not change."""
+        import mujoco
+
+        data = self.data
         if q is not None:
-            self.data.qpos[:] = q
-            self.forward()
-        contacts = self.data.contact[: self.data.ncon]
+            q = np.asarray(q, dtype=float)
+            if q.shape != (self.model.nq,) or not np.all(np.isfinite(q)):
+                raise ValueError(
+                    f"configuration must be finite with shape ({self.model.nq},), got {q.shape}"
+                )
+            data = self._probe
+            data.qpos[:] = q
+            mujoco.mj_kinematics(self.model, data)
+            mujoco.mj_collision(self.model, data)
+        contacts = data.contact[: data.ncon]
         if not touching_table:
             return bool(np.any(contacts.dist < 0.0))
         table = self.model.geom("table").id
