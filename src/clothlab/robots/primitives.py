@@ -1,14 +1,14 @@
 """Manipulation primitives on arms: Cartesian moves through IK, guarded descent by force,
 pick-and-place, and the two-arm motions.
 
-They are the arm versions of :mod:`clothlab.primitives`: the same phases and timing config
-(:class:`clothlab.primitives.pick_place.PickPlaceConfig`), the same minimum-jerk paths
-(:func:`clothlab.primitives.trajectory.minimum_jerk`) and the same absolute/relative
-coordinates (:mod:`clothlab.primitives.bimanual`), executed by joint targets that IK computes
-every frame instead of by kinematic pinch points. The pick-and-place follows the TIAGo++
-routine of seed ``001_b15a5bf560fb09e7.txt``: pre-pick and pre-place 0.15 m above the points,
-fingers pointing down, yaw perpendicular to the pick-to-place line, +-10 degree relaxation,
-a descent until the vertical wrist force changes.
+They are the arm versions of :mod:`clothlab.primitives`: the same phases as its
+pick-and-place (approach above, guarded descent, close, lift, carry, lower, open, retreat), the
+same minimum-jerk paths (:func:`clothlab.primitives.trajectory.minimum_jerk`) and the same
+absolute/relative coordinates (:mod:`clothlab.primitives.bimanual`), executed by joint targets
+that IK computes every frame instead of by kinematic pinch points. The pick-and-place follows
+the TIAGo++ routine of seed ``001_b15a5bf560fb09e7.txt``: pre-pick and pre-place 0.15 m above
+the points, fingers pointing down, yaw perpendicular to the pick-to-place line, +-10 degree
+relaxation, a descent until the vertical wrist force changes.
 """
 
 from __future__ import annotations
