@@ -37,14 +37,14 @@ from dataclasses import dataclass
 import numpy as np
 import tyro
 
-from clothlab.cloth import square
+from clothlab.cloth import ClothSpec, square
 from clothlab.progress import progress_bar
 from clothlab.robots import ROBOTS
-from clothlab.robots.coupling import frame_cost_ratio
+from clothlab.robots.coupling import ArmClothScene
 from clothlab.robots.ik import IKSolver, PoseTarget, forward_kinematics
 from clothlab.robots.planning import MotionPlanner, PlanConfig
 from clothlab.robots.scene import RobotScene
-from clothlab.sim import ClothSim
+from clothlab.sim import ClothSim, SimConfig
 
 
 @dataclass
@@ -147,6 +147,31 @@ def measure_planning(scene: RobotScene, pairs: int, rng, update) -> tuple[float,
     patient = MotionPlanner(scene, config=PlanConfig(time_limit=20.0))
     solved_later = sum(bool(patient.plan(start, goal).success) for start, goal in failed)
     return successes / pairs, float(np.median(times)), solved_later
+
+
+def frame_cost_ratio(
+    robot: str,
+    cloth: ClothSpec,
+    frames: int = 120,
+    sim_config: SimConfig | None = None,
+    repeats: int = 5,
+) -> tuple[float, float, float]:
+    """CPU seconds per frame of a coupled arm+cloth scene, of the same cloth alone, and their
+    ratio (the arms holding still above the cloth); the fastest of ``repeats`` alternating
+    runs of ``frames`` frames each counts (timing noise on a shared machine is one-sided)."""
+    coupled = ArmClothScene(robot, cloth, sim_config=sim_config)
+    alone = ClothSim(cloth, 1, config=sim_config, grippers=len(coupled.arm_names))
+    coupled.step(1)
+    alone.step(1)
+    coupled_cost, alone_cost = np.inf, np.inf
+    for _ in range(repeats):
+        began = time.process_time()
+        coupled.step(frames)
+        coupled_cost = min(coupled_cost, (time.process_time() - began) / frames)
+        began = time.process_time()
+        alone.step(frames)
+        alone_cost = min(alone_cost, (time.process_time() - began) / frames)
+    return coupled_cost, alone_cost, coupled_cost / alone_cost
 
 
 def main(args: Args) -> list[dict]:

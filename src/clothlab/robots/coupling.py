@@ -35,6 +35,7 @@ from clothlab.sim import Box, ClothSim, GripperSpec, SimConfig
 #: the penetration depth, like a compliant finger pad (5 N per millimetre). A built gripper's
 #: fingertips press on the top of the cloth (its thickness included) where there is cloth.
 CONTACT_STIFFNESS = 5000.0
+_BOX_CORNERS = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
 #: Joint targets this close beyond a limit are clipped to it [rad or m].
 LIMIT_SLACK = 1e-3
 #: Cloth within this many thicknesses above the table counts as lying on it (a folded stack).
@@ -134,7 +135,7 @@ class ArmClothScene:
             .startswith(tuple(f"{a.spec.name}_finger_" for a in self.robot.arms.values()))
         ]
         self.fingertip_geoms = {self.colliders[k].geom for k in self._fingers}
-        self._kinematics()
+        self._reset_arms()
         positions, rotations = self.collider_poses()
         boxes = [
             Box(tuple(c.half_extents), tuple(positions[0, k]), tuple(rotations[0, k].ravel()))
@@ -151,7 +152,8 @@ class ArmClothScene:
         self.sim.set_collider_targets(positions, rotations)
 
     # ------------------------------------------------------------------ arm state
-    def _kinematics(self) -> None:
+    def _reset_arms(self) -> None:
+        """Every environment's arms at rest at ``self.q``, servos holding there."""
         model = self.robot.model
         for data, q in zip(self.datas, self.q, strict=True):
             data.qpos[:] = q
@@ -265,9 +267,8 @@ class ArmClothScene:
         lowest, centres = [], []
         for k in self._fingers:
             half = self.colliders[k].half_extents
-            corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
             world = positions[:, k, None, :] + np.einsum(
-                "eij,cj->eci", rotations[:, k], corners * half
+                "eij,cj->eci", rotations[:, k], _BOX_CORNERS * half
             )
             lowest.append(world[..., 2].min(axis=1))
             centres.append(positions[:, k, :2])
@@ -357,31 +358,4 @@ def _geom_arms(scene: RobotScene) -> np.ndarray:
     return owner[model.geom_bodyid]
 
 
-def frame_cost_ratio(
-    robot: str,
-    cloth: ClothSpec,
-    frames: int = 120,
-    sim_config: SimConfig | None = None,
-    repeats: int = 5,
-) -> tuple[float, float, float]:
-    """CPU seconds per frame of a coupled arm+cloth scene, of the same cloth alone, and their
-    ratio (the arms holding still above the cloth); the fastest of ``repeats`` alternating
-    runs of ``frames`` frames each counts (timing noise on a shared machine is one-sided)."""
-    import time
-
-    coupled = ArmClothScene(robot, cloth, sim_config=sim_config)
-    alone = ClothSim(cloth, 1, config=sim_config, grippers=len(coupled.arm_names))
-    coupled.step(1)
-    alone.step(1)
-    coupled_cost, alone_cost = np.inf, np.inf
-    for _ in range(repeats):
-        began = time.process_time()
-        coupled.step(frames)
-        coupled_cost = min(coupled_cost, (time.process_time() - began) / frames)
-        began = time.process_time()
-        alone.step(frames)
-        alone_cost = min(alone_cost, (time.process_time() - began) / frames)
-    return coupled_cost, alone_cost, coupled_cost / alone_cost
-
-
-__all__: Sequence[str] = ("ArmClothScene", "LinkCollider", "frame_cost_ratio", "link_colliders")
+__all__: Sequence[str] = ("ArmClothScene", "LinkCollider", "link_colliders")
