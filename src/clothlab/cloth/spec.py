@@ -149,6 +149,7 @@ class MaterialRanges:
     friction: tuple[float, float] | None = (0.3, 0.8)
     self_friction: tuple[float, float] | None = (0.2, 0.6)
     normal_coefficient: tuple[float, float] | None = (0.9, 1.3)
+    lift_slope: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
         for f in fields(self):

@@ -82,3 +82,49 @@ def iou(mask, goal_mask) -> np.ndarray:
     intersection = (mask & goal_mask).sum(axis=(-2, -1))
     union = (mask | goal_mask).sum(axis=(-2, -1))
     return np.where(union > 0, intersection / np.maximum(union, 1), 1.0)
+
+
+def top_down_area(positions, triangles) -> np.ndarray:
+    """Exact area of a cloth seen from straight above [m^2], shape (...): the area of the
+    union of its triangles projected on the x-y plane (no camera, no pixels).
+
+    Written on shapely's polygon union (GEOS); triangles thinner than 1e-14 m^2 in projection
+    are left out (they add no area and GEOS rejects collinear rings).
+
+    Args:
+        positions: Particle positions [m], shape (..., num_particles, 3) (or (..., P, 2)).
+        triangles: Vertex indices of the mesh triangles, shape (T, 3).
+    """
+    import shapely
+
+    positions = np.asarray(positions, dtype=float)
+    triangles = np.asarray(triangles)
+    if positions.ndim < 2 or positions.shape[-1] not in (2, 3):
+        raise ValueError(f"positions must have shape (..., P, 3), got {positions.shape}")
+    if triangles.ndim != 2 or triangles.shape[1] != 3:
+        raise ValueError(f"triangles must have shape (T, 3), got {triangles.shape}")
+    if not np.all(np.isfinite(positions)):
+        raise ValueError("positions contain NaN or infinite values")
+    batch = positions.shape[:-2]
+    flat = positions.reshape((-1,) + positions.shape[-2:])[..., :2]
+    areas = np.empty(len(flat))
+    for k, xy in enumerate(flat):
+        corners = xy[triangles]  # (T, 3, 2)
+        edge_a, edge_b = corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]
+        signed = 0.5 * (edge_a[:, 0] * edge_b[:, 1] - edge_a[:, 1] * edge_b[:, 0])
+        kept = corners[np.abs(signed) > 1e-14]
+        if len(kept) == 0:
+            areas[k] = 0.0
+            continue
+        rings = np.concatenate([kept, kept[:, :1]], axis=1)
+        areas[k] = shapely.union_all(shapely.polygons(rings)).area
+    return areas.reshape(batch)
+
+
+def exact_coverage(positions, triangles, flat_area) -> np.ndarray:
+    """Top-down area of the cloth (:func:`top_down_area`, exact) over its flat area [-],
+    shape (...); an unstretched cloth never exceeds 1 (up to its stretch)."""
+    flat_area = np.asarray(flat_area, dtype=float)
+    if np.any(flat_area <= 0):
+        raise ValueError("flat_area must be positive")
+    return top_down_area(positions, triangles) / flat_area

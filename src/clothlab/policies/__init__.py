@@ -1,6 +1,6 @@
 """Policies found by task and name: scripted baselines and the learned policies.
 
-:data:`POLICIES` maps a task's name (``Task.name``: ``"flatten"``, ``"fling"``,
+:data:`POLICIES` maps a task's name (``Task.name``: ``"flatten"``, ``"fling"``, ``"fling-v1"``,
 ``"fake-folding"``) to its registered policies; :func:`make_policy` builds one for a task
 object.
 """
@@ -39,6 +39,15 @@ POLICIES: dict[str, dict[str, str]] = {
         "demonstrated": "clothlab.policies.fling:FixedActionPolicy",
         "zero": "clothlab.policies.fling:ZeroActionPolicy",
         "random": "clothlab.policies.fling:RandomFlingPolicy",
+        "checkpoint": "clothlab.learning.train_fling:CheckpointPolicy",
+    },
+    "fling-v1": {
+        "full": "clothlab.policies.fling_v1:FlingV1PPOPolicy",
+        "static-start": "clothlab.policies.fling_v1:FlingV1StaticStartPolicy",
+        "single-length": "clothlab.policies.fling_v1:FlingV1SingleLengthPolicy",
+        "demonstrated": "clothlab.policies.fling_v1:DemonstratedV1Policy",
+        "straight": "clothlab.policies.fling_v1:StraightLinePolicy",
+        "random": "clothlab.policies.fling_v1:RandomFlingV1Policy",
         "checkpoint": "clothlab.learning.train_fling:CheckpointPolicy",
     },
     "fake-folding": FOLD_POLICIES,

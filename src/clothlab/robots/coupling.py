@@ -184,6 +184,24 @@ class ArmClothScene:
         mask[ids] = True
         self.sim.open_grippers(mask)
 
+    def set_configuration(self, q: np.ndarray, env_ids: np.ndarray) -> None:
+        """Puts the joints of ``env_ids`` at ``q`` [rad or m], shape (len(env_ids), nq), at
+        rest, commands and targets there too (a task's start pose; the cloth is not moved)."""
+        ids = np.asarray(env_ids, dtype=np.int64)
+        q = np.asarray(q, dtype=float)
+        if q.shape != (len(ids), self.robot.model.nq) or not np.all(np.isfinite(q)):
+            raise ValueError(
+                f"q must be finite with shape ({len(ids)}, {self.robot.model.nq}), got {q.shape}"
+            )
+        model = self.robot.model
+        for e, row in zip(ids, q, strict=True):
+            self.q[e] = self.q_target[e] = self.command[e] = row
+            data = self.datas[e]
+            data.qpos[:] = row
+            data.qvel[:] = 0.0
+            data.ctrl[:] = row[self._servo_qpos]
+            mujoco.mj_forward(model, data)
+
     def _advance_arms(self, run: np.ndarray) -> None:
         """One frame of the arms of the environments ``run`` (shape (E,)) towards their
         commands."""

@@ -134,6 +134,8 @@ UR5_JOINTS = (
 )
 # Elbow up, tool pointing down in front of the base.
 UR5_EXAMPLE = (1.5708, -1.9, 1.9, -1.5708, -1.5708, 0.0)
+#: Base of each fling arm [m]: x, distance from the middle plane, height above the surface.
+FLING_BASE_X, FLING_BASE_Y, FLING_BASE_Z = 0.2, 0.72, 0.55
 PANDA_JOINTS = tuple(f"panda_joint{i}" for i in range(1, 8))
 PANDA_EXAMPLE = (0.0, -0.3, 0.0, -2.2, 0.0, 1.9, 0.785)
 
@@ -188,6 +190,19 @@ ROBOTS: dict[str, RobotSpec] = {
         example=tuple(zip(UR5_JOINTS, UR5_EXAMPLE, strict=True)),
         # Seed 003: two arms 90 cm apart, behind the cloth's workspace.
         mounts=(Mount("left/", (-0.45, -0.35, 0.0)), Mount("right/", (0.45, -0.35, 0.0))),
+    ),
+    "fling_ur5": RobotSpec(
+        name="fling_ur5",
+        description="ur_description/urdf/ur5_robot.urdf",
+        arms=(_ur5_arm(),),
+        example=tuple(zip(UR5_JOINTS, UR5_EXAMPLE, strict=True)),
+        # Seed 000: two arms facing each other across the landing area, on pedestals 0.55 m
+        # above the surface the cloth is spread on (the fling's mounting, clothlab/Fling-v1).
+        mounts=(
+            Mount("left/", (FLING_BASE_X, -FLING_BASE_Y, FLING_BASE_Z)),
+            Mount("right/", (FLING_BASE_X, FLING_BASE_Y, FLING_BASE_Z), yaw=np.pi),
+        ),
+        table_half_extents=(1.2, 0.6, 0.02),
     ),
     "panda": RobotSpec(
         name="panda",

@@ -13,6 +13,23 @@ CONTACT_OFFSET, TABLE_HEIGHT, BELT_VX, BELT_VY = 8, 9, 10, 11
 COLLISION_DISTANCE, EXCLUSION_DISTANCE, CONTACT_CELL = 12, 13, 14
 SKIN_FRICTION, AIR_VX, AIR_VY, AIR_VZ = 15, 16, 17, 18
 NUM_PARAMS = 19
+#: The columns a cloth's material and size determine (the rest are set by the scene: table,
+#: belt and air).
+MATERIAL_COLUMNS = (
+    STRETCH_COMPLIANCE,
+    SHEAR_COMPLIANCE,
+    BEND_STIFFNESS,
+    DAMPING,
+    FRICTION,
+    SELF_FRICTION,
+    NORMAL_COEFFICIENT,
+    LIFT_SLOPE,
+    CONTACT_OFFSET,
+    COLLISION_DISTANCE,
+    EXCLUSION_DISTANCE,
+    CONTACT_CELL,
+    SKIN_FRICTION,
+)
 
 # Columns of the per-environment integer bookkeeping, shape (num_envs, NUM_COUNTERS).
 NUM_PAIRS, PAIRS_DROPPED, NEEDS_REBUILD, REBUILDS, CROSSED_FRAMES = 0, 1, 2, 3, 4

@@ -359,25 +359,50 @@ class ClothSim(GrippingMixin):
             scales: Size factor for each of ``env_ids``, scalar or shape (len(env_ids),).
             env_ids: Environments to change; default: all.
         """
+        self.set_cloth(scales=scales, env_ids=env_ids)
+
+    def set_cloth(
+        self,
+        scales: float | Sequence[float] | np.ndarray | None = None,
+        materials: Material | Sequence[Material] | None = None,
+        env_ids: Sequence[int] | None = None,
+    ) -> None:
+        """Changes the size and/or material of some environments' cloths (domain
+        randomization per episode); their state is reset to the flat cloth on the table.
+
+        Args:
+            scales: Size factor for each of ``env_ids``, scalar or shape (len(env_ids),);
+                ``None`` keeps the current sizes.
+            materials: One material for all of ``env_ids`` or one each; ``None`` keeps them.
+            env_ids: Environments to change; default: all.
+        """
         ids = as_env_ids(env_ids, self.num_envs)
         values = self._scales.copy()
-        new = np.broadcast_to(np.asarray(scales, dtype=float), (len(ids),))
-        if not np.all(np.isfinite(new)) or np.any(new <= 0):
-            raise ValueError(f"scales must be positive finite numbers, got {new}")
-        values[ids] = new
-        inv_mass, params = pack_materials(self.mesh, self._materials, values, self.config)
-        self._scales = values
+        if scales is not None:
+            new = np.broadcast_to(np.asarray(scales, dtype=float), (len(ids),))
+            if not np.all(np.isfinite(new)) or np.any(new <= 0):
+                raise ValueError(f"scales must be positive finite numbers, got {new}")
+            values[ids] = new
+        chosen = list(self._materials)
+        if materials is not None:
+            given = [materials] * len(ids) if isinstance(materials, Material) else list(materials)
+            if len(given) != len(ids) or not all(isinstance(m, Material) for m in given):
+                raise ValueError(f"materials must be a Material or {len(ids)} Materials")
+            for env, material in zip(ids, given, strict=True):
+                chosen[env] = material
+        inv_mass, params = pack_materials(self.mesh, chosen, values, self.config)
+        self._scales, self._materials = values, chosen
         self._inv_mass[ids] = inv_mass[ids]
-        for column in (
-            K.COLLISION_DISTANCE,
-            K.EXCLUSION_DISTANCE,
-            K.CONTACT_CELL,
-            K.BEND_STIFFNESS,
-        ):
-            self._params[ids, column] = params[ids, column]
+        columns = np.array(K.MATERIAL_COLUMNS)
+        self._params[np.ix_(ids, columns)] = params[np.ix_(ids, columns)]
         self._rest_uv[ids] = self.mesh.rest_positions[None] * values[ids, None, None]
         self._rest_length[ids] = self._topology.rest_lengths[None] * values[ids, None]
         self.reset(env_ids=ids)
+
+    @property
+    def materials(self) -> tuple[Material, ...]:
+        """The material of each environment's cloth."""
+        return tuple(self._materials)
 
     def set_table(
         self,

@@ -8,6 +8,8 @@ with PPO).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from clothlab.dmp import DMPConfig
@@ -23,8 +25,74 @@ WEIGHT_RANGE = 300.0  # forcing-term weights in [-300, 300]
 DURATION_CENTRE, DURATION_HALF_RANGE = 2.0, 1.0  # [s]: DMP duration in [1, 3]
 
 
+@dataclass(frozen=True)
+class DMPActionMap:
+    """The affine map between normalized actions in [-1, 1] and DMP parameters.
+
+    Attributes:
+        start_range: The DMP start lies within this of the pose at the end of probing [m].
+        goal_x: Centre and half range of the goal's x [m].
+        goal_z: Centre and half range of the goal's z [m].
+        weight_range: Forcing-term weights lie in [-weight_range, weight_range].
+        duration: Centre and half range of the DMP duration [s].
+    """
+
+    start_range: float = START_RANGE
+    goal_x: tuple[float, float] = (GOAL_X_CENTRE, GOAL_X_HALF_RANGE)
+    goal_z: tuple[float, float] = (GOAL_Z_CENTRE, GOAL_Z_HALF_RANGE)
+    weight_range: float = WEIGHT_RANGE
+    duration: tuple[float, float] = (DURATION_CENTRE, DURATION_HALF_RANGE)
+
+    @staticmethod
+    def _affine(values: np.ndarray, centre_half: tuple[float, float]) -> np.ndarray:
+        centre, half = centre_half
+        return centre + half * values
+
+    @staticmethod
+    def _normalize(values, centre_half: tuple[float, float]):
+        centre, half = centre_half
+        return (np.asarray(values, float) - centre) / half
+
+    def bounds(self, name: str) -> tuple[float, float]:
+        """``(low, high)`` of ``goal_x``, ``goal_z`` or ``duration``."""
+        centre, half = getattr(self, name)
+        return centre - half, centre + half
+
+    def decode(self, action: np.ndarray, probe_end: np.ndarray) -> dict[str, np.ndarray]:
+        """DMP parameters of normalized actions, shape (E, 55), from the absolute X-Z poses
+        at the end of probing [m], shape (E, 2): ``start`` (E, 2), ``goal`` (E, 2),
+        ``weights`` (E, 2, 25) and ``duration`` (E,) [s], each within its range."""
+        action = np.asarray(action, dtype=float)
+        return {
+            "start": probe_end + self.start_range * action[:, 0:2],
+            "goal": np.column_stack(
+                [self._affine(action[:, 2], self.goal_x), self._affine(action[:, 3], self.goal_z)]
+            ),
+            "weights": self.weight_range * action[:, 4:54].reshape(-1, 2, NUM_BASIS),
+            "duration": self._affine(action[:, 54], self.duration),
+        }
+
+    def encode(
+        self, start_offset: np.ndarray, goal: np.ndarray, weights: np.ndarray, duration: float
+    ) -> np.ndarray:
+        """The normalized action of DMP parameters (inverse of :meth:`decode`), shape (55,);
+        values beyond [-1, 1] mean the parameters are out of range."""
+        return np.concatenate(
+            [
+                np.asarray(start_offset, float) / self.start_range,
+                [self._normalize(goal[0], self.goal_x), self._normalize(goal[1], self.goal_z)],
+                np.asarray(weights, float).reshape(-1) / self.weight_range,
+                [self._normalize(duration, self.duration)],
+            ]
+        )
+
+
+#: Fling-v0's map (its DMP keeps the forcing term active at the end: alpha_x = 1).
+V0_ACTIONS = DMPActionMap()
+
+
 def decode_action(action: np.ndarray, probe_end: np.ndarray) -> dict[str, np.ndarray]:
-    """DMP parameters of normalized actions.
+    """DMP parameters of normalized actions (Fling-v0).
 
     Args:
         action: Normalized actions in [-1, 1], shape (E, 55).
@@ -33,17 +101,10 @@ def decode_action(action: np.ndarray, probe_end: np.ndarray) -> dict[str, np.nda
     Returns:
         ``start`` (E, 2): within 10 cm of ``probe_end``; ``goal`` (E, 2): x in [0, 0.9] m,
         z in [0.05, 0.65] m; ``weights`` (E, 2, 25): forcing-term weights in [-300, 300];
-        ``duration`` (E,): in [1, 3] s.
+        ``duration`` (E,): in [1, 3] s. (Fling-v0's DMP, alpha_x = 1, does not end at its
+        goal: see :data:`clothlab.tasks.fling_v1.V1_DMP`.)
     """
-    action = np.asarray(action, dtype=float)
-    goal_x = GOAL_X_CENTRE + GOAL_X_HALF_RANGE * action[:, 2]
-    goal_z = GOAL_Z_CENTRE + GOAL_Z_HALF_RANGE * action[:, 3]
-    return {
-        "start": probe_end + START_RANGE * action[:, 0:2],
-        "goal": np.column_stack([goal_x, goal_z]),
-        "weights": WEIGHT_RANGE * action[:, 4:54].reshape(-1, 2, NUM_BASIS),
-        "duration": DURATION_CENTRE + DURATION_HALF_RANGE * action[:, 54],
-    }
+    return V0_ACTIONS.decode(action, probe_end)
 
 
 def encode_action(
@@ -60,17 +121,7 @@ def encode_action(
     Returns:
         The action, shape (55,); values beyond [-1, 1] mean the parameters are out of range.
     """
-    return np.concatenate(
-        [
-            np.asarray(start_offset, float) / START_RANGE,
-            [
-                (goal[0] - GOAL_X_CENTRE) / GOAL_X_HALF_RANGE,
-                (goal[1] - GOAL_Z_CENTRE) / GOAL_Z_HALF_RANGE,
-            ],
-            np.asarray(weights, float).reshape(-1) / WEIGHT_RANGE,
-            [(duration - DURATION_CENTRE) / DURATION_HALF_RANGE],
-        ]
-    )
+    return V0_ACTIONS.encode(start_offset, goal, weights, duration)
 
 
 #: A hand-made fling of the absolute frame (x, z) [m] with segment durations [s]: up, forward,
@@ -78,20 +129,33 @@ def encode_action(
 DEMONSTRATED_FLING = (((0.0, 0.85), (0.0, 1.1), (0.4, 1.1), (0.0, 0.05)), (0.5, 0.4, 0.7))
 
 
-def demonstrated_action(frame_dt: float = 1.0 / 60.0) -> np.ndarray:
-    """The normalized action of :data:`DEMONSTRATED_FLING` encoded as a DMP (seed 000's
-    conclusion: start the policy from a demonstrated trajectory), shape (55,). It assumes the
-    probing motion ends where it starts, at (0, hold_height = 0.85)."""
+def demonstrated_action(
+    frame_dt: float = 1.0 / 60.0,
+    fling: tuple = DEMONSTRATED_FLING,
+    dmp: DMPConfig | None = None,
+    actions: DMPActionMap = V0_ACTIONS,
+) -> np.ndarray:
+    """The normalized action of a hand-made fling (default :data:`DEMONSTRATED_FLING`)
+    encoded as a DMP (seed 000's conclusion: start the policy from a demonstrated
+    trajectory), shape (55,). The fling's first waypoint must be where probing ends (Fling-v0:
+    (0, hold_height = 0.85)): the action's start offset is zero.
+
+    Args:
+        frame_dt: Sample period of the demonstration [s].
+        fling: ``(waypoints (x, z) [m], segment durations [s])``, minimum-jerk segments.
+        dmp: The DMP constants (default: Fling-v0's, 25 basis functions, alpha_x = 1).
+        actions: The action map to encode with.
+    """
     from clothlab.dmp import DMP
     from clothlab.primitives.trajectory import minimum_jerk
 
-    waypoints, seconds = DEMONSTRATED_FLING
+    waypoints, seconds = fling
     parts = [np.array([waypoints[0]], dtype=float)]
     for a, b, duration in zip(waypoints[:-1], waypoints[1:], seconds, strict=True):
         parts.append(minimum_jerk(np.array(a), np.array(b), int(round(duration / frame_dt))))
     path = np.concatenate(parts)
-    dmp = DMP.fit(np.arange(len(path)) * frame_dt, path, DMPConfig(num_basis=NUM_BASIS))
-    action = encode_action(np.zeros(2), path[-1], dmp.weights, dmp.duration)
+    fitted = DMP.fit(np.arange(len(path)) * frame_dt, path, dmp or DMPConfig(num_basis=NUM_BASIS))
+    action = actions.encode(np.zeros(2), path[-1], fitted.weights, fitted.duration)
     if np.any(np.abs(action) > 1.0):
         raise ValueError("the demonstrated fling does not fit the action bounds")
     return action

@@ -59,6 +59,19 @@ ENVS: dict[str, EnvEntry] = {
             "image_size": 32,
         },
     ),
+    "clothlab/Fling-v1": EnvEntry(
+        "clothlab/Fling-v1",
+        "clothlab.tasks.fling_v1:FlingV1Task",
+        "two UR5 arms fling a held cloth and let go 0.3 m above the surface, 55 DMP "
+        "parameters; sizes and materials randomized (seed 000)",
+        smoke_kwargs={
+            "resolution": 5,
+            "hang_settle_seconds": 0.1,
+            "pre_swing_seconds": 0.2,
+            "probe_seconds": 0.8,
+            "settle_seconds": 0.2,
+        },
+    ),
     "clothlab/FakeFolding-v0": EnvEntry(
         "clothlab/FakeFolding-v0",
         "clothlab.tasks.fake_folding:FakeFoldingTask",
