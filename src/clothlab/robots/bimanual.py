@@ -147,6 +147,7 @@ class BimanualController:
         relative_target: np.ndarray,
         previous: np.ndarray | None = None,
         dt: float | None = None,
+        floor: float | None = None,
     ) -> np.ndarray:
         """Joint velocities [rad/s], shape (n,), that move the absolute frame towards
         ``absolute_target`` [m] (feed-forward ``absolute_velocity`` [m/s]) with the TCP
@@ -159,6 +160,10 @@ class BimanualController:
         posture rows (orientations and relative position) are solved again on top of it:
         when the arms cannot keep up, the absolute motion lags and the grippers keep their
         distance (the posture correction is small; joint speeds are clipped again after it).
+
+        With ``floor`` [m] the absolute frame's downward speed is capped at the speed from
+        which it can stop at ``braking_acceleration`` above that height (a virtual floor
+        the TCPs do not cross even when the target drops faster than the arms can brake).
         """
         p1, r1, p2, r2 = self.tcp_poses(data)
         g = self.gains
@@ -172,6 +177,9 @@ class BimanualController:
                 g.rotation_gain * (e2 - e1),
             ]
         )
+        if floor is not None:
+            height = max(0.5 * (p1[2] + p2[2]) - floor, 0.0)
+            twist[2] = max(twist[2], -np.sqrt(2.0 * g.braking_acceleration * height))
         jacobian = self._jacobian(data) * self._weight[:, None]
         twist = twist * self._weight
         normal = jacobian @ jacobian.T + g.damping**2 * np.eye(12)

@@ -408,6 +408,7 @@ class FlingV1Task:
                     self._relative[env],
                     self._joint_velocity[env],
                     frame_dt,
+                    floor=config.release_height,
                 )
                 self._joint_velocity[env] = qd
                 squared[k] += float(np.mean(qd**2))
