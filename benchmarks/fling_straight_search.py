@@ -5,7 +5,8 @@ probing end pose to an end point (x, z) in ``duration`` seconds, flung on the sa
 seeds (0, 1, ...; evaluation uses seeds from 1,000,000); the best mean coverage wins and is
 what :data:`clothlab.policies.fling_v1.STRAIGHT_LINE` holds::
 
-    python benchmarks/fling_straight_search.py --json benchmarks/results/fling_v1_straight_search.json
+    python benchmarks/fling_straight_search.py \
+        --json benchmarks/results/fling_v1_straight_search.json
 """
 
 from __future__ import annotations
@@ -23,8 +24,8 @@ from clothlab.progress import progress_bar
 from clothlab.serialization import machine
 from clothlab.tasks.fling_v1 import FlingV1Config, FlingV1Task
 
-END_X = (-0.3, -0.2, -0.1, 0.0, 0.2, 0.4)
-END_Z = (0.3, 0.4, 0.5, 0.7)
+END_X = (-0.3, -0.2, -0.1, 0.1, 0.4)
+END_Z = (0.3, 0.4, 0.6)
 DURATIONS = (0.5, 0.75, 1.0, 1.5, 2.0)
 
 

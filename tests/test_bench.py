@@ -79,7 +79,7 @@ def test_bench_dispatch_table_covers_every_task_with_policies():
     from clothlab.policies import POLICIES
 
     suites = load_suites()
-    assert {suite.task for suite in suites.values()} == set(POLICIES)
+    assert {task for suite in suites.values() for task in suite.tasks} == set(POLICIES)
     for suite in suites.values():
         assert callable(suite.run) and callable(suite.table)
 

@@ -25,13 +25,13 @@ class Suite:
         config: The dataclass of its settings (``json`` and ``progress`` among them).
         run: ``run(config) -> results`` (JSON-ready dict).
         table: ``table(config, results) -> rich.table.Table``.
-        task: The task (``Task.name``) whose registered policies it evaluates.
+        tasks: The tasks (``Task.name``) whose registered policies it evaluates.
     """
 
     config: type
     run: Callable[[Any], dict]
     table: Callable[[Any, dict], Any]
-    task: str
+    tasks: tuple[str, ...]
 
 
 #: ``clothlab bench <name>``: the module holding each task's ``SUITE``.

@@ -187,4 +187,4 @@ def flatten_table(args: FlattenBench, results: dict) -> Any:
     return table
 
 
-SUITE = Suite(FlattenBench, run_flatten_bench, flatten_table, "flatten")
+SUITE = Suite(FlattenBench, run_flatten_bench, flatten_table, ("flatten",))

@@ -175,4 +175,4 @@ def fold_table(args: FoldBench, results: dict) -> Any:
     return table
 
 
-SUITE = Suite(FoldBench, run_fold_bench, fold_table, "fake-folding")
+SUITE = Suite(FoldBench, run_fold_bench, fold_table, ("fake-folding",))

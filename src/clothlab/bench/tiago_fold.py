@@ -120,4 +120,4 @@ def tiago_fold_table(args: TiagoFoldBench, results: dict) -> Any:
     return table
 
 
-SUITE = Suite(TiagoFoldBench, run_tiago_fold_bench, tiago_fold_table, "tiago-folding")
+SUITE = Suite(TiagoFoldBench, run_tiago_fold_bench, tiago_fold_table, ("tiago-folding",))

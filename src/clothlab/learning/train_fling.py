@@ -1,4 +1,5 @@
-"""``clothlab train fling``: PPO over the 55 DMP parameters of ``clothlab/Fling-v0``.
+"""``clothlab train fling``: PPO over the 55 DMP parameters of ``clothlab/Fling-v0`` or
+(``--version 1``) ``clothlab/Fling-v1``.
 
 The training regimes of seed ``000_d62a6d0bedc103ee.txt``:
 
@@ -10,9 +11,11 @@ By default the policy mean starts at the demonstrated fling (``tasks.fling.demon
 that PPO then refines, as the seed's conclusions suggest; ``--no-imitation`` starts from zero.
 Writes ``<out-dir>/<regime>.pt`` (checkpoint, resumable with ``--resume``), TensorBoard
 scalars under ``<out-dir>/tensorboard/<regime>`` (every reward term, coverage, losses), the exported
-policy ``fling_<regime>.npz``, ``<regime>_curves.png`` and ``<regime>_history.json``. The
-shipped policies (``src/clothlab/assets/fling_<regime>.npz``) are ``clothlab train fling --regime R
---total-episodes 3200 --num-envs 32`` (the defaults), copied there.
+policy ``fling_<regime>.npz``, ``<regime>_curves.png`` and ``<regime>_history.json`` (with
+``--version 1`` every name gains a ``v1_`` prefix: ``fling_v1_<regime>.npz``). The shipped
+policies (``src/clothlab/assets/fling_<regime>.npz`` and ``fling_v1_<regime>.npz``) are
+``clothlab train fling [--version 1] --regime R --total-episodes 3200 --num-envs 32`` (the
+defaults), copied there.
 """
 
 from __future__ import annotations
@@ -35,6 +38,9 @@ class TrainFling(CommandConfig):
 
     regime: str = "full"
     """full, static-start or single-length."""
+    version: int = 0
+    """0: clothlab/Fling-v0 (grippers only, place and release); 1: clothlab/Fling-v1 (two UR5
+    arms, release from 0.3 m, randomized cloths; needs the [robots] extra)."""
     num_envs: int = 32
     """Flings simulated at once (one batched solver call per frame)."""
     total_episodes: int = 3200
@@ -58,26 +64,42 @@ class TrainFling(CommandConfig):
             "total-episodes", self.total_episodes >= 1, "must be >= 1", self.total_episodes
         )
         require_flag("seed", self.seed >= 0, "must be >= 0", self.seed)
+        require_flag("version", self.version in (0, 1), "must be 0 or 1", self.version)
+
+    @property
+    def prefix(self) -> str:
+        """File name prefix of this version's outputs."""
+        return "" if self.version == 0 else f"v{self.version}_"
 
 
-def make_envs(regime: str, num_envs: int):
+def make_envs(regime: str, num_envs: int, version: int = 0):
     """The vector environment of a regime (DISABLED autoreset: PPO resets finished envs)."""
     import clothlab
 
     if regime not in REGIMES:
         raise ValueError(f"unknown regime {regime!r}; choose from {sorted(REGIMES)}")
     return clothlab.make_vec(
-        "clothlab/Fling-v0", num_envs, autoreset_mode="Disabled", **REGIMES[regime]
+        f"clothlab/Fling-v{version}", num_envs, autoreset_mode="Disabled", **REGIMES[regime]
     )
+
+
+def initial_action(version: int) -> np.ndarray:
+    """The demonstrated fling of a version (where the policy mean starts)."""
+    if version == 1:
+        from clothlab.tasks.fling_v1 import demonstrated_action_v1
+
+        return demonstrated_action_v1()
+    from clothlab.tasks.fling_action import demonstrated_action
+
+    return demonstrated_action()
 
 
 def train_fling(args: TrainFling) -> dict:
     """Trains (or resumes) one regime; returns a summary of the last updates."""
     from clothlab.learning.ppo import PPO, PPOConfig
     from clothlab.progress import progress_bar
-    from clothlab.tasks.fling_action import demonstrated_action
 
-    envs = make_envs(args.regime, args.num_envs)
+    envs = make_envs(args.regime, args.num_envs, args.version)
     config = PPOConfig(
         total_steps=args.total_episodes,
         rollout_steps=1,
@@ -88,15 +110,16 @@ def train_fling(args: TrainFling) -> dict:
         init_log_std=-2.0,
         seed=args.seed,
     )
-    ppo = PPO(envs, config, initial_mean=demonstrated_action() if args.imitation else None)
-    checkpoint = args.out_dir / f"{args.regime}.pt"
+    ppo = PPO(envs, config, initial_mean=initial_action(args.version) if args.imitation else None)
+    name = f"{args.prefix}{args.regime}"
+    checkpoint = args.out_dir / f"{name}.pt"
     if args.resume:
         ppo.load(checkpoint)
     updates = max(1, config.total_steps // args.num_envs)
     start = time.perf_counter()
     from torch.utils.tensorboard import SummaryWriter
 
-    writer = SummaryWriter(log_dir=str(args.out_dir / "tensorboard" / args.regime))
+    writer = SummaryWriter(log_dir=str(args.out_dir / "tensorboard" / name))
 
     def log(stats: dict) -> None:
         for key, value in stats.items():
@@ -104,18 +127,22 @@ def train_fling(args: TrainFling) -> dict:
                 writer.add_scalar(key, value, stats["steps"])
         advance(1)
 
-    with progress_bar(args.progress, f"PPO fling ({args.regime})", updates) as advance:
+    with progress_bar(
+        args.progress, f"PPO fling v{args.version} ({args.regime})", updates
+    ) as advance:
         advance(ppo.updates)
         ppo.train(on_update=log)
     writer.close()
     args.out_dir.mkdir(parents=True, exist_ok=True)
     ppo.save(checkpoint)
-    ppo.export_policy(args.out_dir / f"fling_{args.regime}.npz", {"regime": args.regime})
-    (args.out_dir / f"{args.regime}_history.json").write_text(json.dumps(ppo.history, indent=1))
-    plot_curves(ppo.history, args.out_dir / f"{args.regime}_curves.png", args.regime)
+    meta = {"regime": args.regime, "env": f"clothlab/Fling-v{args.version}"}
+    ppo.export_policy(args.out_dir / f"fling_{name}.npz", meta)
+    (args.out_dir / f"{name}_history.json").write_text(json.dumps(ppo.history, indent=1))
+    plot_curves(ppo.history, args.out_dir / f"{name}_curves.png", f"v{args.version} {args.regime}")
     tail = ppo.history[-max(1, len(ppo.history) // 10) :]
     return {
         "regime": args.regime,
+        "version": args.version,
         "episodes": ppo.steps,
         "return": float(np.mean([h["return"] for h in tail])),
         "coverage": float(np.mean([h.get("coverage", np.nan) for h in tail])),

@@ -89,7 +89,10 @@ def top_down_area(positions, triangles) -> np.ndarray:
     union of its triangles projected on the x-y plane (no camera, no pixels).
 
     Written on shapely's polygon union (GEOS); triangles thinner than 1e-14 m^2 in projection
-    are left out (they add no area and GEOS rejects collinear rings).
+    are left out (they add no area and GEOS rejects collinear rings). Where GEOS's floating
+    overlay meets a topology conflict (nearly coincident edges of a crumpled cloth), the union
+    is taken again on a 1 um grid (GEOS's robust fixed-precision overlay; the area changes by
+    about perimeter x 1 um, below 1e-5 of a cloth's area).
 
     Args:
         positions: Particle positions [m], shape (..., num_particles, 3) (or (..., P, 2)).
@@ -116,8 +119,11 @@ def top_down_area(positions, triangles) -> np.ndarray:
         if len(kept) == 0:
             areas[k] = 0.0
             continue
-        rings = np.concatenate([kept, kept[:, :1]], axis=1)
-        areas[k] = shapely.union_all(shapely.polygons(rings)).area
+        polygons = shapely.polygons(np.concatenate([kept, kept[:, :1]], axis=1))
+        try:
+            areas[k] = shapely.union_all(polygons).area
+        except shapely.errors.GEOSException:
+            areas[k] = shapely.union_all(polygons, grid_size=1e-6).area
     return areas.reshape(batch)
 
 
