@@ -25,6 +25,7 @@ RESULTS = ROOT / "benchmarks" / "results"
 README = ROOT / "README.md"
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+from seed000_readme import fling_v1  # noqa: E402
 from seed001_readme import fold_table1, tiago_fold  # noqa: E402
 from seed002_tables import SEED_NAMES, SEED_TABLE1, SEED_TABLE2  # noqa: E402
 
@@ -293,6 +294,7 @@ TABLES: dict[str, Callable[[], str]] = {
     "flatten-table1": flatten_table1,
     "flatten-more": flatten_more,
     "fling": fling,
+    "fling-v1": lambda: fling_v1(load, _revision),
     "bc-sweep": bc_sweep,
     "sim-speed": sim_speed,
     "physics": physics_checks,

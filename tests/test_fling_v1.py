@@ -76,7 +76,10 @@ def test_decoded_trajectory_ends_at_the_decoded_goal_within_the_documented_range
     np.testing.assert_allclose(params["goal"][0], [-0.3, 0.3])
     np.testing.assert_allclose(params["goal"][1], [0.7, 1.0])
     assert np.all((params["duration"] >= 0.5) & (params["duration"] <= 2.5))
-    assert np.all(np.abs(params["weights"]) <= 2500.0)
+    push = np.abs(params["weights"]) / np.array(V1_ACTIONS.weight_scales) / V1_ACTIONS.weight_range
+    assert np.all(push <= 1.0)
+    # A normalized weight pushes by the same distance early and late in the movement.
+    assert V1_ACTIONS.weight_scales[-1] / V1_ACTIONS.weight_scales[0] == pytest.approx(np.exp(6))
 
 
 def test_start_draws_sizes_materials_and_grasps_from_the_seed():
@@ -128,3 +131,22 @@ def test_demonstrated_fling_releases_in_the_air_and_spreads_the_cloth():
     assert np.all(result.info["coverage"] > 0.5)
     assert np.all(result.info["coverage"] <= 1.0 + 1e-3)
     assert np.all(result.info["reward/action"] < 0)
+
+
+def test_bench_reports_confidence_intervals_and_every_term_for_version_1():
+    from clothlab.bench.fling import FlingBench, bootstrap_ci, run_fling_bench
+
+    results = run_fling_bench(
+        FlingBench(version=1, policy="straight", episodes=2, num_envs=2, progress=False)
+    )
+    assert results["version"] == 1 and len(results["episodes"]) == 2
+    assert [e["seed"] for e in results["episodes"]] == [500_000, 500_001]
+    low, high = results["coverage_ci95"]
+    assert low <= results["coverage_mean"] <= high
+    for term in ("area", "height", "corner_x", "direction", "action"):
+        assert f"{term}_mean" in results and len(results[f"{term}_ci95"]) == 2
+    np.testing.assert_allclose(bootstrap_ci(np.ones(10), np.mean), [1.0, 1.0])
+    with pytest.raises(ValueError, match="--policy"):
+        FlingBench(version=1, policy="zero")
+    with pytest.raises(ValueError, match="--version"):
+        FlingBench(version=2)

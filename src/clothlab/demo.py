@@ -36,7 +36,7 @@ class DemoConfig(CommandConfig):
     seed: int = 0
     """Episode seed (selects the start)."""
     fling: bool = True
-    """Also fling a held cloth onto the table with the shipped PPO policy (fling.gif)."""
+    """Also fling a cloth with two UR5 arms and the shipped Fling-v1 PPO policy (fling.gif)."""
     fps: int = 20
     """Frame rate of the GIF; the simulation runs at 60 Hz and every third frame is kept."""
     progress: bool = True
@@ -118,18 +118,18 @@ def run_demo(config: DemoConfig) -> dict:
     return summary
 
 
-def fling_camera(width: int = 192, height: int = 144):
-    """An oblique pinhole view of the fling workspace (grippers near x = 0, cloth toward +x)."""
+def fling_side_camera(width: int = 320, height: int = 240):
+    """An oblique view of the Fling-v1 rig from the front and the side, slightly above the
+    grippers, so the release height and the landing area are both in the picture."""
     from clothlab.render import Camera
 
-    position = np.array([-0.9, -1.9, 1.3])
-    target = np.array([0.35, 0.0, 0.4])
+    position = np.array([2.0, -1.5, 1.05])
+    target = np.array([0.15, 0.0, 0.4])
     forward = (target - position) / np.linalg.norm(target - position)
     right = np.cross(forward, [0.0, 0.0, 1.0])
     right /= np.linalg.norm(right)
     down = np.cross(forward, right)
-    focal = width / (2 * np.tan(np.radians(24)))
-    rotation = np.column_stack([right, down, forward])
+    focal = height / (2 * np.tan(np.radians(22)))
     return Camera(
         width=width,
         height=height,
@@ -138,34 +138,37 @@ def fling_camera(width: int = 192, height: int = 144):
         cx=width / 2,
         cy=height / 2,
         position=tuple(position),
-        rotation=tuple(rotation.ravel()),
+        rotation=tuple(np.column_stack([right, down, forward]).ravel()),
         projection="pinhole",
     )
 
 
 def run_fling_segment(out: Path, seed: int, fps: int) -> dict:
-    """One fling of the shipped full-regime PPO policy on an unseen cloth size -> fling.gif."""
-    from clothlab.render import Renderer
-    from clothlab.tasks.fling import FlingConfig, FlingTask
+    """One Fling-v1 episode (two UR5 arms) of the shipped full-regime PPO policy on an unseen
+    cloth -> fling.gif (side view, every third frame)."""
+    from clothlab.robots.render import SceneRecorder
+    from clothlab.tasks.fling_v1 import FlingV1Config, FlingV1Task
 
-    task = FlingTask(FlingConfig(), 1)
+    task = FlingV1Task(FlingV1Config(), 1)
     policy = make_policy(task, "full")
-    task.reset(np.array([0]), np.array([1000 + seed]))
-    renderer = Renderer(fling_camera(), task.mesh)
-    frames = []
-    counter = {"frame": 0}
+    task.reset(np.array([0]), np.array([500_000 + seed]))
+    recorder = SceneRecorder(task.scene, cameras=(fling_side_camera(),), every=3)
+    recorder()
+    release = {"height": None}
+    held = task.sim.gripper_positions.copy()
 
     def record() -> None:
-        counter["frame"] += 1
-        if counter["frame"] % 3 == 0:
-            frames.append(renderer.render(task.sim.positions, scales=task.sim.scales).rgb[0])
+        recorder()
+        if release["height"] is None and not np.any(task.sim.grasped_counts[0]):
+            release["height"] = float(held[0, :, 2].min())
+        held[:] = task.scene.tcp_positions()
 
-    record()
     result = task.step(policy.act(task.observation(), np.array([0])), on_frame=record)
-    frames += [frames[-1]] * fps
-    iio.imwrite(out / "fling.gif", np.stack(frames), duration=1000 / fps, loop=0)
+    recorder.frames += [recorder.frames[-1]] * fps
+    recorder.save_gif(out / "fling.gif")
     return {
         "cloth_length": float(task.lengths[0]),
+        "release_height": release["height"],
         "coverage": float(result.info["coverage"][0]),
         "reward": float(result.reward[0]),
         **{k: float(v[0]) for k, v in result.info.items() if k.startswith("reward/")},

@@ -163,7 +163,8 @@ class BimanualController:
 
         With ``floor`` [m] the absolute frame's downward speed is capped at the speed from
         which it can stop at ``braking_acceleration`` above that height (a virtual floor
-        the TCPs do not cross even when the target drops faster than the arms can brake).
+        the TCPs do not cross even when the target drops faster than the arms can brake);
+        like the posture, the cap is enforced after the acceleration limits.
         """
         p1, r1, p2, r2 = self.tcp_poses(data)
         g = self.gains
@@ -177,9 +178,11 @@ class BimanualController:
                 g.rotation_gain * (e2 - e1),
             ]
         )
+        descent = -np.inf
         if floor is not None:
             height = max(0.5 * (p1[2] + p2[2]) - floor, 0.0)
-            twist[2] = max(twist[2], -np.sqrt(2.0 * g.braking_acceleration * height))
+            descent = -np.sqrt(2.0 * g.braking_acceleration * height)
+            twist[2] = max(twist[2], descent)
         jacobian = self._jacobian(data) * self._weight[:, None]
         twist = twist * self._weight
         normal = jacobian @ jacobian.T + g.damping**2 * np.eye(12)
@@ -191,6 +194,10 @@ class BimanualController:
         residual = twist[3:] - posture @ velocity
         normal = posture @ posture.T + g.damping**2 * np.eye(9)
         velocity = velocity + posture.T @ np.linalg.solve(normal, residual)
+        vertical = jacobian[2]  # the absolute frame's z row (weight 1)
+        sinking = descent - vertical @ velocity
+        if sinking > 0.0:  # the floor has priority over the acceleration limits too
+            velocity = velocity + vertical * sinking / (vertical @ vertical + g.damping**2)
         return np.clip(velocity, -self.max_speed, self.max_speed)
 
     def limit(self, velocity: np.ndarray, previous: np.ndarray, dt: float) -> np.ndarray:

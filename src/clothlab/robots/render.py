@@ -146,7 +146,8 @@ class SceneRecorder:
 
     Args:
         scene: The coupled scene.
-        cameras: Camera names (see :func:`scene_camera`); robot cameras follow the robot.
+        cameras: Camera names (see :func:`scene_camera`; robot cameras follow the robot) or
+            fixed :class:`clothlab.render.Camera` objects.
         size: Image size per camera ``(width, height)`` [px].
         every: Record every this many frames.
     """
@@ -156,14 +157,14 @@ class SceneRecorder:
 
         self.scene, self.cameras, self.size, self.every = scene, tuple(cameras), size, int(every)
         self.appearance = Appearance.fabric("purple")
-        self._mesh = {
-            name: RobotMesh(
+        self._mesh = [
+            RobotMesh(
                 scene.robot,
-                hidden=("head",) if name == "head" else (),
+                hidden=("head",) if camera == "head" else (),
                 table_color=self.appearance.background_color,
             )
-            for name in self.cameras
-        }
+            for camera in self.cameras
+        ]
         self._renderer = Renderer
         self.frames: list[np.ndarray] = []
         self._count = 0
@@ -178,11 +179,14 @@ class SceneRecorder:
         """The cameras' RGB images side by side, shape (H, W * cameras, 3), uint8."""
         data = self.scene.datas[0]
         images = []
-        for name in self.cameras:
-            camera = scene_camera(self.scene.robot, name, data, *self.size)
+        for camera, mesh in zip(self.cameras, self._mesh, strict=True):
+            if isinstance(camera, str):
+                camera = scene_camera(self.scene.robot, camera, data, *self.size)
             renderer = self._renderer(camera, self.scene.sim.mesh, self.appearance)
-            occluders = self._mesh[name].occluders([data])
-            out = renderer.render(self.scene.sim.positions[:1], occluders=occluders)
+            occluders = mesh.occluders([data])
+            out = renderer.render(
+                self.scene.sim.positions[:1], occluders=occluders, scales=self.scene.sim.scales[:1]
+            )
             images.append(out.rgb[0])
         return np.concatenate(images, axis=1)
 

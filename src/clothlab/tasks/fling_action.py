@@ -33,8 +33,11 @@ class DMPActionMap:
         start_range: The DMP start lies within this of the pose at the end of probing [m].
         goal_x: Centre and half range of the goal's x [m].
         goal_z: Centre and half range of the goal's z [m].
-        weight_range: Forcing-term weights lie in [-weight_range, weight_range].
+        weight_range: Forcing-term weights lie in [-weight_range, weight_range] (times
+            ``weight_scales``).
         duration: Centre and half range of the DMP duration [s].
+        weight_scales: Per-basis multipliers of the weights, shape (num_basis,), or ``None``
+            for 1 (see :func:`phase_compensated_scales`).
     """
 
     start_range: float = START_RANGE
@@ -42,6 +45,13 @@ class DMPActionMap:
     goal_z: tuple[float, float] = (GOAL_Z_CENTRE, GOAL_Z_HALF_RANGE)
     weight_range: float = WEIGHT_RANGE
     duration: tuple[float, float] = (DURATION_CENTRE, DURATION_HALF_RANGE)
+    weight_scales: tuple[float, ...] | None = None
+
+    @property
+    def _scales(self) -> np.ndarray:
+        if self.weight_scales is None:
+            return np.ones(NUM_BASIS)
+        return np.asarray(self.weight_scales, dtype=float)
 
     @staticmethod
     def _affine(values: np.ndarray, centre_half: tuple[float, float]) -> np.ndarray:
@@ -68,7 +78,7 @@ class DMPActionMap:
             "goal": np.column_stack(
                 [self._affine(action[:, 2], self.goal_x), self._affine(action[:, 3], self.goal_z)]
             ),
-            "weights": self.weight_range * action[:, 4:54].reshape(-1, 2, NUM_BASIS),
+            "weights": self.weight_range * action[:, 4:54].reshape(-1, 2, NUM_BASIS) * self._scales,
             "duration": self._affine(action[:, 54], self.duration),
         }
 
@@ -81,10 +91,22 @@ class DMPActionMap:
             [
                 np.asarray(start_offset, float) / self.start_range,
                 [self._normalize(goal[0], self.goal_x), self._normalize(goal[1], self.goal_z)],
-                np.asarray(weights, float).reshape(-1) / self.weight_range,
+                (np.asarray(weights, float) / self._scales).reshape(-1) / self.weight_range,
                 [self._normalize(duration, self.duration)],
             ]
         )
+
+
+def phase_compensated_scales(dmp: DMPConfig) -> tuple[float, ...]:
+    """Per-basis weight multipliers ``1 / c_i`` (``c_i`` the basis centres' phases).
+
+    The forcing term is ``x`` times the weights, so a weight's push on the trajectory shrinks
+    with the phase: a demonstrated fling at ``alpha_x = 6`` needs weights 20 times larger late
+    in the movement than early. Divided by the phase, a normalized weight means the same
+    quasi-static displacement, ``weight_range / (alpha beta)`` metres, wherever its basis sits.
+    """
+    centres, _ = dmp.basis()
+    return tuple(float(v) for v in 1.0 / centres)
 
 
 #: Fling-v0's map (its DMP keeps the forcing term active at the end: alpha_x = 1).

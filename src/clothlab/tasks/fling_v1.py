@@ -53,20 +53,25 @@ from clothlab.tasks.fling_action import (
     NUM_BASIS,
     DMPActionMap,
     demonstrated_action,
+    phase_compensated_scales,
 )
 
 #: The placement DMP: the phase decays to exp(-6) = 0.25 % at tau (Fling-v0's alpha_x = 1 left
 #: 37 % of the forcing term active at the end, so its trajectory ended up to 0.5 m from its goal).
 V1_DMP = DMPConfig(num_basis=NUM_BASIS, alpha_x=6.0)
+#: Largest quasi-static push of one forcing-term weight on the trajectory [m].
+WEIGHT_DISPLACEMENT = 1.2
 #: Fling-v1's action ranges: start within 10 cm of the probing end pose; the end point ("goal")
-#: x in [-0.3, 0.7] m, z in [0.3, 1.0] m; weights in [-2500, 2500] (a demonstrated fling needs up
-#: to 2200 at this alpha_x); duration tau in [0.5, 2.5] s.
+#: x in [-0.3, 0.7] m, z in [0.3, 1.0] m; weights phase-compensated, each pushing the
+#: trajectory by up to WEIGHT_DISPLACEMENT around its basis (the demonstrated fling needs up to
+#: 0.94 of that); duration tau in [0.5, 2.5] s.
 V1_ACTIONS = DMPActionMap(
     start_range=0.1,
     goal_x=(0.2, 0.5),
     goal_z=(0.65, 0.35),
-    weight_range=2500.0,
+    weight_range=V1_DMP.alpha * V1_DMP.spring * WEIGHT_DISPLACEMENT,
     duration=(1.5, 1.0),
+    weight_scales=phase_compensated_scales(V1_DMP),
 )
 #: Fling-v1's hand-made fling of the absolute frame (x, z) [m] with segment durations [s]: from
 #: the probing end pose up, forward, then down and back to the rear of the workspace at the
