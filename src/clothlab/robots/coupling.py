@@ -183,6 +183,12 @@ class ArmClothScene:
         mask = np.zeros((self.num_envs, len(self.arm_names)), dtype=bool)
         mask[ids] = True
         self.sim.open_grippers(mask)
+        self._place_colliders(ids)
+
+    def _place_colliders(self, ids: np.ndarray) -> None:
+        """The link colliders of ``ids`` where the links are now (no sweep from before)."""
+        positions, rotations = self.collider_poses()
+        self.sim.teleport_colliders(positions[ids], rotations[ids], env_ids=ids)
 
     def set_configuration(self, q: np.ndarray, env_ids: np.ndarray) -> None:
         """Puts the joints of ``env_ids`` at ``q`` [rad or m], shape (len(env_ids), nq), at
@@ -201,6 +207,7 @@ class ArmClothScene:
             data.qvel[:] = 0.0
             data.ctrl[:] = row[self._servo_qpos]
             mujoco.mj_forward(model, data)
+        self._place_colliders(ids)
 
     def _advance_arms(self, run: np.ndarray) -> None:
         """One frame of the arms of the environments ``run`` (shape (E,)) towards their

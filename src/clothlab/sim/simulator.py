@@ -440,6 +440,19 @@ class ClothSim(GrippingMixin):
         if rotations is not None:
             self._col_rot[:] = check_array("rotations", rotations, self._col_rot.shape)
 
+    def teleport_colliders(
+        self, positions: np.ndarray, rotations: np.ndarray | None = None, env_ids=None
+    ) -> None:
+        """Places the colliders of ``env_ids`` at once (no sweep through the cloth): centres
+        [m], shape (len(env_ids), num_colliders, 3), rotations (len(env_ids), K, 3, 3)."""
+        ids = as_env_ids(env_ids, self.num_envs)
+        shape = (len(ids),) + self._col_pos0.shape[1:]
+        positions = check_array("positions", positions, shape)
+        self._col_pos0[ids] = positions
+        self._col_pos1[ids] = positions
+        if rotations is not None:
+            self._col_rot[ids] = check_array("rotations", rotations, shape + (3,))
+
     # ----------------------------------------------------------------------------- stepping
     def step(self, frames: int = 1, env_mask: np.ndarray | None = None) -> None:
         """Advances environments by ``frames`` frames of ``config.frame_dt`` seconds.
