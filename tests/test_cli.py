@@ -17,7 +17,9 @@ def test_demo_unfolds_the_pentagon_and_writes_its_report(tmp_path):
         assert (out / name).is_file(), name
     summary = json.loads((out / "metrics.json").read_text())
     assert summary["final_coverage"] > summary["initial_coverage"] + 0.2
-    assert 0.45 <= summary["fling"]["cloth_length"] <= 0.7 and summary["fling"]["coverage"] > 0.5
+    fling = summary["fling"]  # Fling-v1: two UR5 arms let go in the air
+    assert 0.45 <= fling["cloth_length"] <= 0.7 and fling["coverage"] > 0.5
+    assert fling["release_height"] >= 0.28
     assert "data:image/gif;base64," in (out / "report.html").read_text()
 
 

@@ -150,3 +150,20 @@ def test_bench_reports_confidence_intervals_and_every_term_for_version_1():
         FlingBench(version=1, policy="zero")
     with pytest.raises(ValueError, match="--version"):
         FlingBench(version=2)
+
+
+def test_shipped_full_policy_covers_unseen_cloths_and_beats_the_best_straight_line():
+    """Fails if the shipped Fling-v1 weights are wrong (32 fixed unseen cloths)."""
+    from clothlab.bench.fling import FlingBench, run_fling_bench
+
+    def bench(policy):
+        return run_fling_bench(
+            FlingBench(
+                version=1, policy=policy, episodes=32, num_envs=32, seed=600_000, progress=False
+            )
+        )
+
+    shipped, straight = bench("full"), bench("straight")
+    assert [e["length"] for e in shipped["episodes"]] == [e["length"] for e in straight["episodes"]]
+    assert shipped["coverage_mean"] >= SHIPPED_FULL_COVERAGE
+    assert shipped["coverage_mean"] > straight["coverage_mean"]

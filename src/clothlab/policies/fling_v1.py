@@ -22,7 +22,7 @@ from clothlab.tasks.fling import REGIMES
 
 #: The best straight line of ``benchmarks/fling_straight_search.py`` (results in
 #: ``benchmarks/results/fling_v1_straight_search.json``): end point (x, z) [m], duration [s].
-STRAIGHT_LINE = ((-0.3, 0.3), 1.0)
+STRAIGHT_LINE = ((-0.3, 0.3), 0.75)
 
 
 class FlingV1PPOPolicy(FlingPPOPolicy):
