@@ -43,7 +43,7 @@ def test_every_robot_compiles_collision_free_above_the_table(scenes, name):
     assert all(a.split("/")[0] == b.split("/")[0] for a, b in scene.default_exclusions)
     for arm in scene.arms:
         position, rotation = scene.tcp_pose(arm)
-        assert 0.1 < position[2] < 0.6, (arm, position)
+        assert 0.1 < position[2] < 1.0, (arm, position)  # fling_ur5 stands on pedestals
         assert np.allclose(rotation @ rotation.T, np.eye(3), atol=1e-9)
         assert rotation[2, 2] < -0.5  # the gripper points down in the example configuration
 
