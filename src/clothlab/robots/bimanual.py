@@ -14,7 +14,7 @@ to the arm's datasheet values by scaling the whole joint-velocity vector (its di
 so the TCP path, is kept), and the joints are integrated.
 
 Written by hand rather than with mink's QP tasks (:mod:`clothlab.robots.ik`) because it runs
-every frame for every environment of a batch (about 40 us per environment and frame here) and
+every frame for every environment of a batch (a small dense solve, no QP) and
 is exactly the seed's formulation; :class:`clothlab.robots.ik.AbsoluteRelativeTask` is the
 same task for mink's solver.
 """
