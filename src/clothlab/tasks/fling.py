@@ -136,6 +136,47 @@ class FlingConfig:
             )
 
 
+def fling_result(task, origin_x: float, r_action: np.ndarray, active: np.ndarray) -> StepResult:
+    """The seed's reward terms at the end of a fling (Fling-v0 and Fling-v1).
+
+    Args:
+        task: The fling task (``config.weights``, ``config.divergence_penalty``, ``sim``,
+            ``held`` and ``free`` corner indices, ``lengths``, ``coverage`` already updated).
+        origin_x: ``x_origin`` of r_corner-x and r_direction [m].
+        r_action: The action term per environment (0 where inactive), shape (E,).
+        active: Environments that acted, shape (E,).
+    """
+    config, x, lengths = task.config, task.sim.positions, task.lengths
+    corners = np.concatenate([x[:, task.held], x[:, task.free]], axis=1)  # (E, 4, 3)
+    pairs = [(i, j) for i in range(4) for j in range(i + 1, 4)]
+    area = sum(np.linalg.norm(corners[:, i] - corners[:, j], axis=1) for i, j in pairs)
+    r_area = area / ((4 + 2 * np.sqrt(2)) * lengths)
+    height = np.maximum(x[..., 2] - task.sim.table_heights[:, None], 0.0).mean(axis=1)
+    r_height = 1.0 / (1.0 + height)
+    free_x = corners[:, 2:, 0].mean(axis=1) - origin_x
+    held_x = corners[:, :2, 0].mean(axis=1) - origin_x
+    r_corner_x = free_x / lengths
+    r_direction = (free_x - held_x) / lengths
+    w = config.weights
+    total = w.area * r_area + w.height * r_height + w.corner_x * r_corner_x
+    total = total + w.direction * r_direction
+    total = total + w.action * r_action
+    diverged = task.sim.diverged
+    reward = np.where(diverged, config.divergence_penalty, total)
+    reward = np.where(active, reward, 0.0)
+    info = {
+        "reward/area": r_area,
+        "reward/height": r_height,
+        "reward/corner_x": r_corner_x,
+        "reward/direction": r_direction,
+        "reward/action": r_action,
+        "coverage": task.coverage.copy(),
+        "cloth_length": lengths.copy(),
+        "diverged": diverged,
+    }
+    return StepResult(reward, active.copy(), np.zeros(len(active), bool), info)
+
+
 class FlingTask:
     """``num_envs`` fling episodes on one batched simulator (one decision each; the task
     contract of :mod:`clothlab.tasks.base`)."""
@@ -311,42 +352,13 @@ class FlingTask:
         return speeds
 
     def _finish(self, active: np.ndarray, speeds: np.ndarray) -> StepResult:
-        config = self.config
-        x = self.sim.positions
-        corners = np.concatenate([x[:, self.held], x[:, self.free]], axis=1)  # (E, 4, 3)
-        lengths = self.lengths
-        pairs = [(i, j) for i in range(4) for j in range(i + 1, 4)]
-        area = sum(np.linalg.norm(corners[:, i] - corners[:, j], axis=1) for i, j in pairs)
-        r_area = area / ((4 + 2 * np.sqrt(2)) * lengths)
-        height = np.maximum(x[..., 2] - self.sim.table_heights[:, None], 0.0).mean(axis=1)
-        r_height = 1.0 / (1.0 + height)
-        free_x = corners[:, 2:, 0].mean(axis=1)
-        held_x = corners[:, :2, 0].mean(axis=1)
-        r_corner_x = free_x / lengths
-        r_direction = (free_x - held_x) / lengths
         r_action = np.zeros(self.num_envs)
         r_action[active] = -speeds
-        w = config.weights
-        total = w.area * r_area + w.height * r_height + w.corner_x * r_corner_x
-        total = total + w.direction * r_direction
-        total = total + w.action * r_action
+        x = self.sim.positions
         images = self.renderer.render(x, self.sim.table_heights, scales=self.sim.scales)
         cover = coverage(images.mask, self.sim.flat_areas, camera=self.camera)
-        diverged = self.sim.diverged
         self.coverage = np.where(active, cover, self.coverage)
-        reward = np.where(diverged, config.divergence_penalty, total)
-        reward = np.where(active, reward, 0.0)
-        info = {
-            "reward/area": r_area,
-            "reward/height": r_height,
-            "reward/corner_x": r_corner_x,
-            "reward/direction": r_direction,
-            "reward/action": r_action,
-            "coverage": self.coverage.copy(),
-            "cloth_length": lengths.copy(),
-            "diverged": diverged,
-        }
-        return StepResult(reward, active.copy(), np.zeros(self.num_envs, bool), info)
+        return fling_result(self, 0.0, r_action, active)
 
     def episode_info(self) -> dict[str, np.ndarray]:
         """Episode-level info of every environment (what a reset sets)."""

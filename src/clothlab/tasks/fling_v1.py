@@ -44,7 +44,7 @@ from clothlab.metrics import exact_coverage
 from clothlab.render import Camera, Renderer
 from clothlab.sim import GripperSpec
 from clothlab.tasks.base import StepResult, active_mask, check_actions
-from clothlab.tasks.fling import OBS_SAMPLES
+from clothlab.tasks.fling import OBS_SAMPLES, fling_result
 from clothlab.tasks.fling_action import ACTION_DIM
 from clothlab.tasks.fling_v1_config import (  # noqa: F401 (re-exported)
     DEMONSTRATED_FLING_V1,
@@ -320,39 +320,10 @@ class FlingV1Task:
         return self._finish(active, speeds)
 
     def _finish(self, active: np.ndarray, speeds: np.ndarray) -> StepResult:
-        config = self.config
-        x = self.sim.positions
-        corners = np.concatenate([x[:, self.held], x[:, self.free]], axis=1)  # (E, 4, 3)
-        lengths = self.lengths
-        pairs = [(i, j) for i in range(4) for j in range(i + 1, 4)]
-        area = sum(np.linalg.norm(corners[:, i] - corners[:, j], axis=1) for i, j in pairs)
-        r_area = area / ((4 + 2 * np.sqrt(2)) * lengths)
-        height = np.maximum(x[..., 2] - self.sim.table_heights[:, None], 0.0).mean(axis=1)
-        r_height = 1.0 / (1.0 + height)
-        free_x = corners[:, 2:, 0].mean(axis=1) - config.hold_x
-        held_x = corners[:, :2, 0].mean(axis=1) - config.hold_x
-        r_corner_x = free_x / lengths
-        r_direction = (free_x - held_x) / lengths
-        r_action = np.where(active, -speeds, 0.0)
-        w = config.weights
-        total = w.area * r_area + w.height * r_height + w.corner_x * r_corner_x
-        total = total + w.direction * r_direction + w.action * r_action
-        cover = exact_coverage(x, self.mesh.triangles, self.sim.flat_areas)
-        diverged = self.sim.diverged
+        cover = exact_coverage(self.sim.positions, self.mesh.triangles, self.sim.flat_areas)
         self.coverage = np.where(active, cover, self.coverage)
-        reward = np.where(diverged, config.divergence_penalty, total)
-        reward = np.where(active, reward, 0.0)
-        info = {
-            "reward/area": r_area,
-            "reward/height": r_height,
-            "reward/corner_x": r_corner_x,
-            "reward/direction": r_direction,
-            "reward/action": r_action,
-            "coverage": self.coverage.copy(),
-            "cloth_length": lengths.copy(),
-            "diverged": diverged,
-        }
-        return StepResult(reward, active.copy(), np.zeros(self.num_envs, bool), info)
+        r_action = np.where(active, -speeds, 0.0)
+        return fling_result(self, self.config.hold_x, r_action, active)
 
     def episode_info(self) -> dict[str, np.ndarray]:
         """Episode-level info of every environment (what a reset sets)."""
