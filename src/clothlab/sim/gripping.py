@@ -7,6 +7,7 @@ writes the arrays ``ClothSim._allocate`` creates.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -15,8 +16,84 @@ from clothlab.sim.grippers import grasp_particles
 from clothlab.sim.validation import as_gripper_mask, check_array
 
 
+@dataclass(frozen=True, eq=False)
+class EnvSnapshot:
+    """The full state of one environment of a simulator, to continue it elsewhere.
+
+    Attributes:
+        positions: Particle positions [m], shape (P, 3).
+        velocities: Particle velocities [m/s], shape (P, 3).
+        grippers: Fingertip positions [m], shape (G, 3).
+        attached_to: Gripper holding each particle or -1, shape (P,).
+        attach_offset: Held particles' offsets from their fingertip [m], shape (P, 3).
+        grasped: Particles held per gripper, shape (G,).
+        tether_anchors: Long-range attachment anchor per gripper or -1, shape (G,).
+        tether_lengths: Long-range attachment lengths per gripper [m], shape (G, P).
+        scale: Cloth size factor [-].
+        material: Cloth material.
+    """
+
+    positions: np.ndarray
+    velocities: np.ndarray
+    grippers: np.ndarray
+    attached_to: np.ndarray
+    attach_offset: np.ndarray
+    grasped: np.ndarray
+    tether_anchors: np.ndarray
+    tether_lengths: np.ndarray
+    scale: float
+    material: object
+
+
 class GrippingMixin:
     """Gripper methods of :class:`clothlab.sim.ClothSim`."""
+
+    def snapshot(self, env: int) -> EnvSnapshot:
+        """The state of environment ``env`` (copies), for :meth:`restore`."""
+        if not 0 <= int(env) < self.num_envs:
+            raise ValueError(f"env must lie in [0, {self.num_envs}), got {env}")
+        if self._status[env] != K.OK:
+            raise ValueError(f"environment {env} diverged; its state cannot be continued")
+        e = int(env)
+        return EnvSnapshot(
+            self._x[e].copy(),
+            self._v[e].copy(),
+            self._grip0[e].copy(),
+            self._attached_to[e].copy(),
+            self._attach_offset[e].copy(),
+            self._grasped[e].copy(),
+            self._tether_anchors[e].copy(),
+            self._tether_lengths[e].copy(),
+            float(self._scales[e]),
+            self._materials[e],
+        )
+
+    def restore(self, snapshot: EnvSnapshot, env_ids: Sequence[int] | np.ndarray) -> None:
+        """Continues ``snapshot`` in environments ``env_ids`` (same mesh and gripper count):
+        size, material, particles, grippers and what they hold."""
+        ids = np.asarray(env_ids, dtype=np.int64)
+        if snapshot.positions.shape != (self.num_particles, 3) or snapshot.grippers.shape != (
+            self.num_grippers,
+            3,
+        ):
+            raise ValueError(
+                "snapshot is of another mesh or gripper count: positions "
+                f"{snapshot.positions.shape}, grippers {snapshot.grippers.shape}"
+            )
+        self.set_cloth(scales=snapshot.scale, materials=snapshot.material, env_ids=ids)
+        n = len(ids)
+        self.reset(
+            np.repeat(snapshot.positions[None], n, axis=0),
+            np.repeat(snapshot.velocities[None], n, axis=0),
+            env_ids=ids,
+        )
+        self._grip0[ids] = snapshot.grippers
+        self._grip1[ids] = snapshot.grippers
+        self._attached_to[ids] = snapshot.attached_to
+        self._attach_offset[ids] = snapshot.attach_offset
+        self._grasped[ids] = snapshot.grasped
+        self._tether_anchors[ids] = snapshot.tether_anchors
+        self._tether_lengths[ids] = snapshot.tether_lengths
 
     @property
     def gripper_positions(self) -> np.ndarray:
