@@ -160,6 +160,28 @@ def _record(config) -> None:
     )
 
 
+def _record_unfold_air(args: list[str]) -> None:
+    from rich.console import Console
+
+    from clothlab.checks import deferred_validation
+    from clothlab.data.unfold_air import RecordUnfoldAir, record_unfold_air
+
+    with deferred_validation():
+        config = tyro.cli(
+            RecordUnfoldAir,
+            args=args,
+            prog="clothlab record unfold-air",
+            description=RecordUnfoldAir.__doc__,
+        )
+    config.validate()
+    summary = record_unfold_air(config)
+    Console().print(
+        f"recorded {summary['states']} hanging states (best tried grasp: coverage "
+        f"{summary['best_coverage_mean']:.3f} on average) in {summary['wall_seconds']:.0f} s "
+        f"-> {summary['out']}"
+    )
+
+
 def _train_motion(config) -> None:
     from rich.console import Console
 
@@ -269,6 +291,9 @@ def _dispatch(argv: list[str]) -> None:
         return
     if argv[:1] == ["train"]:
         _train(argv[1:])
+        return
+    if argv[:2] == ["record", "unfold-air"]:
+        _record_unfold_air(argv[2:])
         return
     if argv[:1] == ["export"]:
         _export(argv[1:])

@@ -50,6 +50,12 @@ POLICIES: dict[str, dict[str, str]] = {
         "random": "clothlab.policies.fling_v1:RandomFlingV1Policy",
         "checkpoint": "clothlab.learning.train_fling:CheckpointPolicy",
     },
+    "unfold-air": {
+        "net": "clothlab.policies.grasp_net:GraspNetPolicy",
+        "random": "clothlab.policies.unfold_air:RandomGraspPolicy",
+        "heuristic": "clothlab.policies.unfold_air:CornerHeuristicPolicy",
+        "oracle": "clothlab.policies.unfold_air:OracleGraspPolicy",
+    },
     "fake-folding": FOLD_POLICIES,
     "tiago-folding": FOLD_POLICIES,  # the same regressors on the head camera's layer image
 }

@@ -72,6 +72,13 @@ ENVS: dict[str, EnvEntry] = {
             "settle_seconds": 0.2,
         },
     ),
+    "clothlab/UnfoldAir-v0": EnvEntry(
+        "clothlab/UnfoldAir-v0",
+        "clothlab.tasks.unfold_air:UnfoldAirTask",
+        "highest and lowest point grasps, then a learned 6-DoF grasp on the hanging cloth and "
+        "the ICRA 2024 stretch; coverage from the front camera (seed 000)",
+        smoke_kwargs={"move_seconds": 0.3, "settle_seconds": 0.1, "swing_seconds": 0.2},
+    ),
     "clothlab/FakeFolding-v0": EnvEntry(
         "clothlab/FakeFolding-v0",
         "clothlab.tasks.fake_folding:FakeFoldingTask",

@@ -38,7 +38,7 @@ from clothlab.tasks.unfold_air_config import UnfoldAirConfig
 from clothlab.tasks.unfold_air_reference import reference_areas
 
 #: ``info["failure"]`` codes.
-FAILURES = ("none", "missed", "diverged")
+FAILURES = ("none", "missed", "slipped", "diverged")
 START_SEED_SALT = 14_000
 
 
@@ -65,7 +65,7 @@ class UnfoldAirTask:
         self.observation_space = spaces.Dict(
             {
                 "rgb": spaces.Box(0, 255, (h, w, 3), np.uint8),
-                "depth": spaces.Box(0.0, 20.0, (h, w), np.float32),
+                "depth": spaces.Box(0.0, C.MAX_DEPTH, (h, w), np.float32),
                 "intrinsics": spaces.Box(-1e4, 1e4, (3, 3), np.float32),
                 "extrinsics": spaces.Box(-10.0, 10.0, (4, 4), np.float32),
                 "grippers": spaces.Box(-10.0, 10.0, (2, 3), np.float32),
@@ -90,7 +90,9 @@ class UnfoldAirTask:
         """Starts trials: item by seed, crumpled drop, highest grasp, lowest grasp, swing-out."""
         config, sim = self.config, self.sim
         ids = np.asarray(env_ids, dtype=np.int64)
-        rngs = [np.random.default_rng(np.random.SeedSequence([int(s), START_SEED_SALT])) for s in seeds]
+        rngs = [
+            np.random.default_rng(np.random.SeedSequence([int(s), START_SEED_SALT])) for s in seeds
+        ]
         items = np.array([int(s) % len(self.items) for s in seeds], dtype=np.int64)
         self.item_index[ids] = items
         self._info["item"][ids] = [self._global_item(i) for i in items]
@@ -179,11 +181,11 @@ class UnfoldAirTask:
         pinched, stretch = P.grasp_and_stretch(
             sim, tcp, rotation, mask, config.move_seconds, config.settle_seconds, on_frame
         )
-        both = pinched.any(axis=1) & mask
+        both = pinched.any(axis=1) & mask & ~stretch["slipped"]
         coverage = self.coverage()
         diverged = sim.diverged
         coverage = np.where(diverged, 0.0, coverage)
-        failure = np.where(diverged, 2, np.where(both, 0, 1))
+        failure = np.where(diverged, 3, np.where(both, 0, np.where(stretch["slipped"], 2, 1)))
         reward = np.where(mask, coverage, 0.0)
         info = {
             "reward/coverage": reward.copy(),
@@ -192,6 +194,8 @@ class UnfoldAirTask:
             "failure": failure,
             "pinched": pinched.sum(axis=1),
             "diverged": diverged,
+            "item": self._info["item"].copy(),
+            "seen": self._info["seen"].copy(),
             **stretch,
         }
         return StepResult(reward, mask.copy(), np.zeros(self.num_envs, bool), info)
@@ -212,9 +216,10 @@ class UnfoldAirTask:
         extrinsics[:3, :3] = self.camera.rotation_matrix
         extrinsics[:3, 3] = self.camera.position
         n = len(ids)
+        depth = np.where(out.depth <= C.MAX_DEPTH, out.depth, 0.0)  # out of range: no reading
         return {
             "rgb": out.rgb,
-            "depth": out.depth.astype(np.float32),
+            "depth": depth.astype(np.float32),
             "intrinsics": np.repeat(self.camera.intrinsics[None], n, 0).astype(np.float32),
             "extrinsics": np.repeat(extrinsics[None], n, 0).astype(np.float32),
             "grippers": self.sim.gripper_positions[ids].astype(np.float32),

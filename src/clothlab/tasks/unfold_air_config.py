@@ -43,6 +43,10 @@ TENSION_WINDOW_SECONDS = 2.0
 TENSION_THRESHOLD = 2.0
 STRETCH_MAX_DISTANCE = 0.9
 STRETCH_MAX_SECONDS = 15.0
+#: The servo stops once the cloth between the two holds is this taut (distance over rest
+#: distance of the held particles, :class:`~clothlab.tasks.unfold_air_procedure.TautWatch`),
+#: and the new grasp slips out beyond this stretch [-].
+TAUT_RATIO, SLIP_RATIO = 1.0, 1.1
 #: Pixels farther than this from the mask's mean depth are dropped from the area [m] (ICRA).
 DEPTH_BAND = 0.5
 
@@ -50,6 +54,8 @@ DEPTH_BAND = 0.5
 #: at 1/:data:`COVERAGE_DOWNSCALE` of that resolution for the coverage measurement.
 ZED_WIDTH, ZED_HEIGHT, ZED_FOCAL = 2208, 1242, 1048.7
 COVERAGE_DOWNSCALE = 4
+#: Depth readings beyond this are reported as 0 (no reading) [m] (a ZED 2i's range: 20 m).
+MAX_DEPTH = 20.0
 FRONT_CAMERA_POSITION = (1.5, 0.0, 0.75)
 # Columns: image right = world +y, image down = world -z, optical axis = world -x.
 FRONT_ROTATION = (0.0, 0.0, -1.0, 1.0, 0.0, 0.0, 0.0, -1.0, 0.0)

@@ -14,9 +14,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from clothlab.perception.hanging import edge_pose
 from clothlab.render import Camera, Renderer
 from clothlab.sim import ClothSim
-from clothlab.tasks import unfold_air_config as C
 from clothlab.tasks import unfold_air_procedure as P
 
 #: A candidate's edge sits this far inside the jaws, along the approach [m].
@@ -53,23 +53,9 @@ def edge_grasp_pose(
     points into the cloth (toward the particles within 6 cm in the rest shape); of the two
     equivalent jaw orientations the one nearer the front camera's axes is returned.
     """
-    n = normals[particle]
     near = np.linalg.norm(rest - rest[particle], axis=1) < 0.06
     inward = positions[near].mean(axis=0) - positions[particle]
-    inward -= np.dot(inward, n) * n
-    length = np.linalg.norm(inward)
-    if length < 1e-6:  # degenerate neighbourhood: approach along the camera's axis
-        inward = C.NOMINAL_GRASP_ROTATION[:, 2] - np.dot(C.NOMINAL_GRASP_ROTATION[:, 2], n) * n
-        length = max(np.linalg.norm(inward), 1e-9)
-    approach = inward / length
-    best = None
-    for sign in (1.0, -1.0):
-        closing = sign * n
-        rotation = np.column_stack([closing, np.cross(approach, closing), approach])
-        score = np.trace(C.NOMINAL_GRASP_ROTATION.T @ rotation)
-        if best is None or score > best[0]:
-            best = (score, rotation)
-    return positions[particle] + EDGE_INSET * approach, best[1]
+    return edge_pose(positions[particle], normals[particle], inward, EDGE_INSET)
 
 
 def farthest_points(points: np.ndarray, count: int, rng: np.random.Generator) -> np.ndarray:
@@ -125,9 +111,7 @@ class GraspEvaluator:
         )
         self._renderer = Renderer(task.coverage_camera, self.sim.mesh)
 
-    def evaluate(
-        self, env: int, tcps: np.ndarray, rotations: np.ndarray
-    ) -> dict[str, np.ndarray]:
+    def evaluate(self, env: int, tcps: np.ndarray, rotations: np.ndarray) -> dict[str, np.ndarray]:
         """Coverage and grasp success of each grasp from environment ``env``'s state now.
 
         Args:
@@ -137,23 +121,45 @@ class GraspEvaluator:
         Returns:
             ``coverage`` and ``grasp_success``, each shape (K,).
         """
-        k = len(tcps)
-        if k > self.capacity:
-            raise ValueError(f"{k} grasps exceed the evaluator's capacity {self.capacity}")
-        if k == 0:
-            return {"coverage": np.zeros(0), "grasp_success": np.zeros(0, dtype=bool)}
-        sim, config = self.sim, self.task.config
-        sim.restore(self.task.sim.snapshot(env), np.arange(self.capacity))
-        tcp = np.repeat(tcps[:1], self.capacity, axis=0)
-        rotation = np.repeat(rotations[:1], self.capacity, axis=0)
-        tcp[:k], rotation[:k] = tcps, rotations
-        mask = np.arange(self.capacity) < k
-        pinched, _ = P.grasp_and_stretch(
-            sim, tcp, rotation, mask, config.move_seconds, config.settle_seconds
-        )
-        out = self._renderer.render(sim.positions)
-        area = P.hanging_area(self.task.coverage_camera, out.depth, out.mask)
-        reference = self.task.references[self.task.item_index[env]]
-        coverage = np.where(sim.diverged, 0.0, area / reference)[:k]
-        success = (pinched.any(axis=1) & ~sim.diverged)[:k]
-        return {"coverage": coverage, "grasp_success": success}
+        return self.evaluate_many([env], [tcps], [rotations])[0]
+
+    def evaluate_many(self, envs, tcps, rotations) -> list[dict[str, np.ndarray]]:
+        """:meth:`evaluate` for several environments in one batch (their grasps together
+        must fit the capacity)."""
+        counts = [len(t) for t in tcps]
+        if sum(counts) > self.capacity:
+            raise ValueError(
+                f"{sum(counts)} grasps exceed the evaluator's capacity {self.capacity}"
+            )
+        sim, config, task = self.sim, self.task.config, self.task
+        tcp = np.zeros((self.capacity, 3))
+        rotation = np.tile(np.eye(3), (self.capacity, 1, 1))
+        mask = np.zeros(self.capacity, dtype=bool)
+        reference = np.ones(self.capacity)
+        start = 0
+        for env, t, r in zip(envs, tcps, rotations, strict=True):
+            k = len(t)
+            if k:
+                rows = np.arange(start, start + k)
+                sim.restore(task.sim.snapshot(int(env)), rows)
+                tcp[rows], rotation[rows], mask[rows] = t, r, True
+                reference[rows] = task.references[task.item_index[int(env)]]
+            start += k
+        if mask.any():
+            pinched, stretched = P.grasp_and_stretch(
+                sim, tcp, rotation, mask, config.move_seconds, config.settle_seconds
+            )
+            out = self._renderer.render(sim.positions)
+            area = P.hanging_area(task.coverage_camera, out.depth, out.mask)
+            coverage = np.where(sim.diverged, 0.0, area / reference)
+            success = pinched.any(axis=1) & ~sim.diverged & ~stretched["slipped"]
+        results, start = [], 0
+        for k in counts:
+            rows = slice(start, start + k)
+            results.append(
+                {"coverage": coverage[rows].copy(), "grasp_success": success[rows].copy()}
+                if k
+                else {"coverage": np.zeros(0), "grasp_success": np.zeros(0, dtype=bool)}
+            )
+            start += k
+        return results

@@ -38,7 +38,9 @@ def move(
 ) -> None:
     """Minimum-jerk moves of ``grippers`` to ``targets`` [m], shape (num_envs, len(grippers), 3)."""
     start = sim.gripper_positions[:, grippers]
-    path = minimum_jerk(start, np.where(mask[:, None, None], targets, start), num_frames(sim, seconds))
+    path = minimum_jerk(
+        start, np.where(mask[:, None, None], targets, start), num_frames(sim, seconds)
+    )
     follow(sim, path, grippers, active=mask, on_frame=on_frame)
 
 
@@ -221,6 +223,42 @@ def grasp_and_stretch(
     return pinched, stretch(sim, mask, both, move_seconds, settle_seconds, on_frame)
 
 
+class TautWatch:
+    """How taut the cloth between the two grippers' holds is: for every pair of a particle held
+    by gripper 0 and one held by gripper 1, their distance over their distance in the flat
+    rest shape (the cloth between them cannot be longer; exact for convex outlines).
+
+    The simulator's grippers are kinematic and the cloth nearly inextensible, so a taut cloth
+    does not build up the steadily rising pull a real one does (its force reading lags the
+    strain limiter); this ratio stands in for the moment the real tension shoots up.
+    """
+
+    def __init__(self, sim: ClothSim) -> None:
+        attached = sim.attachments
+        rest = sim.rest_positions
+        pairs = []
+        for e in range(sim.num_envs):
+            first, second = np.nonzero(attached[e] == 0)[0], np.nonzero(attached[e] == 1)[0]
+            i, j = np.meshgrid(first, second, indexing="ij")
+            pairs.append((i.ravel(), j.ravel()))
+        width = max(1, max(len(i) for i, _ in pairs))
+        self.i = np.zeros((sim.num_envs, width), dtype=np.int64)
+        self.j = np.zeros((sim.num_envs, width), dtype=np.int64)
+        self.valid = np.zeros((sim.num_envs, width), dtype=bool)
+        for e, (i, j) in enumerate(pairs):
+            self.i[e, : len(i)], self.j[e, : len(j)], self.valid[e, : len(i)] = i, j, True
+        rows = np.arange(sim.num_envs)[:, None]
+        self.rest = np.linalg.norm(rest[rows, self.i] - rest[rows, self.j], axis=-1)
+        self.rest = np.where(self.valid, np.maximum(self.rest, 1e-9), 1.0)
+
+    def ratio(self, sim: ClothSim) -> np.ndarray:
+        """Largest distance / rest distance over the held pairs, shape (E,) (0 without pairs)."""
+        x = sim.positions
+        rows = np.arange(sim.num_envs)[:, None]
+        distance = np.linalg.norm(x[rows, self.i] - x[rows, self.j], axis=-1)
+        return np.where(self.valid, distance / self.rest, 0.0).max(axis=1)
+
+
 def stretch(
     sim: ClothSim,
     mask: np.ndarray,
@@ -234,12 +272,15 @@ def stretch(
     exceeds 2 N, they are 0.9 m apart or 15 s have passed.
 
     Where only gripper 1 holds cloth (``both_held`` False) it goes to the hang pose moved
-    toward the camera and gripper 0 goes home; there is no servo.
+    toward the camera and gripper 0 goes home; there is no servo. The servo also stops when
+    the cloth between the holds is taut (:class:`TautWatch` ratio >= ``TAUT_RATIO``), and
+    gripper 0's grasp slips (opens) if the cloth would be stretched beyond ``SLIP_RATIO``
+    (two holds moved apart or twisted further than the cloth between them reaches).
 
     Returns:
-        ``tension`` (smoothed, at the stop) [N], ``tension_stop`` (the tension ended the
-        servo), ``distance`` between the grippers at the end [m], ``stretch_seconds``; each
-        shape (E,).
+        ``tension`` (smoothed, at the stop) [N], ``tension_stop`` (the tension or a taut
+        cloth ended the servo), ``distance`` between the grippers at the end [m],
+        ``stretch_seconds``, ``slipped`` (gripper 0's grasp slipped); each shape (E,).
     """
     hang = np.asarray(C.HANG_POSE) + np.array([C.STRETCH_FORWARD, 0.0, 0.0])
     grip = sim.gripper_positions
@@ -252,14 +293,25 @@ def stretch(
     single = mask & ~both_held
     targets[single, 0] = HOME
     targets[single, 1] = hang
-    move(sim, targets, [0, 1], move_seconds, mask, on_frame)
-    settle(sim, settle_seconds, mask, on_frame)
+    watch = TautWatch(sim)
+    slipped = np.zeros(sim.num_envs, dtype=bool)
+
+    def check_slip() -> None:
+        slip = mask & both_held & ~slipped & (watch.ratio(sim) > C.SLIP_RATIO)
+        if slip.any():
+            open_gripper(sim, 0, slip)
+            slipped[slip] = True
+        if on_frame is not None:
+            on_frame()
+
+    move(sim, targets, [0, 1], move_seconds, mask, check_slip)
+    settle(sim, settle_seconds, mask, check_slip)
 
     step_frames = num_frames(sim, C.STRETCH_STEP_SECONDS)
     window = max(1, int(round(C.TENSION_WINDOW_SECONDS / C.STRETCH_STEP_SECONDS)))
     history = np.zeros((sim.num_envs, window))
     samples = np.zeros(sim.num_envs, dtype=np.int64)
-    running = mask & both_held
+    running = mask & both_held & ~slipped
     tension = np.zeros(sim.num_envs)
     tension_stop = np.zeros(sim.num_envs, dtype=bool)
     seconds = np.zeros(sim.num_envs)
@@ -275,8 +327,10 @@ def stretch(
         samples += running
         tension = np.where(running, history.sum(axis=1) / np.clip(samples, 1, window), tension)
         gap = np.abs(grip[:, 0, 1] - grip[:, 1, 1])
-        stop = running & ((tension > C.TENSION_THRESHOLD) | (gap >= C.STRETCH_MAX_DISTANCE))
-        tension_stop |= stop & (tension > C.TENSION_THRESHOLD)
+        taut = watch.ratio(sim) >= C.TAUT_RATIO
+        felt = (tension > C.TENSION_THRESHOLD) | taut
+        stop = running & (felt | (gap >= C.STRETCH_MAX_DISTANCE))
+        tension_stop |= stop & felt
         running &= ~stop
         if not running.any():
             break
@@ -286,8 +340,8 @@ def stretch(
         sim.set_gripper_targets(targets)
         for _frame in range(step_frames):
             sim.step(1, env_mask=running)
-            if on_frame is not None:
-                on_frame()
+            check_slip()
+        running &= ~slipped
         seconds[running] += step_frames * sim.config.frame_dt
     grip = sim.gripper_positions
     return {
@@ -295,6 +349,7 @@ def stretch(
         "tension_stop": tension_stop,
         "distance": np.linalg.norm(grip[:, 0] - grip[:, 1], axis=1),
         "stretch_seconds": seconds,
+        "slipped": slipped,
     }
 
 

@@ -1,0 +1,104 @@
+"""Grasp selectors of ``clothlab/UnfoldAir-v0`` (seed ``000_d62a6d0bedc103ee.txt``): the
+baselines around the learned grasp-point network (:mod:`clothlab.policies.grasp_net`).
+
+- ``random``: a random pixel of the cloth mask;
+- ``heuristic``: a corner keypoint: of the mask polygon's corners away from the holding
+  gripper, the one farthest from it sideways (a corner next to the held one, so that the
+  stretch runs along an edge);
+- ``oracle``: tries edge grasps in simulation and takes the best (the pipeline's ceiling;
+  it reads the simulator, which no real robot can).
+
+``random`` and ``heuristic`` estimate the grasp's orientation from the depth around the
+chosen pixel (:func:`clothlab.perception.hanging.depth_grasp_pose`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from clothlab.metrics.shape import mask_corners
+from clothlab.perception.hanging import (
+    cloth_mask,
+    depth_grasp_pose,
+    nearest_cloth_pixel,
+    project,
+)
+from clothlab.policies.base import PerEnvPolicy
+from clothlab.tasks.unfold_air_config import encode_grasp
+
+#: Corners nearer than this to the holding gripper in the image are skipped [px per m of
+#: depth] (scaled by focal length / depth at run time).
+HELD_CLEARANCE = 0.1
+
+
+def held_pixel(observation: dict) -> np.ndarray:
+    """Image position of the gripper that holds the cloth [px], shape (2,)."""
+    held = np.asarray(observation["held"]) > 0.5
+    grippers = np.asarray(observation["grippers"], dtype=float)
+    holder = grippers[int(np.argmax(held))] if held.any() else grippers[1]
+    return project(observation, holder)
+
+
+class RandomGraspPolicy(PerEnvPolicy):
+    """A random cloth pixel, orientation from depth."""
+
+    name = "random"
+
+    def act_one(self, env: int, observation) -> np.ndarray:
+        mask = cloth_mask(observation)
+        vs, us = np.nonzero(mask)
+        if len(us) == 0:
+            return self.rng(env).uniform(-1.0, 1.0, 6)
+        i = int(self.rng(env).integers(len(us)))
+        tcp, rotation = depth_grasp_pose(observation, mask, (int(us[i]), int(vs[i])))
+        return encode_grasp(tcp, rotation)
+
+
+class CornerHeuristicPolicy(PerEnvPolicy):
+    """The mask corner farthest sideways from the holding gripper, orientation from depth."""
+
+    name = "heuristic"
+
+    def act_one(self, env: int, observation) -> np.ndarray:
+        mask = cloth_mask(observation)
+        if not mask.any():
+            return np.zeros(6)
+        corners = mask_corners(mask, num_corners=6)
+        held = held_pixel(observation)
+        focal = float(np.asarray(observation["intrinsics"])[0, 0])
+        depth = float(np.median(np.asarray(observation["depth"])[mask]))
+        clearance = HELD_CLEARANCE * focal / max(depth, 1e-3)
+        far = np.linalg.norm(corners - held, axis=1) > clearance
+        options = corners[far] if far.any() else corners
+        best = options[int(np.argmax(np.abs(options[:, 0] - held[0])))]
+        u = int(np.clip(round(best[0]), 0, mask.shape[1] - 1))
+        v = int(np.clip(round(best[1]), 0, mask.shape[0] - 1))
+        if not mask[v, u]:
+            u, v = nearest_cloth_pixel(mask, np.array([u, v], dtype=float))
+        tcp, rotation = depth_grasp_pose(observation, mask, (u, v))
+        return encode_grasp(tcp, rotation)
+
+
+class OracleGraspPolicy(PerEnvPolicy):
+    """Tries ``candidates`` edge grasps of each trial in simulation; acts with the best."""
+
+    name = "oracle"
+    candidates = 16
+
+    def __init__(self, context, num_envs: int) -> None:
+        super().__init__(context, num_envs)
+        from clothlab.tasks.unfold_air_grasps import GraspEvaluator
+
+        if context is None or not hasattr(context, "sim"):
+            raise ValueError("the oracle needs the UnfoldAir task as its context")
+        self.evaluator = GraspEvaluator(context, self.candidates)
+
+    def act_one(self, env: int, observation) -> np.ndarray:
+        from clothlab.tasks.unfold_air_grasps import candidate_grasps
+
+        _, tcps, rotations = candidate_grasps(self.context, env, self.candidates, self.rng(env))
+        if len(tcps) == 0:
+            return np.zeros(6)
+        result = self.evaluator.evaluate(env, tcps, rotations)
+        best = int(np.argmax(result["coverage"]))
+        return encode_grasp(tcps[best], rotations[best])
