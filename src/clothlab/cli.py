@@ -234,6 +234,25 @@ def _train_fold(config) -> None:
     )
 
 
+def _train_grasp_net(config) -> None:
+    from rich.console import Console
+
+    from clothlab.learning.train_grasp_net import train_grasp_net
+
+    summary = train_grasp_net(config)
+    errors = summary["validation"]
+    detail = (
+        f"validation top peak within 5 px {errors['hit5']:.1%}, 10 px {errors['hit10']:.1%} "
+        f"(median {errors['median_px']} px)"
+        if errors
+        else "no validation images"
+    )
+    Console().print(
+        f"grasp-net: {summary['train_images']} training images, {detail} "
+        f"({summary['seconds']:.0f} s) -> {summary['path']}"
+    )
+
+
 def _train(args: list[str]) -> None:
     from clothlab.dmp.motion import TrainMotion
 
@@ -241,6 +260,7 @@ def _train(args: list[str]) -> None:
         from clothlab.learning.train_bc import TrainBC
         from clothlab.learning.train_fling import TrainFling
         from clothlab.learning.train_fold import TrainFold
+        from clothlab.learning.train_grasp_net import TrainGraspNet
     except ImportError as error:  # torch is in the [learn] extra
         raise ImportError(
             f"`clothlab train` needs the learning extra ({error}); install it with "
@@ -251,6 +271,7 @@ def _train(args: list[str]) -> None:
         "motion": (TrainMotion, _train_motion),
         "fling": (TrainFling, _train_fling),
         "fold": (TrainFold, _train_fold),
+        "grasp-net": (TrainGraspNet, _train_grasp_net),
     }
     config = _parse(
         {name: command for name, (command, _) in commands.items()},

@@ -65,7 +65,7 @@ def summarize(episodes: list[dict]) -> dict[str, Any]:
     out: dict[str, Any] = {
         "trials": len(episodes),
         "coverage_mean": float(coverage.mean()),
-        "coverage_ci95": bootstrap_ci(coverage, np.mean),
+        "coverage_mean_ci95": bootstrap_ci(coverage, np.mean),
         "grasp_success_rate": float(success.mean()),
         "grasp_success_rate_ci95": bootstrap_ci(success, np.mean),
     }
@@ -156,7 +156,7 @@ def unfold_air_table(args: UnfoldAirBench, results: dict) -> Any:
         table.add_row(
             split,
             str(row["trials"]),
-            cell(row["coverage_mean"], row["coverage_ci95"]),
+            cell(row["coverage_mean"], row["coverage_mean_ci95"]),
             cell(row["grasp_success_rate"], row["grasp_success_rate_ci95"]),
             cell(row["coverage_success_mean"], row["coverage_success_mean_ci95"]),
         )

@@ -91,7 +91,8 @@ def record_batch(task, evaluator, seeds: np.ndarray, renders: int, candidates: i
         k = len(t)
         tcp[e, :k], rotation[e, :k], valid[e, :k] = t, rot, True
         coverage[e, :k], success[e, :k] = res["coverage"], res["grasp_success"]
-    return {
+    keep = ~task.sim.diverged[:n]  # a start that diverged is reported and left out
+    batch = {
         "seed": np.asarray(seeds, dtype=np.int64),
         "item": task.episode_info()["item"][:n],
         "rgb": rgb,
@@ -107,6 +108,7 @@ def record_batch(task, evaluator, seeds: np.ndarray, renders: int, candidates: i
         "success": success,
         "valid": valid,
     }
+    return {k: v[keep] for k, v in batch.items()}
 
 
 def record_unfold_air(config: RecordUnfoldAir) -> dict:
@@ -122,6 +124,7 @@ def record_unfold_air(config: RecordUnfoldAir) -> dict:
     (config.out / "meta.json").write_text(json.dumps(jsonable(asdict(config)), indent=2))
     began = time.perf_counter()
     best = []
+    diverged = 0
     total = config.states * len(config.garments)
     with progress_bar(config.progress, "record unfold-air", total) as advance:
         for garment in config.garments:
@@ -131,11 +134,13 @@ def record_unfold_air(config: RecordUnfoldAir) -> dict:
                 count = min(config.num_envs, config.states - first)
                 seeds = config.first_seed + first + np.arange(count)
                 batch = record_batch(task, evaluator, seeds, config.renders, config.candidates)
+                diverged += count - len(batch["seed"])
                 np.savez_compressed(config.out / f"{garment}_{int(seeds[0])}.npz", **batch)
                 best += list(np.where(batch["valid"], batch["coverage"], 0.0).max(axis=1))
                 advance(count)
     return {
         "states": len(best),
+        "diverged": diverged,
         "best_coverage_mean": float(np.mean(best)),
         "wall_seconds": time.perf_counter() - began,
         "out": str(config.out),

@@ -53,7 +53,7 @@ DEPTH_BAND = 0.5
 #: The ICRA 2024 front camera (a ZED 2i at 2208 x 1242 px, f = 1048.7 px); clothlab renders it
 #: at 1/:data:`COVERAGE_DOWNSCALE` of that resolution for the coverage measurement.
 ZED_WIDTH, ZED_HEIGHT, ZED_FOCAL = 2208, 1242, 1048.7
-COVERAGE_DOWNSCALE = 4
+COVERAGE_DOWNSCALE = 2
 #: Depth readings beyond this are reported as 0 (no reading) [m] (a ZED 2i's range: 20 m).
 MAX_DEPTH = 20.0
 FRONT_CAMERA_POSITION = (1.5, 0.0, 0.75)

@@ -77,9 +77,12 @@ def candidate_grasps(
 
     Returns:
         ``(particles, tcps, rotations)``: outline particle per candidate, shape (K,), TCP
-        positions [m], shape (K, 3), rotations, shape (K, 3, 3); K <= ``count``.
+        positions [m], shape (K, 3), rotations, shape (K, 3, 3); K <= ``count`` (0 if the
+        environment's simulation diverged).
     """
     sim = task.sim
+    if sim.diverged[env]:
+        return np.zeros(0, dtype=np.int64), np.zeros((0, 3)), np.zeros((0, 3, 3))
     x = sim.positions[env]
     out = Renderer(task.camera, sim.mesh).render(x[None])
     seen = visible_particles(task.camera, x, out.depth[0])

@@ -1,0 +1,176 @@
+"""The grasp-point network's numpy side (after CeDiRNet / CeDiRNet-6DoF; facts from
+``../shared/specs/grasp-point-net.md``): input preparation, the hand-crafted direction-field
+kernels that turn its output into points, and inference of a trained model without torch.
+
+The network (:mod:`clothlab.learning.grasp_net`) sees the front camera's image (RGB, optionally
+depth and the cloth mask from depth), either whole (padded to a multiple of 8) or cropped
+around the holding gripper. Per pixel it predicts the unit direction to the nearest grasp point
+(cos, sin), ``log(1 + R)`` of the distance R [px], the grasp's orientation (6-DoF: sin/cos of
+three Euler angles in the camera frame; 3-DoF: sin/cos of twice the in-plane jaw angle) and a
+cloth segmentation logit.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from clothlab.perception.hanging import cloth_mask, project
+
+#: Scales of the direction-field kernels [px] (the spec's w).
+KERNEL_WIDTHS = (3, 9, 15, 21, 31, 51, 65)
+#: Window of the local-maximum test [px].
+PEAK_WINDOW = 11
+#: Crop size around the holding gripper (input mode "crop") [px]: width, height; the
+#: gripper sits this many pixels below the crop's top edge, centred sideways.
+CROP_SIZE, CROP_TOP = (96, 96), 8
+#: Depth normalization [m]: (depth - mean) / std (the cloth hangs about 1.5 m away).
+DEPTH_MEAN, DEPTH_STD = 1.5, 0.3
+
+
+@dataclass(frozen=True)
+class GraspNetSpec:
+    """What a grasp-point network was trained on.
+
+    Attributes:
+        dof: 6 (three Euler angles) or 3 (in-plane angle, approach along the optical axis).
+        depth: Depth is an input channel (RGB-D).
+        segmentation: The cloth mask from depth is an input channel.
+        crop: The input is the crop around the holding gripper (else the padded image).
+        width: Channels of the first encoder level.
+    """
+
+    dof: int = 6
+    depth: bool = True
+    segmentation: bool = False
+    crop: bool = False
+    width: int = 24
+
+    @property
+    def in_channels(self) -> int:
+        return 3 + int(self.depth) + int(self.segmentation)
+
+    @property
+    def angle_channels(self) -> int:
+        return 6 if self.dof == 6 else 2
+
+    @property
+    def out_channels(self) -> int:
+        """direction (2) + log-distance (1) + angles + segmentation (1)."""
+        return 3 + self.angle_channels + 1
+
+
+def input_window(spec: GraspNetSpec, observation: dict) -> tuple[int, int, int, int]:
+    """The image window the network sees: ``(left, top, width, height)`` [px] (may extend past
+    the image; missing pixels are zeros)."""
+    h, w = np.asarray(observation["depth"]).shape
+    if not spec.crop:
+        return 0, 0, w, int(np.ceil(h / 8.0) * 8)
+    held = np.asarray(observation["held"]) > 0.5
+    grippers = np.asarray(observation["grippers"], dtype=float)
+    holder = grippers[int(np.argmax(held))] if held.any() else grippers[1]
+    u, v = project(observation, holder)
+    width, height = CROP_SIZE
+    return int(round(u)) - width // 2, int(round(v)) - CROP_TOP, width, height
+
+
+def _window(image: np.ndarray, window: tuple[int, int, int, int]) -> np.ndarray:
+    left, top, width, height = window
+    out = np.zeros((height, width) + image.shape[2:], dtype=image.dtype)
+    h, w = image.shape[:2]
+    x0, y0 = max(left, 0), max(top, 0)
+    x1, y1 = min(left + width, w), min(top + height, h)
+    if x1 > x0 and y1 > y0:
+        out[y0 - top : y1 - top, x0 - left : x1 - left] = image[y0:y1, x0:x1]
+    return out
+
+
+def network_input(
+    spec: GraspNetSpec, observation: dict, rgb: np.ndarray | None = None
+) -> tuple[np.ndarray, tuple[int, int, int, int]]:
+    """The network's input, float32 shape (C, H, W), and its window in the image.
+
+    Args:
+        spec: The network's inputs.
+        observation: An UnfoldAir observation (``rgb`` may be replaced by ``rgb``).
+        rgb: Another RGB image of the same view (training augmentations), (H, W, 3) uint8.
+    """
+    window = input_window(spec, observation)
+    image = np.asarray(observation["rgb"] if rgb is None else rgb, dtype=np.float32) / 255.0
+    channels = [np.moveaxis(_window(image, window), -1, 0) - 0.5]
+    depth = np.asarray(observation["depth"], dtype=np.float32)
+    if spec.depth:
+        normalized = np.where(depth > 0, (depth - DEPTH_MEAN) / DEPTH_STD, 0.0)
+        channels.append(np.clip(_window(normalized, window), -3.0, 3.0)[None])
+    if spec.segmentation:
+        channels.append(_window(cloth_mask(observation).astype(np.float32), window)[None])
+    return np.concatenate(channels).astype(np.float32), window
+
+
+def direction_response(cos: np.ndarray, sin: np.ndarray) -> np.ndarray:
+    """Centre response of a direction field, shape (H, W): the spec's 1-D kernels
+    ``[+1 ... +1, 0, -1 ... -1] / (w - 1)`` on cos along rows and sin along columns, summed,
+    maximum over :data:`KERNEL_WIDTHS` (2 at a perfect centre)."""
+    best = np.full(cos.shape, -np.inf, dtype=np.float32)
+    for width in KERNEL_WIDTHS:
+        half = width // 2
+        kernel = np.concatenate([np.ones(half), [0.0], -np.ones(half)]) / (width - 1)
+        kernel = kernel.astype(np.float32)
+        along_u = cv2.filter2D(
+            cos.astype(np.float32), -1, kernel[None], borderType=cv2.BORDER_CONSTANT
+        )
+        along_v = cv2.filter2D(
+            sin.astype(np.float32), -1, kernel[:, None], borderType=cv2.BORDER_CONSTANT
+        )
+        best = np.maximum(best, along_u + along_v)
+    return best
+
+
+def find_peaks(response: np.ndarray, threshold: float) -> np.ndarray:
+    """Local maxima of ``response`` in a :data:`PEAK_WINDOW` window above ``threshold``,
+    strongest first: ``(u, v, value)`` rows, shape (K, 3)."""
+    kernel = np.ones((PEAK_WINDOW, PEAK_WINDOW), np.uint8)
+    dilated = cv2.dilate(response.astype(np.float32), kernel)
+    peaks = (response >= dilated) & (response > threshold)
+    vs, us = np.nonzero(peaks)
+    values = response[vs, us]
+    order = np.argsort(-values, kind="stable")
+    return np.column_stack([us[order], vs[order], values[order]]).astype(float)
+
+
+# ----------------------------------------------------------------------- numpy inference
+def _conv(x: np.ndarray, weight: np.ndarray, bias: np.ndarray, stride: int) -> np.ndarray:
+    """3x3 (or 1x1) convolution with zero padding, (C, H, W) -> (O, H', W')."""
+    out_c, in_c, k, _ = weight.shape
+    if k == 1:
+        y = np.tensordot(weight[:, :, 0, 0], x[:, ::stride, ::stride], axes=(1, 0))
+        return y + bias[:, None, None]
+    padded = np.pad(x, ((0, 0), (1, 1), (1, 1)))
+    windows = np.lib.stride_tricks.sliding_window_view(padded, (k, k), axis=(1, 2))
+    windows = windows[:, ::stride, ::stride]  # (C, H', W', k, k)
+    h, w = windows.shape[1:3]
+    columns = windows.transpose(1, 2, 0, 3, 4).reshape(h * w, in_c * k * k)
+    y = columns @ weight.reshape(out_c, -1).T + bias
+    return y.T.reshape(out_c, h, w)
+
+
+def numpy_forward(params: dict[str, np.ndarray], levels: int, x: np.ndarray) -> np.ndarray:
+    """The network of :mod:`clothlab.learning.grasp_net` in numpy, (C, H, W) -> (O, H, W)."""
+
+    def block(name: str, value: np.ndarray, stride: int = 1) -> np.ndarray:
+        return np.maximum(
+            _conv(value, params[f"{name}.weight"], params[f"{name}.bias"], stride), 0.0
+        )
+
+    skips = []
+    y = x
+    for level in range(levels):
+        y = block(f"enc{level}a", y, 1 if level == 0 else 2)
+        y = block(f"enc{level}b", y)
+        skips.append(y)
+    for level in reversed(range(levels - 1)):
+        y = y.repeat(2, axis=1).repeat(2, axis=2)
+        y = block(f"dec{level}", np.concatenate([y, skips[level]], axis=0))
+    return _conv(y, params["head.weight"], params["head.bias"], 1)
