@@ -48,7 +48,7 @@ def test_scripted_grasps_find_the_highest_and_lowest_points_within_2_cm(towel_ta
     task = towel_task
     # lowest point of the cloth hanging from the left gripper, from the side depth camera
     x = task.sim.positions
-    points, found = P.extreme_point(task._side, x, C.LOWEST_BOX, highest=False)
+    points, found = P.extreme_point(task.side_renderer, x, C.LOWEST_BOX, highest=False)
     assert found.all()
     lowest = x[..., 2].min(axis=1)
     assert np.all(np.abs(points[:, 2] - lowest) < 0.02)
@@ -57,7 +57,7 @@ def test_scripted_grasps_find_the_highest_and_lowest_points_within_2_cm(towel_ta
     from clothlab.scenes.generators import generate_batch
 
     crumpled = generate_batch(C.garment_cloth("towel"), "crumpled", np.arange(4), 3).positions
-    points, found = P.extreme_point(task._top, crumpled, C.HIGHEST_BOX, highest=True)
+    points, found = P.extreme_point(task.top_renderer, crumpled, C.HIGHEST_BOX, highest=True)
     assert found.all()
     assert np.all(np.abs(points[:, 2] - crumpled[..., 2].max(axis=1)) < 0.02)
     # every trial ends the scripted part with the cloth held by the left gripper only

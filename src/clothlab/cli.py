@@ -63,6 +63,16 @@ def _demo(config) -> None:
 
     summary = run_demo(config)
     console = Console()
+    if "unfold_air" in summary:
+        trial = summary["unfold_air"]
+        outcome = "held by both grippers" if trial["grasp_success"] else trial["failure"]
+        console.print(
+            f"the {trial['policy']} grasp on {trial['item']}: {outcome}, stretched to coverage "
+            f"[bold]{trial['coverage']:.3f}[/bold]"
+        )
+        for name in ("unfold_air.gif", "metrics.json"):
+            console.print(f"  wrote {config.out / name}")
+        return
     console.print(
         f"{summary['policy']} flattened a {summary['init']} {summary['cloth']}: coverage "
         f"{summary['initial_coverage']:.3f} -> [bold]{summary['final_coverage']:.3f}[/bold] in "

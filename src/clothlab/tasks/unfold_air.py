@@ -58,8 +58,8 @@ class UnfoldAirTask:
         self.items = config.items
         self.camera = C.front_camera(config.image_downscale)
         self.coverage_camera = C.front_camera()
-        self._top = Renderer(C.top_camera(), self.mesh)
-        self._side = Renderer(C.side_camera(320), self.mesh)
+        self.top_renderer = Renderer(C.top_camera(), self.mesh)
+        self.side_renderer = Renderer(C.side_camera(320), self.mesh)
         self._coverage = Renderer(self.coverage_camera, self.mesh)
         h, w = self.camera.height, self.camera.width
         self.observation_space = spaces.Dict(
@@ -84,6 +84,8 @@ class UnfoldAirTask:
         }
         self.highest = np.zeros((self.num_envs, 3))
         self.lowest = np.zeros((self.num_envs, 3))
+        #: Called after every frame simulated by :meth:`reset` (recording the scripted part).
+        self.reset_on_frame: Callable[[], None] | None = None
 
     # -------------------------------------------------------------------- episodes
     def reset(self, env_ids: np.ndarray, seeds: np.ndarray) -> None:
@@ -131,31 +133,35 @@ class UnfoldAirTask:
         extent = sim.scales * np.ptp(self.mesh.rest_positions, axis=0).max()
         lift = start.copy()
         lift[ids, 2] = extent[ids] * np.array([rng.uniform(*config.crumple_height) for rng in rngs])
-        P.move(sim, lift[:, None], [0], 0.8, mask)
+        P.move(sim, lift[:, None], [0], 0.8, mask, self.reset_on_frame)
         drift = lift.copy()
         drift[ids, :2] += np.array([rng.uniform(-0.15, 0.15, 2) for rng in rngs])
-        P.move(sim, drift[:, None], [0], 0.4, mask)
+        P.move(sim, drift[:, None], [0], 0.4, mask, self.reset_on_frame)
         P.open_gripper(sim, 0, mask)
-        P.settle(sim, config.settle_seconds + 0.6, mask)
+        P.settle(sim, config.settle_seconds + 0.6, mask, self.reset_on_frame)
 
     def _grasp_highest(self, mask: np.ndarray) -> None:
         config, sim = self.config, self.sim
-        points, found = P.extreme_point(self._top, sim.positions, C.HIGHEST_BOX, highest=True)
+        points, found = P.extreme_point(
+            self.top_renderer, sim.positions, C.HIGHEST_BOX, highest=True
+        )
         self.highest[mask] = points[mask]
         self._info["highest_found"][mask] = found[mask]
         grasp = points.copy()
         grasp[:, 2] = np.maximum(points[:, 2] - C.HIGHEST_GRASP_DEPTH, C.MIN_GRASP_HEIGHT)
         above = grasp + np.array([0.0, 0.0, 0.1])  # pre-grasp 10 cm back along the approach
         P.teleport(sim, 0, above, mask)
-        P.move(sim, grasp[:, None], [0], 0.4, mask)
+        P.move(sim, grasp[:, None], [0], 0.4, mask, self.reset_on_frame)
         P.close_at(sim, 0, mask)
         hang = np.broadcast_to(np.asarray(C.HANG_POSE), (self.num_envs, 1, 3))
-        P.move(sim, hang, [0], config.move_seconds, mask)
-        P.settle(sim, config.settle_seconds, mask)
+        P.move(sim, hang, [0], config.move_seconds, mask, self.reset_on_frame)
+        P.settle(sim, config.settle_seconds, mask, self.reset_on_frame)
 
     def _grasp_lowest(self, mask: np.ndarray) -> None:
         config, sim = self.config, self.sim
-        points, found = P.extreme_point(self._side, sim.positions, C.LOWEST_BOX, highest=False)
+        points, found = P.extreme_point(
+            self.side_renderer, sim.positions, C.LOWEST_BOX, highest=False
+        )
         self.lowest[mask] = points[mask]
         self._info["lowest_found"][mask] = found[mask]
         # Horizontal approach along +x: the fingers sweep the cloth under the TCP.
@@ -164,8 +170,8 @@ class UnfoldAirTask:
         P.open_gripper(sim, 0, mask)
         P.teleport(sim, 0, np.broadcast_to(P.HOME, (self.num_envs, 3)), mask)
         hang = np.broadcast_to(np.asarray(C.HANG_POSE), (self.num_envs, 1, 3))
-        P.move(sim, hang, [1], config.move_seconds, mask)
-        P.settle(sim, config.swing_seconds, mask)
+        P.move(sim, hang, [1], config.move_seconds, mask, self.reset_on_frame)
+        P.settle(sim, config.swing_seconds, mask, self.reset_on_frame)
 
     def step(
         self,
