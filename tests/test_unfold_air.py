@@ -248,3 +248,23 @@ def test_bench_reports_every_split_with_intervals():
     ]
     with pytest.raises(ValueError, match="policy"):
         UnfoldAirBench(policy="nope").validate()
+
+
+def test_arm_plans_come_back_typed(towel_task):
+    from clothlab.tasks.unfold_air_arms import PLAN_OUTCOMES, ArmGraspPlanner
+    from clothlab.tasks.unfold_air_grasps import candidate_grasps
+
+    task = towel_task
+    planner = ArmGraspPlanner(task.sim.num_particles)
+    held, cloth = task.sim.gripper_positions[0, 1], task.sim.positions[0]
+    down = np.column_stack([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])
+    far = planner.plan(held, np.array([-0.35, -0.6, 0.1]), down, cloth, seed=0)
+    assert PLAN_OUTCOMES[far.outcome] == "unreachable" and "IK" in far.reason
+    into_table = planner.plan(held, np.array([0.2, 0.25, -0.03]), down, cloth, seed=0)
+    assert PLAN_OUTCOMES[into_table.outcome] == "collision"
+    _, tcps, rotations = candidate_grasps(task, 0, 16, np.random.default_rng(0))
+    outcomes = [planner.plan(held, t, r, cloth, seed=3).outcome for t, r in zip(tcps, rotations)]
+    assert 0 in outcomes  # some edge grasps are reachable
+    # the same seed gives the same outcome (a check budget, not a time budget)
+    again = [planner.plan(held, t, r, cloth, seed=3).outcome for t, r in zip(tcps, rotations)]
+    assert again == outcomes

@@ -5,8 +5,8 @@ baselines around the learned grasp-point network (:mod:`clothlab.policies.grasp_
 - ``heuristic``: a corner keypoint: of the mask polygon's corners away from the holding
   gripper, the one farthest from it sideways (a corner next to the held one, so that the
   stretch runs along an edge);
-- ``oracle``: tries edge grasps in simulation and takes the best (the pipeline's ceiling;
-  it reads the simulator, which no real robot can).
+- ``oracle``: tries edge grasps in simulation and takes the best one the arm can reach (the
+  pipeline's ceiling; it reads the simulator, which no real robot can).
 
 ``random`` and ``heuristic`` estimate the grasp's orientation from the depth around the
 chosen pixel (:func:`clothlab.perception.hanging.depth_grasp_pose`).
@@ -100,5 +100,14 @@ class OracleGraspPolicy(PerEnvPolicy):
         if len(tcps) == 0:
             return np.zeros(6)
         result = self.evaluator.evaluate(env, tcps, rotations)
-        best = int(np.argmax(result["coverage"]))
+        order = np.argsort(-result["coverage"], kind="stable")
+        best = int(order[0])
+        task = self.context
+        if task.planner is not None:  # the best grasp the right arm can reach
+            held, cloth = task.sim.gripper_positions[env, 1], task.sim.positions[env]
+            seed = int(task.seeds[env])
+            for k in order:
+                if task.planner.plan(held, tcps[k], rotations[k], cloth, seed=seed).ok:
+                    best = int(k)
+                    break
         return encode_grasp(tcps[best], rotations[best])

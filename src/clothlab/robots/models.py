@@ -136,6 +136,8 @@ UR5_JOINTS = (
 UR5_EXAMPLE = (1.5708, -1.9, 1.9, -1.5708, -1.5708, 0.0)
 #: Base of each fling arm [m]: x, distance from the middle plane, height above the surface.
 FLING_BASE_X, FLING_BASE_Y, FLING_BASE_Z = 0.2, 0.72, 0.55
+#: Base of each unfolding arm [m]: distance from the middle plane, height above the table.
+UNFOLD_BASE_Y, UNFOLD_BASE_Z = 0.45, 0.3
 PANDA_JOINTS = tuple(f"panda_joint{i}" for i in range(1, 8))
 PANDA_EXAMPLE = (0.0, -0.3, 0.0, -2.2, 0.0, 1.9, 0.785)
 
@@ -203,6 +205,20 @@ ROBOTS: dict[str, RobotSpec] = {
             Mount("right/", (FLING_BASE_X, FLING_BASE_Y, FLING_BASE_Z), yaw=np.pi),
         ),
         table_half_extents=(1.2, 0.6, 0.02),
+    ),
+    "unfold_ur5": RobotSpec(
+        name="unfold_ur5",
+        description="ur_description/urdf/ur5_robot.urdf",
+        arms=(_ur5_arm(),),
+        example=tuple(zip(UR5_JOINTS, UR5_EXAMPLE, strict=True)),
+        # Seed 000 / ICRA 2024 unfolding: two arms 0.9 m apart on either side of the hang pose
+        # (0, 0, 0.9), facing each other, on pedestals 0.3 m above the table the cloth lies on;
+        # the front camera looks at them from +x (clothlab/UnfoldAir-v0).
+        mounts=(
+            Mount("left/", (0.0, -UNFOLD_BASE_Y, UNFOLD_BASE_Z)),
+            Mount("right/", (0.0, UNFOLD_BASE_Y, UNFOLD_BASE_Z), yaw=np.pi),
+        ),
+        table_half_extents=(0.8, 0.6, 0.02),
     ),
     "panda": RobotSpec(
         name="panda",

@@ -53,6 +53,10 @@ class PlanConfig:
         simplify: Shortcut and smooth the path (OMPL's path simplifier).
         simplify_time: Time budget of the simplification [s].
         step: RRT-Connect's extension length [rad] (OMPL's "range"; 0: OMPL's default).
+        max_checks: Stop RRT-Connect after this many state validity checks (0: only the
+            time limit). With a budget, and OMPL's generator reseeded before the plan
+            (:meth:`MotionPlanner.plan`'s ``seed``), whether and how a plan succeeds does not
+            depend on the machine's speed (the time limit stays as a safety net).
     """
 
     time_limit: float = 2.0
@@ -61,8 +65,11 @@ class PlanConfig:
     simplify: bool = True
     simplify_time: float = 0.2
     step: float = 0.0
+    max_checks: int = 0
 
     def __post_init__(self) -> None:
+        if int(self.max_checks) != self.max_checks or self.max_checks < 0:
+            raise ValueError(f"max_checks must be an integer >= 0, got {self.max_checks}")
         if not (np.isfinite(self.step) and self.step >= 0):
             raise ValueError(f"step must be >= 0 [rad], got {self.step}")
         for name in ("time_limit", "resolution", "check_step", "simplify_time"):
@@ -159,15 +166,22 @@ class MotionPlanner:
         return f"{what} configuration in collision: {pairs[:3]}"
 
     # ------------------------------------------------------------------ planning
-    def plan(self, start: np.ndarray, goal: np.ndarray) -> PlanResult:
+    def plan(self, start: np.ndarray, goal: np.ndarray, seed: int | None = None) -> PlanResult:
         """A collision-free path from ``start`` to ``goal``.
 
         Args:
             start: Joint positions of the planned joints [rad], shape (J,), or a full
                 configuration, shape (nq,) (which also sets the joints not planned).
             goal: Goal joint positions, shape (J,) or (nq,).
+            seed: Reseeds OMPL's random generator first, so that the plan does not depend on
+                the plans before it (default: continue the process's sequence).
         """
         began = time.perf_counter()
+        if seed is not None:
+            from ompl import util
+
+            _ompl()
+            util.RNG.setSeed(int(seed) % (2**31 - 1) + 1)
         saved = self.scene.configuration
         try:
             start, goal = self._group(start, "start"), self._group(goal, "goal")
@@ -241,7 +255,13 @@ class MotionPlanner:
         if self.config.step > 0:
             planner.setRange(self.config.step)
         setup.setPlanner(planner)
-        status = setup.solve(time_limit)
+        if self.config.max_checks > 0:
+            budget = _CheckBudget(self, self.config.max_checks, time_limit)
+            condition = base.PlannerTerminationCondition(budget)
+            status = setup.solve(condition)
+            del condition  # the callable's reference cycle, or nanobind reports a leak at exit
+        else:
+            status = setup.solve(time_limit)
         if not (status and setup.haveExactSolutionPath()):
             return None
         if self.config.simplify:
@@ -250,3 +270,14 @@ class MotionPlanner:
         return np.array(
             [solution.getState(i)[0:dimension] for i in range(solution.getStateCount())]
         )
+
+
+class _CheckBudget:
+    """OMPL termination: a validity-check budget, with the time limit as a safety net."""
+
+    def __init__(self, planner: MotionPlanner, checks: int, time_limit: float) -> None:
+        self.planner, self.last = planner, planner.checks + checks
+        self.deadline = time.perf_counter() + time_limit
+
+    def __call__(self) -> bool:
+        return self.planner.checks > self.last or time.perf_counter() > self.deadline

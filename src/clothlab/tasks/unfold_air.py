@@ -17,8 +17,11 @@ An episode is one decision, the competition's (``../shared/specs/icra2024-unfold
    (``sum z^2 / (f_x f_y)``) over the area of the same item held by two top corners and
    stretched the same way (``reference_areas``).
 
-Grippers are floating (the simulator's kinematic grippers); a grasp pose is always reached.
-Failure modes reported in ``info["failure"]``: :data:`FAILURES`.
+The grippers are the simulator's kinematic grippers. With ``plan_arms`` (default) the right
+UR5 arm must reach the grasp first (:mod:`clothlab.tasks.unfold_air_arms`: IK near the
+example configuration, RRT-Connect around the left arm, the table and the cloth); a grasp it
+cannot reach is not tried. Failure modes reported in ``info["failure"]``: :data:`FAILURES`
+(``missed``: the jaws closed on nothing; ``slipped``: the grasp slipped out in the stretch).
 """
 
 from __future__ import annotations
@@ -38,7 +41,9 @@ from clothlab.tasks.unfold_air_config import UnfoldAirConfig
 from clothlab.tasks.unfold_air_reference import reference_areas
 
 #: ``info["failure"]`` codes.
-FAILURES = ("none", "missed", "slipped", "diverged")
+FAILURES = ("none", "missed", "slipped", "diverged", "unreachable", "collision", "no path")
+#: ``FAILURES`` index of each planning outcome (``unfold_air_arms.PLAN_OUTCOMES``).
+PLAN_FAILURE = {1: 4, 2: 5, 3: 6}
 START_SEED_SALT = 14_000
 
 
@@ -82,6 +87,12 @@ class UnfoldAirTask:
             "highest_found": np.zeros(self.num_envs, dtype=bool),
             "lowest_found": np.zeros(self.num_envs, dtype=bool),
         }
+        self.planner = None
+        if config.plan_arms:
+            from clothlab.tasks.unfold_air_arms import ArmGraspPlanner
+
+            self.planner = ArmGraspPlanner(self.sim.num_particles, config.pre_grasp)
+        self.seeds = np.zeros(self.num_envs, dtype=np.int64)
         self.highest = np.zeros((self.num_envs, 3))
         self.lowest = np.zeros((self.num_envs, 3))
         #: Called after every frame simulated by :meth:`reset` (recording the scripted part).
@@ -97,6 +108,7 @@ class UnfoldAirTask:
         ]
         items = np.array([int(s) % len(self.items) for s in seeds], dtype=np.int64)
         self.item_index[ids] = items
+        self.seeds[ids] = seeds
         self._info["item"][ids] = [self._global_item(i) for i in items]
         self._info["seen"][ids] = [self.items[i].seen for i in items]
         for e, rng in zip(ids, rngs, strict=True):
@@ -184,8 +196,16 @@ class UnfoldAirTask:
         actions = check_actions(actions, (self.num_envs, 6), "[x, y, z, roll, pitch, yaw]")
         mask = active_mask(active, self.num_envs)
         tcp, rotation = C.decode_grasp(actions)
+        plan = self.plan(tcp, rotation, mask)
         pinched, stretch = P.grasp_and_stretch(
-            sim, tcp, rotation, mask, config.move_seconds, config.settle_seconds, on_frame
+            sim,
+            tcp,
+            rotation,
+            mask,
+            config.move_seconds,
+            config.settle_seconds,
+            on_frame,
+            grasping=plan == 0,
         )
         both = pinched.any(axis=1) & mask & ~stretch["slipped"]
         coverage = self.coverage()
@@ -199,12 +219,27 @@ class UnfoldAirTask:
             "grasp_success": both & ~diverged,
             "failure": failure,
             "pinched": pinched.sum(axis=1),
+            "plan": plan,
             "diverged": diverged,
             "item": self._info["item"].copy(),
             "seen": self._info["seen"].copy(),
             **stretch,
         }
         return StepResult(reward, mask.copy(), np.zeros(self.num_envs, bool), info)
+
+    def plan(self, tcp: np.ndarray, rotation: np.ndarray, mask: np.ndarray) -> np.ndarray:
+        """Plans the right arm to each grasp (``plan_arms``); outcome per environment, index
+        into ``unfold_air_arms.PLAN_OUTCOMES`` (0 everywhere without planning)."""
+        outcome = np.zeros(self.num_envs, dtype=np.int64)
+        if self.planner is None:
+            return outcome
+        x, grippers = self.sim.positions, self.sim.gripper_positions
+        for e in np.flatnonzero(mask & ~self.sim.diverged):
+            result = self.planner.plan(
+                grippers[e, 1], tcp[e], rotation[e], x[e], seed=int(self.seeds[e])
+            )
+            outcome[e] = result.outcome
+        return outcome
 
     def coverage(self) -> np.ndarray:
         """The competition's coverage of every environment now, shape (num_envs,)."""

@@ -185,6 +185,11 @@ class UnfoldAirConfig:
         move_seconds: Duration of each scripted gripper move [s].
         swing_seconds: Swing-out after the handover [s].
         randomize_appearance: Random cloth colours and patterns per episode (the observation).
+        plan_arms: The right UR5 arm must reach the grasp: IK near its example configuration
+            and RRT-Connect around the other arm, the table and the cloth
+            (:mod:`~clothlab.tasks.unfold_air_arms`, needs ``clothlab[robots]``); a failed plan
+            is a typed failure. ``False``: floating grippers reach any pose.
+        pre_grasp: Pre-grasp distance back along the approach [m] (ICRA 2024: 5-25 cm).
         sim: Solver settings.
     """
 
@@ -196,6 +201,8 @@ class UnfoldAirConfig:
     move_seconds: float = 1.5
     swing_seconds: float = 1.5
     randomize_appearance: bool = True
+    plan_arms: bool = True
+    pre_grasp: float = 0.1
     sim: SimConfig = field(default_factory=SimConfig)
 
     def __post_init__(self) -> None:
@@ -207,6 +214,8 @@ class UnfoldAirConfig:
         low, high = self.crumple_height
         if not 0.0 < low <= high <= 2.0:
             raise ValueError(f"crumple_height must satisfy 0 < low <= high <= 2, got {low, high}")
+        if not (np.isfinite(self.pre_grasp) and 0.0 <= self.pre_grasp <= 0.5):
+            raise ValueError(f"pre_grasp must lie in [0, 0.5] m, got {self.pre_grasp}")
         for name in ("settle_seconds", "move_seconds", "swing_seconds"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):

@@ -19,8 +19,8 @@ from clothlab.render import Camera, Renderer
 from clothlab.sim import ClothSim
 from clothlab.tasks import unfold_air_config as C
 
-#: Where an open gripper waits out of the way [m] (right arm home).
-HOME = np.array([0.0, 0.7, 1.3])
+#: Where the right gripper waits, open, out of the hanging cloth's way [m] (its arm's home).
+HOME = np.array([0.3, 0.55, 0.75])
 
 
 def num_frames(sim: ClothSim, seconds: float) -> int:
@@ -200,23 +200,27 @@ def grasp_and_stretch(
     move_seconds: float,
     settle_seconds: float,
     on_frame: Callable[[], None] | None = None,
+    grasping: np.ndarray | None = None,
 ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """Gripper 0 (open) grasps at the TCP poses (``jaw_grasp``), then :func:`stretch`.
 
     Args:
         tcp: TCP positions [m], shape (E, 3).
         rotation: World-from-TCP rotations, shape (E, 3, 3).
+        grasping: Environments whose gripper 0 grasps (default ``mask``; the others, whose
+            arm could not get there, stretch what gripper 1 holds).
 
     Returns:
         ``(pinched, stretch_info)``: pinched particles, bool shape (E, P), and
         :func:`stretch`'s measurements.
     """
-    teleport(sim, 0, tcp, mask)
+    grasping = mask if grasping is None else mask & np.asarray(grasping, dtype=bool)
+    teleport(sim, 0, tcp, grasping)
     x = sim.positions
     normals = vertex_normals(x, sim.mesh.triangles)
     free = sim.attachments < 0
     pinched = jaw_grasp(x, normals, sim.mesh.boundary_indices, tcp, rotation, free)
-    pinched &= mask[:, None]
+    pinched &= grasping[:, None]
     if pinched.any():
         sim.clamp(0, pinched)
     both = pinched.any(axis=1) & mask
