@@ -263,8 +263,14 @@ def test_arm_plans_come_back_typed(towel_task):
     into_table = planner.plan(held, np.array([0.2, 0.25, -0.03]), down, cloth, seed=0)
     assert PLAN_OUTCOMES[into_table.outcome] == "collision"
     _, tcps, rotations = candidate_grasps(task, 0, 16, np.random.default_rng(0))
-    outcomes = [planner.plan(held, t, r, cloth, seed=3).outcome for t, r in zip(tcps, rotations)]
+    outcomes = [
+        planner.plan(held, t, r, cloth, seed=3).outcome
+        for t, r in zip(tcps, rotations, strict=True)
+    ]
     assert 0 in outcomes  # some edge grasps are reachable
     # the same seed gives the same outcome (a check budget, not a time budget)
-    again = [planner.plan(held, t, r, cloth, seed=3).outcome for t, r in zip(tcps, rotations)]
+    again = [
+        planner.plan(held, t, r, cloth, seed=3).outcome
+        for t, r in zip(tcps, rotations, strict=True)
+    ]
     assert again == outcomes
