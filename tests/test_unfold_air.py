@@ -135,7 +135,12 @@ def test_grasp_failures_are_typed_and_a_good_grasp_unfolds(towel_task):
     actions[1:] = far
     out = task.step(actions)
     assert out.info["grasp_success"][0] and FAILURES[out.info["failure"][0]] == "none"
-    assert all(FAILURES[f] == "missed" for f in out.info["failure"][1:])
+    from clothlab.tasks.unfold_air_arms import PLAN_OUTCOMES
+
+    for failure, plan in zip(out.info["failure"][1:], out.info["plan"][1:], strict=True):
+        # the arm cannot get there (typed), or gets there and closes on nothing
+        expected = "missed" if plan == 0 else PLAN_OUTCOMES[plan]
+        assert FAILURES[failure] == expected
     assert out.info["coverage"][0] > out.info["coverage"][1:].max() + 0.1
     assert np.all(out.info["coverage"][1:] > 0.05)  # hanging from one gripper, still seen
     np.testing.assert_allclose(out.reward, out.info["coverage"])

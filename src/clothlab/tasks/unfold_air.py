@@ -211,7 +211,10 @@ class UnfoldAirTask:
         coverage = self.coverage()
         diverged = sim.diverged
         coverage = np.where(diverged, 0.0, coverage)
-        failure = np.where(diverged, 3, np.where(both, 0, np.where(stretch["slipped"], 2, 1)))
+        failure = np.where(both, 0, np.where(stretch["slipped"], 2, 1))
+        for outcome, code in PLAN_FAILURE.items():
+            failure = np.where(plan == outcome, code, failure)
+        failure = np.where(diverged, 3, failure)
         reward = np.where(mask, coverage, 0.0)
         info = {
             "reward/coverage": reward.copy(),
