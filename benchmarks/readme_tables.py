@@ -26,6 +26,7 @@ README = ROOT / "README.md"
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from seed000_readme import fling_v1  # noqa: E402
+from seed000_unfold_readme import unfold_air  # noqa: E402
 from seed001_readme import fold_table1, tiago_fold  # noqa: E402
 from seed002_tables import SEED_NAMES, SEED_TABLE1, SEED_TABLE2  # noqa: E402
 
@@ -301,6 +302,7 @@ TABLES: dict[str, Callable[[], str]] = {
     "robot-speed": robot_speed,
     "fold-table1": lambda: fold_table1(load, _revision),
     "tiago-fold": lambda: tiago_fold(load, _revision),
+    "unfold-air": lambda: unfold_air(load, _revision),
 }
 
 

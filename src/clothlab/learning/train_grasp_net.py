@@ -43,18 +43,20 @@ class TrainGraspNet(CommandConfig):
     """Crop the image around the holding gripper."""
     random_background: bool = False
     """Random-background augmentation."""
-    epochs: int = 40
+    epochs: int = 12
     """Passes over the training images."""
     batch_size: int = 8
     """Images per step."""
     learning_rate: float = 1e-3
     """Adam's initial step size (poly decay, power 0.9)."""
-    width: int = 24
+    width: int = 16
     """Channels of the first level (then x2, x4, x4)."""
     validation_fraction: float = 0.1
     """States held out for validation (by seed, all renders of a state together)."""
     seed: int = 0
     """Seed of initialization, shuffling and augmentation."""
+    threads: int = 2
+    """CPU threads of torch (1 to train two models side by side)."""
     progress: bool = True
     """Show a progress bar."""
 
@@ -64,6 +66,7 @@ class TrainGraspNet(CommandConfig):
         require_flag("batch-size", self.batch_size >= 1, "must be >= 1", self.batch_size)
         require_flag("learning-rate", self.learning_rate > 0, "must be > 0", self.learning_rate)
         require_flag("width", self.width >= 4, "must be >= 4", self.width)
+        require_flag("threads", self.threads >= 1, "must be >= 1", self.threads)
         fraction = self.validation_fraction
         require_flag("validation-fraction", 0 <= fraction < 1, "must lie in [0, 1)", fraction)
 
@@ -166,8 +169,11 @@ def train_grasp_net(config: TrainGraspNet) -> dict:
     """Trains, validates and writes the model; returns a summary."""
     from clothlab.policies.grasp_net import GraspNetModel, validation_errors
     from clothlab.progress import progress_bar
+    from clothlab.serialization import git_revision, machine
 
+    revision = git_revision()
     torch.manual_seed(config.seed)
+    torch.set_num_threads(config.threads)
     rng = np.random.default_rng(config.seed)
     spec = config.spec
     samples = load_samples(spec, config.data)
@@ -227,9 +233,14 @@ def train_grasp_net(config: TrainGraspNet) -> dict:
         "seconds": seconds,
         "history": history,
         "config": {k: str(v) for k, v in asdict(config).items()},
+        "git_revision": revision,
+        "machine": machine(),
     }
     model.save(config.out, summary)
+    history = Path(config.out).with_name(Path(config.out).stem + "_training.json")
+    history.write_text(summary_json(summary))
     summary["path"] = str(config.out)
+    summary["history_path"] = str(history)
     return summary
 
 

@@ -46,7 +46,7 @@ class GraspNetSpec:
     depth: bool = True
     segmentation: bool = False
     crop: bool = False
-    width: int = 24
+    width: int = 16
 
     @property
     def in_channels(self) -> int:
