@@ -31,11 +31,13 @@ result = task.step(policy.act(observation, np.array([0])))
 
 before = single["rgb"].copy()
 heat = np.zeros(before.shape[:2])
-left, top, width, height = window
 h, w = heat.shape
-y0, x0 = max(top, 0), max(left, 0)
-y1, x1 = min(top + height, h), min(left + width, w)
-heat[y0:y1, x0:x1] = response[y0 - top : y1 - top, x0 - left : x1 - left]
+v_image, u_image = np.mgrid[0:h, 0:w]
+local = window.to_input(np.stack([u_image, v_image], axis=-1)).round().astype(int)
+rows, columns = response.shape
+inside = (local[..., 0] >= 0) & (local[..., 0] < columns) & (local[..., 1] >= 0)
+inside &= local[..., 1] < rows
+heat[inside] = response[local[..., 1][inside], local[..., 0][inside]]
 overlay = (0.5 * before + 0.5 * np.stack([255 * heat, 40 * heat, 0 * heat], axis=-1)).astype(
     np.uint8
 )

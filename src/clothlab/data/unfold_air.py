@@ -107,6 +107,8 @@ def record_batch(task, evaluator, seeds: np.ndarray, renders: int, candidates: i
         "coverage": coverage,
         "success": success,
         "valid": valid,
+        "positions": positions.astype(np.float32),  # to re-render at other resolutions
+        "scale": scales,
     }
     return {k: v[keep] for k, v in batch.items()}
 

@@ -88,8 +88,6 @@ class Sample:
 
 def load_samples(spec: GraspNetSpec, directory: Path) -> list[Sample]:
     """Every render of every state with at least one grasp point."""
-    from clothlab.perception.grasp_points import _window
-
     files = sorted(Path(directory).rglob("*.npz"))
     if not files:
         raise FileNotFoundError(
@@ -109,16 +107,11 @@ def load_samples(spec: GraspNetSpec, directory: Path) -> list[Sample]:
             for r in range(state["rgb"].shape[0]):
                 observation = {**state, "rgb": state["rgb"][r]}
                 x, window = network_input(spec, observation)
-                inside = (
-                    (pixels[:, 0] >= window[0])
-                    & (pixels[:, 0] < window[0] + window[2])
-                    & (pixels[:, 1] >= window[1])
-                    & (pixels[:, 1] < window[1] + window[3])
-                )
+                inside = window.contains(pixels)
                 if not inside.any():
                     continue
-                local = pixels[inside] - np.array(window[:2], dtype=float)
-                mask = _window(state["mask"].astype(np.float32), window)
+                local = window.to_input(pixels[inside])
+                mask = window.extract(state["mask"].astype(np.float32), pool="max")
                 samples.append(
                     Sample(x.astype(np.float16), mask, local, rotations[inside], int(state["seed"]))
                 )

@@ -23,9 +23,12 @@ from clothlab.perception.hanging import cloth_mask, project
 KERNEL_WIDTHS = (3, 9, 15, 21, 31, 51, 65)
 #: Window of the local-maximum test [px].
 PEAK_WINDOW = 11
-#: Crop size around the holding gripper (input mode "crop") [px]: width, height; the
-#: gripper sits this many pixels below the crop's top edge, centred sideways.
-CROP_SIZE, CROP_TOP = (96, 96), 8
+#: Input mode "crop": a window of this size [px] of the observation image around the holding
+#: gripper, which sits this many pixels below its top edge, centred sideways.
+CROP_SIZE, CROP_TOP = (128, 128), 12
+#: Input mode "full": the workspace window [px] of the observation image, from this far left
+#: of and above the hang pose's image position, seen at half resolution (2 x 2 pixel means).
+WORKSPACE_SIZE, WORKSPACE_OFFSET, WORKSPACE_STRIDE = (256, 192), (128, 40), 2
 #: Depth normalization [m]: (depth - mean) / std (the cloth hangs about 1.5 m away).
 DEPTH_MEAN, DEPTH_STD = 1.5, 0.3
 
@@ -38,7 +41,8 @@ class GraspNetSpec:
         dof: 6 (three Euler angles) or 3 (in-plane angle, approach along the optical axis).
         depth: Depth is an input channel (RGB-D).
         segmentation: The cloth mask from depth is an input channel.
-        crop: The input is the crop around the holding gripper (else the padded image).
+        crop: The input is the full-resolution crop around the holding gripper (else the
+            workspace window at half resolution).
         width: Channels of the first encoder level.
     """
 
@@ -62,34 +66,73 @@ class GraspNetSpec:
         return 3 + self.angle_channels + 1
 
 
-def input_window(spec: GraspNetSpec, observation: dict) -> tuple[int, int, int, int]:
-    """The image window the network sees: ``(left, top, width, height)`` [px] (may extend past
-    the image; missing pixels are zeros)."""
-    h, w = np.asarray(observation["depth"]).shape
+@dataclass(frozen=True)
+class Window:
+    """The part of the observation image the network sees: ``left``, ``top``, ``width``,
+    ``height`` [image px] (it may extend past the image: missing pixels are zeros), seen at
+    1/``stride`` resolution."""
+
+    left: int
+    top: int
+    width: int
+    height: int
+    stride: int = 1
+
+    def to_input(self, pixels: np.ndarray) -> np.ndarray:
+        """Image pixels (u, v) -> input pixels, shape (..., 2)."""
+        offset = np.array([self.left, self.top], dtype=float)
+        return (np.asarray(pixels, dtype=float) - offset + 0.5) / self.stride - 0.5
+
+    def to_image(self, pixels: np.ndarray) -> np.ndarray:
+        """Input pixels (u, v) -> image pixels, shape (..., 2)."""
+        offset = np.array([self.left, self.top], dtype=float)
+        return (np.asarray(pixels, dtype=float) + 0.5) * self.stride - 0.5 + offset
+
+    def contains(self, pixels: np.ndarray) -> np.ndarray:
+        """Whether image pixels (u, v) fall in the window, shape (...)."""
+        local = self.to_input(pixels)
+        shape = np.array([self.width // self.stride, self.height // self.stride])
+        return np.all((local >= -0.5) & (local < shape - 0.5), axis=-1)
+
+    def extract(self, image: np.ndarray, pool: str = "mean") -> np.ndarray:
+        """The window of an image (H, W, ...), zeros outside, pooled to 1/stride (``mean`` or
+        ``max``)."""
+        out = np.zeros((self.height, self.width) + image.shape[2:], dtype=np.float32)
+        h, w = image.shape[:2]
+        x0, y0 = max(self.left, 0), max(self.top, 0)
+        x1, y1 = min(self.left + self.width, w), min(self.top + self.height, h)
+        if x1 > x0 and y1 > y0:
+            out[y0 - self.top : y1 - self.top, x0 - self.left : x1 - self.left] = image[
+                y0:y1, x0:x1
+            ]
+        if self.stride == 1:
+            return out
+        k = self.stride
+        blocks = out.reshape(self.height // k, k, self.width // k, k, *out.shape[2:])
+        return blocks.max(axis=(1, 3)) if pool == "max" else blocks.mean(axis=(1, 3))
+
+
+def input_window(spec: GraspNetSpec, observation: dict) -> Window:
+    """The window of the observation image that the network sees."""
     if not spec.crop:
-        return 0, 0, w, int(np.ceil(h / 8.0) * 8)
+        from clothlab.tasks.unfold_air_config import HANG_POSE
+
+        u, v = project(observation, np.asarray(HANG_POSE))
+        width, height = WORKSPACE_SIZE
+        left = int(round(u)) - WORKSPACE_OFFSET[0]
+        top = int(round(v)) - WORKSPACE_OFFSET[1]
+        return Window(left, top, width, height, WORKSPACE_STRIDE)
     held = np.asarray(observation["held"]) > 0.5
     grippers = np.asarray(observation["grippers"], dtype=float)
     holder = grippers[int(np.argmax(held))] if held.any() else grippers[1]
     u, v = project(observation, holder)
     width, height = CROP_SIZE
-    return int(round(u)) - width // 2, int(round(v)) - CROP_TOP, width, height
-
-
-def _window(image: np.ndarray, window: tuple[int, int, int, int]) -> np.ndarray:
-    left, top, width, height = window
-    out = np.zeros((height, width) + image.shape[2:], dtype=image.dtype)
-    h, w = image.shape[:2]
-    x0, y0 = max(left, 0), max(top, 0)
-    x1, y1 = min(left + width, w), min(top + height, h)
-    if x1 > x0 and y1 > y0:
-        out[y0 - top : y1 - top, x0 - left : x1 - left] = image[y0:y1, x0:x1]
-    return out
+    return Window(int(round(u)) - width // 2, int(round(v)) - CROP_TOP, width, height)
 
 
 def network_input(
     spec: GraspNetSpec, observation: dict, rgb: np.ndarray | None = None
-) -> tuple[np.ndarray, tuple[int, int, int, int]]:
+) -> tuple[np.ndarray, Window]:
     """The network's input, float32 shape (C, H, W), and its window in the image.
 
     Args:
@@ -99,13 +142,14 @@ def network_input(
     """
     window = input_window(spec, observation)
     image = np.asarray(observation["rgb"] if rgb is None else rgb, dtype=np.float32) / 255.0
-    channels = [np.moveaxis(_window(image, window), -1, 0) - 0.5]
+    channels = [np.moveaxis(window.extract(image), -1, 0) - 0.5]
     depth = np.asarray(observation["depth"], dtype=np.float32)
     if spec.depth:
         normalized = np.where(depth > 0, (depth - DEPTH_MEAN) / DEPTH_STD, 0.0)
-        channels.append(np.clip(_window(normalized, window), -3.0, 3.0)[None])
+        channels.append(np.clip(window.extract(normalized), -3.0, 3.0)[None])
     if spec.segmentation:
-        channels.append(_window(cloth_mask(observation).astype(np.float32), window)[None])
+        mask = cloth_mask(observation).astype(np.float32)
+        channels.append(window.extract(mask, pool="max")[None])
     return np.concatenate(channels).astype(np.float32), window
 
 

@@ -121,7 +121,7 @@ class GraspNetModel:
             v, u = np.unravel_index(int(np.argmax(flat)), flat.shape)
             response = float(flat[v, u])
         rotation = NOMINAL_GRASP_ROTATION @ self.camera_rotation(output, int(u), int(v))
-        image_u, image_v = int(u) + window[0], int(v) + window[1]
+        image_u, image_v = (int(round(c)) for c in window.to_image(np.array([u, v], float)))
         points = pixel_points(observation)
         h, w = mask.shape
         inside = 0 <= image_u < w and 0 <= image_v < h and mask[image_v, image_u]

@@ -195,7 +195,7 @@ class UnfoldAirConfig:
 
     garment: str = "towel"
     split: str = "all"
-    image_downscale: float = 11.5
+    image_downscale: float = 4.0
     crumple_height: tuple[float, float] = (0.3, 0.6)
     settle_seconds: float = 0.6
     move_seconds: float = 1.5
