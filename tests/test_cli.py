@@ -66,6 +66,11 @@ def test_starts_command_prints_coverage(tmp_path, capsys):
         (["starts", "--count", "0"], "--count"),
         (["train", "fling", "--total-episodes", "0"], "--total-episodes"),
         (["train", "fling", "--seed", "-2"], "--seed"),
+        (["bench", "unfold-air", "--trials", "0"], "--trials"),
+        (["bench", "unfold-air", "--policy", "telepathy"], "--policy"),
+        (["record", "unfold-air", "--states", "0"], "--states"),
+        (["train", "grasp-net", "--dof", "4"], "--dof"),
+        (["demo", "--stage", "fold-in-space"], "--stage"),
     ],
 )
 def test_bad_arguments_end_in_one_line_naming_the_flag(capsys, argv, flag):

@@ -33,7 +33,7 @@ class RecordUnfoldAir(CommandConfig):
 
     out: Path = Path("data/unfold-air")
     """Dataset directory (created)."""
-    states: int = 240
+    states: int = 200
     """Hanging states per garment (towel, T-shirt)."""
     renders: int = 2
     """Images per state, each with a random cloth appearance."""
