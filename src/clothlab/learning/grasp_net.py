@@ -6,7 +6,8 @@ the successful ones within :data:`GOOD_MARGIN` of the best coverage are the gras
 network (a small encoder-decoder of 3x3 convolutions, written to match the numpy inference of
 :mod:`clothlab.perception.grasp_points`) regresses, per pixel, the direction to the nearest
 grasp point (cos, sin) and ``log(1 + R)`` over the whole image, the grasp's orientation only
-within :data:`BOX` px of each point, and the cloth mask (BCE). Losses are L1 with the spec's
+within :data:`BOX` px of each point, and the cloth mask (BCE, cloth and background pixels
+weighted half each). Losses are L1 with the spec's
 weights (background 1/(2 N_bg), each point's box 1/(2 n_k K), localisation 0.1), combined
 with learned uncertainty weights ``sum 1/2 (exp(-s) L + s)``. Adam with a poly schedule.
 
@@ -136,5 +137,8 @@ def make_targets(
     weights[1] = 0.1 * weights[0]
     weights[0][r < IGNORE_RADIUS] = 0.0
     targets[-1] = mask
-    weights[3] = 1.0 / (h * w)
+    # class-balanced: the cloth is a few percent of the window, and an unweighted BCE is
+    # first minimized by calling everything background (then no peak survives the gating)
+    cloth = mask > 0.5
+    weights[3] = np.where(cloth, 0.5 / max(cloth.sum(), 1), 0.5 / max((~cloth).sum(), 1))
     return targets, weights

@@ -43,7 +43,7 @@ class TrainGraspNet(CommandConfig):
     """Crop the image around the holding gripper."""
     random_background: bool = False
     """Random-background augmentation."""
-    epochs: int = 12
+    epochs: int = 16
     """Passes over the training images."""
     batch_size: int = 8
     """Images per step."""
