@@ -24,7 +24,7 @@ from clothlab.perception.grasp_points import (
 )
 from clothlab.perception.hanging import cloth_mask, nearest_cloth_pixel, pixel_points
 from clothlab.policies.base import PerEnvPolicy
-from clothlab.tasks.unfold_air_config import NOMINAL_GRASP_ROTATION, encode_grasp, euler_matrix
+from clothlab.tasks.unfold_air_config import NOMINAL_GRASP_ROTATION, euler_matrix
 
 ASSETS = Path(__file__).resolve().parents[1] / "assets"
 LEVELS = 4
@@ -107,29 +107,40 @@ class GraspNetModel:
         angle = 0.5 * np.arctan2(values[0], values[1])
         return euler_matrix(np.array([0.0, 0.0, angle]))
 
-    def grasp(self, observation: dict) -> tuple[np.ndarray, np.ndarray, dict]:
-        """The grasp pose for an observation: TCP [m] (3,), rotation (3, 3), details."""
+    def grasps(
+        self, observation: dict, count: int = 1
+    ) -> list[tuple[np.ndarray, np.ndarray, dict]]:
+        """Up to ``count`` grasp poses for an observation, strongest peak first: TCP [m] (3,),
+        rotation (3, 3), details (image pixel, response, peaks found)."""
         x, window = network_input(self.spec, observation)
         output = self.forward(x)
         peaks = self.peaks(output)
-        mask = cloth_mask(observation)
-        if len(peaks):
-            u, v = int(peaks[0, 0]), int(peaks[0, 1])
-            response = float(peaks[0, 2])
-        else:  # no peak: the strongest response anywhere
+        if not len(peaks):  # no peak: the strongest response anywhere
             flat = direction_response(output[0], output[1])
             v, u = np.unravel_index(int(np.argmax(flat)), flat.shape)
-            response = float(flat[v, u])
-        rotation = NOMINAL_GRASP_ROTATION @ self.camera_rotation(output, int(u), int(v))
-        image_u, image_v = (int(round(c)) for c in window.to_image(np.array([u, v], float)))
+            peaks = np.array([[u, v, flat[v, u]]], dtype=float)
+        mask = cloth_mask(observation)
         points = pixel_points(observation)
         h, w = mask.shape
-        inside = 0 <= image_u < w and 0 <= image_v < h and mask[image_v, image_u]
-        if not inside:
-            image_u, image_v = nearest_cloth_pixel(mask, np.array([image_u, image_v], float))
-        tcp = points[image_v, image_u] if mask.any() else np.asarray(observation["grippers"][1])
-        details = {"pixel": (image_u, image_v), "response": response, "peaks": len(peaks)}
-        return np.asarray(tcp, dtype=float), rotation, details
+        out = []
+        for u, v, response in peaks[:count]:
+            rotation = NOMINAL_GRASP_ROTATION @ self.camera_rotation(output, int(u), int(v))
+            image_u, image_v = (int(round(c)) for c in window.to_image(np.array([u, v])))
+            inside = 0 <= image_u < w and 0 <= image_v < h and mask[image_v, image_u]
+            if not inside:
+                image_u, image_v = nearest_cloth_pixel(mask, np.array([image_u, image_v], float))
+            tcp = points[image_v, image_u] if mask.any() else np.asarray(observation["grippers"][1])
+            details = {
+                "pixel": (image_u, image_v),
+                "response": float(response),
+                "peaks": len(peaks),
+            }
+            out.append((np.asarray(tcp, dtype=float), rotation, details))
+        return out
+
+    def grasp(self, observation: dict) -> tuple[np.ndarray, np.ndarray, dict]:
+        """The strongest grasp pose (:meth:`grasps`)."""
+        return self.grasps(observation, 1)[0]
 
 
 def validation_errors(model: GraspNetModel, samples) -> dict:
@@ -154,7 +165,8 @@ def validation_errors(model: GraspNetModel, samples) -> dict:
 
 
 class GraspNetPolicy(PerEnvPolicy):
-    """The grasp-point network's best grasp (``weights``: a model file, default the shipped)."""
+    """The grasp-point network's peaks, strongest first, the first the arm can reach
+    (``weights``: a model file, default the shipped)."""
 
     name = "net"
 
@@ -163,5 +175,7 @@ class GraspNetPolicy(PerEnvPolicy):
         self.model = GraspNetModel.load(weights or ASSETS / "grasp_net.npz")
 
     def act_one(self, env: int, observation) -> np.ndarray:
-        tcp, rotation, _ = self.model.grasp(observation)
-        return encode_grasp(tcp, rotation)
+        from clothlab.policies.unfold_air import PROPOSALS, first_reachable
+
+        proposals = [(t, r) for t, r, _ in self.model.grasps(observation, PROPOSALS)]
+        return first_reachable(self.context, env, proposals)

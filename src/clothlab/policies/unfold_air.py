@@ -10,6 +10,11 @@ baselines around the learned grasp-point network (:mod:`clothlab.policies.grasp_
 
 ``random`` and ``heuristic`` estimate the grasp's orientation from the depth around the
 chosen pixel (:func:`clothlab.perception.hanging.depth_grasp_pose`).
+
+Every selector proposes grasps in its order of preference, and where the task plans the arm
+(``plan_arms``) the first of up to :data:`PROPOSALS` that the arm can reach is executed
+(:func:`first_reachable`): a robot asks its planner before it moves, and tries its next-best
+grasp when the planner says no. Without planning (or if none is reachable) the first is used.
 """
 
 from __future__ import annotations
@@ -26,6 +31,8 @@ from clothlab.perception.hanging import (
 from clothlab.policies.base import PerEnvPolicy
 from clothlab.tasks.unfold_air_config import encode_grasp
 
+#: Grasps each selector may propose to the arm's planner.
+PROPOSALS = 5
 #: Corners nearer than this to the holding gripper in the image are skipped [px per m of
 #: depth] (scaled by focal length / depth at run time).
 HELD_CLEARANCE = 0.1
@@ -39,8 +46,24 @@ def held_pixel(observation: dict) -> np.ndarray:
     return project(observation, holder)
 
 
+def first_reachable(context, env: int, proposals: list[tuple[np.ndarray, np.ndarray]]):
+    """The first proposed grasp ``(tcp, rotation)`` the task's arm planner can reach, as an
+    action; the first proposal without a planner or if none is reachable."""
+    if not proposals:
+        return np.zeros(6)
+    planner = getattr(context, "planner", None)
+    if planner is not None:
+        held = context.sim.gripper_positions[env, 1]
+        cloth = context.sim.positions[env]
+        seed = int(context.seeds[env])
+        for tcp, rotation in proposals[:PROPOSALS]:
+            if planner.plan(held, tcp, rotation, cloth, seed=seed).ok:
+                return encode_grasp(tcp, rotation)
+    return encode_grasp(*proposals[0])
+
+
 class RandomGraspPolicy(PerEnvPolicy):
-    """A random cloth pixel, orientation from depth."""
+    """Random cloth pixels, orientation from depth."""
 
     name = "random"
 
@@ -49,13 +72,14 @@ class RandomGraspPolicy(PerEnvPolicy):
         vs, us = np.nonzero(mask)
         if len(us) == 0:
             return self.rng(env).uniform(-1.0, 1.0, 6)
-        i = int(self.rng(env).integers(len(us)))
-        tcp, rotation = depth_grasp_pose(observation, mask, (int(us[i]), int(vs[i])))
-        return encode_grasp(tcp, rotation)
+        picks = self.rng(env).integers(len(us), size=PROPOSALS)
+        proposals = [depth_grasp_pose(observation, mask, (int(us[i]), int(vs[i]))) for i in picks]
+        return first_reachable(self.context, env, proposals)
 
 
 class CornerHeuristicPolicy(PerEnvPolicy):
-    """The mask corner farthest sideways from the holding gripper, orientation from depth."""
+    """Mask corners, farthest sideways from the holding gripper first, orientation from
+    depth."""
 
     name = "heuristic"
 
@@ -70,13 +94,15 @@ class CornerHeuristicPolicy(PerEnvPolicy):
         clearance = HELD_CLEARANCE * focal / max(depth, 1e-3)
         far = np.linalg.norm(corners - held, axis=1) > clearance
         options = corners[far] if far.any() else corners
-        best = options[int(np.argmax(np.abs(options[:, 0] - held[0])))]
-        u = int(np.clip(round(best[0]), 0, mask.shape[1] - 1))
-        v = int(np.clip(round(best[1]), 0, mask.shape[0] - 1))
-        if not mask[v, u]:
-            u, v = nearest_cloth_pixel(mask, np.array([u, v], dtype=float))
-        tcp, rotation = depth_grasp_pose(observation, mask, (u, v))
-        return encode_grasp(tcp, rotation)
+        order = np.argsort(-np.abs(options[:, 0] - held[0]), kind="stable")
+        proposals = []
+        for best in options[order]:
+            u = int(np.clip(round(best[0]), 0, mask.shape[1] - 1))
+            v = int(np.clip(round(best[1]), 0, mask.shape[0] - 1))
+            if not mask[v, u]:
+                u, v = nearest_cloth_pixel(mask, np.array([u, v], dtype=float))
+            proposals.append(depth_grasp_pose(observation, mask, (u, v)))
+        return first_reachable(self.context, env, proposals)
 
 
 class OracleGraspPolicy(PerEnvPolicy):
