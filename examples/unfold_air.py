@@ -44,8 +44,10 @@ overlay = (0.5 * before + 0.5 * np.stack([255 * heat, 40 * heat, 0 * heat], axis
 u, v = details["pixel"]
 overlay[max(v - 2, 0) : v + 3, max(u - 2, 0) : u + 3] = (40, 255, 40)
 after = task.observation()["rgb"][0]
-gap = np.full((h, 4, 3), 255, np.uint8)
-image = np.concatenate([before, gap, overlay, gap, after], axis=1)
+VIEW = (slice(60, 300), slice(156, 396))  # the part of the image around the hang pose
+gap = np.full((240, 4, 3), 255, np.uint8)
+panels = [before[VIEW], gap, overlay[VIEW], gap, after[VIEW]]
+image = np.concatenate(panels, axis=1)
 iio.imwrite("unfold_air.png", image.repeat(2, axis=0).repeat(2, axis=1))
 item = ITEMS[int(result.info["item"][0])].name
 print(

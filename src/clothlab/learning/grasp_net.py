@@ -29,8 +29,8 @@ from clothlab.tasks.unfold_air_config import NOMINAL_GRASP_ROTATION, matrix_eule
 
 #: Successful grasps within this much coverage of the state's best are grasp points [-].
 GOOD_MARGIN = 0.05
-#: Half side of the box around a point where orientation is trained [px] (30 px at the
-#: paper's resolution, about 6 at this image's 1/11.5 of 2208 px).
+#: Half side of the box around a point where orientation is trained [input px]: 13 x 13 px
+#: here, for the spec's 30 x 30 px at the paper's larger input images.
 BOX = 6
 #: Pixels this close to a point are left out of the direction loss [px] (spec: 3).
 IGNORE_RADIUS = 3.0
