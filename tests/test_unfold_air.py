@@ -76,7 +76,7 @@ def test_jaw_grasp_needs_an_edge_and_the_jaws_across_the_cloth():
     bottom = boundary[np.argmin(x[0, boundary, 2] + 10 * np.abs(x[0, boundary, 1]))]
     point = x[0, bottom]
     inward = np.array([0.0, 0.0, 1.0])
-    good_tcp, good_rotation = edge_pose(point, normals[0, bottom], inward)
+    good_tcp, good_rotation = edge_pose(point, normals[0, bottom], inward, C.NOMINAL_GRASP_ROTATION)
     pinched = P.jaw_grasp(x, normals, boundary, good_tcp[None], good_rotation[None], free)
     assert pinched.sum() >= 1
     # jaws closing along the cloth's plane (face-on approach): nothing
@@ -144,6 +144,12 @@ def test_grasp_failures_are_typed_and_a_good_grasp_unfolds(towel_task):
     assert out.info["coverage"][0] > out.info["coverage"][1:].max() + 0.1
     assert np.all(out.info["coverage"][1:] > 0.05)  # hanging from one gripper, still seen
     np.testing.assert_allclose(out.reward, out.info["coverage"])
+
+
+def test_the_network_window_is_anchored_at_the_hang_pose():
+    from clothlab.perception.grasp_points import WORKSPACE_CENTER
+
+    assert tuple(WORKSPACE_CENTER) == tuple(C.HANG_POSE)
 
 
 def test_grasp_actions_round_trip_and_stay_in_range():

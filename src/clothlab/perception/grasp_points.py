@@ -29,6 +29,9 @@ CROP_SIZE, CROP_TOP = (128, 128), 12
 #: Input mode "full": the workspace window [px] of the observation image, from this far left
 #: of and above the hang pose's image position, seen at half resolution (2 x 2 pixel means).
 WORKSPACE_SIZE, WORKSPACE_OFFSET, WORKSPACE_STRIDE = (256, 192), (128, 40), 2
+#: The workspace window's anchor [m]: UnfoldAir-v0's hang pose (``HANG_POSE`` of
+#: ``clothlab.tasks.unfold_air_config``, a layer above; a test keeps them equal).
+WORKSPACE_CENTER = (0.0, 0.0, 0.9)
 #: Depth normalization [m]: (depth - mean) / std (the cloth hangs about 1.5 m away).
 DEPTH_MEAN, DEPTH_STD = 1.5, 0.3
 
@@ -115,9 +118,7 @@ class Window:
 def input_window(spec: GraspNetSpec, observation: dict) -> Window:
     """The window of the observation image that the network sees."""
     if not spec.crop:
-        from clothlab.tasks.unfold_air_config import HANG_POSE
-
-        u, v = project(observation, np.asarray(HANG_POSE))
+        u, v = project(observation, np.asarray(WORKSPACE_CENTER))
         width, height = WORKSPACE_SIZE
         left = int(round(u)) - WORKSPACE_OFFSET[0]
         top = int(round(v)) - WORKSPACE_OFFSET[1]

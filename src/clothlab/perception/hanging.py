@@ -9,8 +9,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from clothlab.tasks import unfold_air_config as C
-
 #: Workspace of the hanging cloth [m]: pixels whose 3-D point lies outside are background.
 WORKSPACE = ((-0.6, 1.0), (-0.9, 0.9), (0.04, 1.6))
 
@@ -61,10 +59,16 @@ def nearest_cloth_pixel(mask: np.ndarray, pixel: np.ndarray) -> tuple[int, int]:
 
 
 def edge_pose(
-    point: np.ndarray, normal: np.ndarray, inward: np.ndarray, inset: float = 0.015
+    point: np.ndarray,
+    normal: np.ndarray,
+    inward: np.ndarray,
+    reference: np.ndarray,
+    inset: float = 0.015,
 ) -> tuple[np.ndarray, np.ndarray]:
     """An edge grasp: jaws closing along ``normal``, approaching along ``inward`` projected
-    into the tangent plane; of the two jaw orientations the one nearer the front camera's axes.
+    into the tangent plane; of the two jaw orientations the one nearer ``reference`` (a
+    rotation: the front camera's axes, which a zero grasp action means), and where ``inward``
+    lies along the normal, the approach is ``reference``'s z axis projected into the plane.
 
     Returns:
         TCP position [m], shape (3,), and world-from-TCP rotation, shape (3, 3).
@@ -73,14 +77,14 @@ def edge_pose(
     n = n / max(np.linalg.norm(n), 1e-12)
     approach = np.asarray(inward, dtype=float) - np.dot(inward, n) * n
     if np.linalg.norm(approach) < 1e-6:
-        nominal = C.NOMINAL_GRASP_ROTATION[:, 2]
+        nominal = np.asarray(reference)[:, 2]
         approach = nominal - np.dot(nominal, n) * n
     approach /= max(np.linalg.norm(approach), 1e-12)
     best_score, best = -np.inf, np.eye(3)
     for sign in (1.0, -1.0):
         closing = sign * n
         rotation = np.column_stack([closing, np.cross(approach, closing), approach])
-        score = float(np.trace(C.NOMINAL_GRASP_ROTATION.T @ rotation))
+        score = float(np.trace(np.asarray(reference).T @ rotation))
         if score > best_score:
             best_score, best = score, rotation
     return np.asarray(point, dtype=float) + inset * approach, best
@@ -98,6 +102,7 @@ def depth_grasp_pose(
         TCP position [m], shape (3,), and rotation, shape (3, 3).
     """
     points = pixel_points(observation)
+    reference = np.asarray(observation["extrinsics"], dtype=float)[:3, :3]  # camera axes
     u, v = pixel
     cloth = points[mask]
     point = points[v, u]
@@ -105,7 +110,7 @@ def depth_grasp_pose(
         point = cloth[np.argmin(np.sum((cloth - np.nanmean(cloth, axis=0)) ** 2, axis=1))]
     near = cloth[np.linalg.norm(cloth - point, axis=1) < radius]
     if len(near) < 4:
-        return edge_pose(point, -C.NOMINAL_GRASP_ROTATION[:, 2], C.NOMINAL_GRASP_ROTATION[:, 2])
+        return edge_pose(point, -reference[:, 2], reference[:, 2], reference)
     centred = near - near.mean(axis=0)
     _, _, axes = np.linalg.svd(centred, full_matrices=False)
-    return edge_pose(point, axes[2], near.mean(axis=0) - point)
+    return edge_pose(point, axes[2], near.mean(axis=0) - point, reference)

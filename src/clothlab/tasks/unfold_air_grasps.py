@@ -17,6 +17,7 @@ import numpy as np
 from clothlab.perception.hanging import edge_pose
 from clothlab.render import Camera, Renderer
 from clothlab.sim import ClothSim
+from clothlab.tasks import unfold_air_config as C
 from clothlab.tasks import unfold_air_procedure as P
 
 #: A candidate's edge sits this far inside the jaws, along the approach [m].
@@ -55,7 +56,9 @@ def edge_grasp_pose(
     """
     near = np.linalg.norm(rest - rest[particle], axis=1) < 0.06
     inward = positions[near].mean(axis=0) - positions[particle]
-    return edge_pose(positions[particle], normals[particle], inward, EDGE_INSET)
+    return edge_pose(
+        positions[particle], normals[particle], inward, C.NOMINAL_GRASP_ROTATION, EDGE_INSET
+    )
 
 
 def farthest_points(points: np.ndarray, count: int, rng: np.random.Generator) -> np.ndarray:
