@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from clothlab.perception.hanging import cloth_mask, project
+from clothlab.perception.hanging import cloth_mask, holding_gripper, project
 
 #: Scales of the direction-field kernels [px] (the spec's w).
 KERNEL_WIDTHS = (3, 9, 15, 21, 31, 51, 65)
@@ -123,10 +123,7 @@ def input_window(spec: GraspNetSpec, observation: dict) -> Window:
         left = int(round(u)) - WORKSPACE_OFFSET[0]
         top = int(round(v)) - WORKSPACE_OFFSET[1]
         return Window(left, top, width, height, WORKSPACE_STRIDE)
-    held = np.asarray(observation["held"]) > 0.5
-    grippers = np.asarray(observation["grippers"], dtype=float)
-    holder = grippers[int(np.argmax(held))] if held.any() else grippers[1]
-    u, v = project(observation, holder)
+    u, v = project(observation, holding_gripper(observation))
     width, height = CROP_SIZE
     return Window(int(round(u)) - width // 2, int(round(v)) - CROP_TOP, width, height)
 

@@ -28,9 +28,18 @@ def pixel_points(observation: dict) -> np.ndarray:
     return world
 
 
-def cloth_mask(observation: dict) -> np.ndarray:
-    """Cloth pixels: a depth reading whose point lies in :data:`WORKSPACE`, bool (H, W)."""
-    points = pixel_points(observation)
+def holding_gripper(observation: dict) -> np.ndarray:
+    """Position of the gripper that holds the cloth [m], shape (3,) (the left one, gripper 1,
+    if the observation says none holds)."""
+    held = np.asarray(observation["held"]) > 0.5
+    grippers = np.asarray(observation["grippers"], dtype=float)
+    return grippers[int(np.argmax(held))] if held.any() else grippers[1]
+
+
+def cloth_mask(observation: dict, points: np.ndarray | None = None) -> np.ndarray:
+    """Cloth pixels: a depth reading whose point lies in :data:`WORKSPACE`, bool (H, W)
+    (``points``: :func:`pixel_points` of the observation, if already computed)."""
+    points = pixel_points(observation) if points is None else points
     inside = np.all(np.isfinite(points), axis=-1)
     for axis, (low, high) in enumerate(WORKSPACE):
         with np.errstate(invalid="ignore"):
@@ -91,17 +100,23 @@ def edge_pose(
 
 
 def depth_grasp_pose(
-    observation: dict, mask: np.ndarray, pixel: tuple[int, int], radius: float = 0.06
+    observation: dict,
+    mask: np.ndarray,
+    pixel: tuple[int, int],
+    radius: float = 0.06,
+    points: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """An edge grasp at a cloth pixel, its normal and inward direction estimated from depth.
 
     The normal is the least-variance axis of the cloth points within ``radius`` [m] of the
     pixel's point; the approach points from the pixel toward their centroid.
 
+    ``points``: :func:`pixel_points` of the observation, if already computed.
+
     Returns:
         TCP position [m], shape (3,), and rotation, shape (3, 3).
     """
-    points = pixel_points(observation)
+    points = pixel_points(observation) if points is None else points
     reference = np.asarray(observation["extrinsics"], dtype=float)[:3, :3]  # camera axes
     u, v = pixel
     cloth = points[mask]

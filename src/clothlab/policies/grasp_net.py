@@ -119,8 +119,8 @@ class GraspNetModel:
             flat = direction_response(output[0], output[1])
             v, u = np.unravel_index(int(np.argmax(flat)), flat.shape)
             peaks = np.array([[u, v, flat[v, u]]], dtype=float)
-        mask = cloth_mask(observation)
         points = pixel_points(observation)
+        mask = cloth_mask(observation, points)
         h, w = mask.shape
         out = []
         for u, v, response in peaks[:count]:

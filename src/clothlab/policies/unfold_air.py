@@ -25,7 +25,9 @@ from clothlab.metrics.shape import mask_corners
 from clothlab.perception.hanging import (
     cloth_mask,
     depth_grasp_pose,
+    holding_gripper,
     nearest_cloth_pixel,
+    pixel_points,
     project,
 )
 from clothlab.policies.base import PerEnvPolicy
@@ -40,10 +42,7 @@ HELD_CLEARANCE = 0.1
 
 def held_pixel(observation: dict) -> np.ndarray:
     """Image position of the gripper that holds the cloth [px], shape (2,)."""
-    held = np.asarray(observation["held"]) > 0.5
-    grippers = np.asarray(observation["grippers"], dtype=float)
-    holder = grippers[int(np.argmax(held))] if held.any() else grippers[1]
-    return project(observation, holder)
+    return project(observation, holding_gripper(observation))
 
 
 def first_reachable(context, env: int, proposals: list[tuple[np.ndarray, np.ndarray]]):
@@ -68,12 +67,16 @@ class RandomGraspPolicy(PerEnvPolicy):
     name = "random"
 
     def act_one(self, env: int, observation) -> np.ndarray:
-        mask = cloth_mask(observation)
+        points = pixel_points(observation)
+        mask = cloth_mask(observation, points)
         vs, us = np.nonzero(mask)
         if len(us) == 0:
             return self.rng(env).uniform(-1.0, 1.0, 6)
         picks = self.rng(env).integers(len(us), size=PROPOSALS)
-        proposals = [depth_grasp_pose(observation, mask, (int(us[i]), int(vs[i]))) for i in picks]
+        proposals = [
+            depth_grasp_pose(observation, mask, (int(us[i]), int(vs[i])), points=points)
+            for i in picks
+        ]
         return first_reachable(self.context, env, proposals)
 
 
@@ -84,7 +87,8 @@ class CornerHeuristicPolicy(PerEnvPolicy):
     name = "heuristic"
 
     def act_one(self, env: int, observation) -> np.ndarray:
-        mask = cloth_mask(observation)
+        points = pixel_points(observation)
+        mask = cloth_mask(observation, points)
         if not mask.any():
             return np.zeros(6)
         corners = mask_corners(mask, num_corners=6)
@@ -101,7 +105,7 @@ class CornerHeuristicPolicy(PerEnvPolicy):
             v = int(np.clip(round(best[1]), 0, mask.shape[0] - 1))
             if not mask[v, u]:
                 u, v = nearest_cloth_pixel(mask, np.array([u, v], dtype=float))
-            proposals.append(depth_grasp_pose(observation, mask, (u, v)))
+            proposals.append(depth_grasp_pose(observation, mask, (u, v), points=points))
         return first_reachable(self.context, env, proposals)
 
 

@@ -71,6 +71,35 @@ class Camera:
             raise ValueError("rotation must be a proper rotation matrix")
 
     @classmethod
+    def pinhole(
+        cls,
+        width: int,
+        height: int,
+        focal: float,
+        position: tuple[float, float, float],
+        rotation: tuple[float, ...],
+    ) -> Camera:
+        """A pinhole camera with square pixels and the principal point at the image centre.
+
+        Args:
+            width, height: Image size [px].
+            focal: Focal length [px].
+            position: Camera centre in the world [m].
+            rotation: World-from-camera rotation, row-major (9 numbers).
+        """
+        return cls(
+            width=int(width),
+            height=int(height),
+            fx=float(focal),
+            fy=float(focal),
+            cx=(width - 1) / 2.0,
+            cy=(height - 1) / 2.0,
+            position=tuple(float(v) for v in position),
+            rotation=tuple(float(v) for v in rotation),
+            projection="pinhole",
+        )
+
+    @classmethod
     def top_down(
         cls,
         *,

@@ -127,17 +127,7 @@ def scene_camera(scene: RobotScene, name: str, data=None, width: int = 320, heig
     # MuJoCo cameras look along -z with y up; clothlab's (OpenCV) along +z with y down.
     rotation = data.cam_xmat[camera].reshape(3, 3) @ np.diag([1.0, -1.0, -1.0])
     focal = 0.5 * height / math.tan(math.radians(model.cam_fovy[camera]) / 2)
-    return Camera(
-        width=width,
-        height=height,
-        fx=focal,
-        fy=focal,
-        cx=(width - 1) / 2,
-        cy=(height - 1) / 2,
-        position=tuple(float(v) for v in data.cam_xpos[camera]),
-        rotation=tuple(float(v) for v in rotation.ravel()),
-        projection="pinhole",
-    )
+    return Camera.pinhole(width, height, focal, data.cam_xpos[camera], rotation.ravel())
 
 
 class SceneRecorder:

@@ -136,33 +136,13 @@ def front_camera(downscale: float = COVERAGE_DOWNSCALE) -> Camera:
     """The front camera (ICRA 2024's ZED 2i) at ``1 / downscale`` of its resolution."""
     width, height = round(ZED_WIDTH / downscale), round(ZED_HEIGHT / downscale)
     focal = ZED_FOCAL * width / ZED_WIDTH
-    return Camera(
-        width=width,
-        height=height,
-        fx=focal,
-        fy=focal,
-        cx=(width - 1) / 2.0,
-        cy=(height - 1) / 2.0,
-        position=FRONT_CAMERA_POSITION,
-        rotation=FRONT_ROTATION,
-        projection="pinhole",
-    )
+    return Camera.pinhole(width, height, focal, FRONT_CAMERA_POSITION, FRONT_ROTATION)
 
 
 def side_camera(resolution: int = 96) -> Camera:
     """Depth camera 1.4 m to the side of the hang pose, for the lowest point."""
     focal = resolution / (2.0 * np.tan(np.deg2rad(35.0)))
-    return Camera(
-        width=resolution,
-        height=resolution,
-        fx=focal,
-        fy=focal,
-        cx=(resolution - 1) / 2.0,
-        cy=(resolution - 1) / 2.0,
-        position=(0.0, -1.4, 0.55),
-        rotation=SIDE_ROTATION,
-        projection="pinhole",
-    )
+    return Camera.pinhole(resolution, resolution, focal, (0.0, -1.4, 0.55), SIDE_ROTATION)
 
 
 def top_camera(resolution: int = 96) -> Camera:
