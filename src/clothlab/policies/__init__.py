@@ -54,6 +54,7 @@ POLICIES: dict[str, dict[str, str]] = {
         "net": "clothlab.policies.grasp_net:GraspNetPolicy",
         "random": "clothlab.policies.unfold_air:RandomGraspPolicy",
         "heuristic": "clothlab.policies.unfold_air:CornerHeuristicPolicy",
+        "fixed": "clothlab.policies.unfold_air:FixedGraspPolicy",
         "oracle": "clothlab.policies.unfold_air:OracleGraspPolicy",
     },
     "fake-folding": FOLD_POLICIES,

@@ -5,6 +5,8 @@ baselines around the learned grasp-point network (:mod:`clothlab.policies.grasp_
 - ``heuristic``: a corner keypoint: of the mask polygon's corners away from the holding
   gripper, the one farthest from it sideways (a corner next to the held one, so that the
   stretch runs along an edge);
+- ``fixed``: the same grasp pose in every trial, the best of a grid on training seeds
+  (``benchmarks/unfold_air_fixed_search.py``: :data:`FIXED_GRASP`);
 - ``oracle``: tries edge grasps in simulation and takes the best one the arm can reach (the
   pipeline's ceiling; it reads the simulator, which no real robot can).
 
@@ -59,6 +61,32 @@ def first_reachable(context, env: int, proposals: list[tuple[np.ndarray, np.ndar
             if planner.plan(held, tcp, rotation, cloth, seed=seed).ok:
                 return encode_grasp(tcp, rotation)
     return encode_grasp(*proposals[0])
+
+
+#: Jaw orientations of the fixed grasps (columns: closing, finger width, approach): face-on
+#: from the camera side, from the +y side, from below.
+FIXED_ORIENTATIONS = {
+    "face": np.column_stack([[0.0, 1.0, 0.0], [0.0, 0.0, -1.0], [-1.0, 0.0, 0.0]]),
+    "side": np.column_stack([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]]),
+    "below": np.column_stack([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]),
+}
+#: The best fixed grasp found by ``benchmarks/unfold_air_fixed_search.py`` (TCP point [m],
+#: orientation name; results in ``benchmarks/results/unfold_air_fixed_search.json``).
+FIXED_GRASP = ((0.0, 0.0, 0.65), "side")
+
+
+def fixed_action(point, orientation: str) -> np.ndarray:
+    """The action of a fixed grasp: a TCP point [m] and a :data:`FIXED_ORIENTATIONS` name."""
+    return encode_grasp(np.asarray(point, dtype=float), FIXED_ORIENTATIONS[orientation])
+
+
+class FixedGraspPolicy(PerEnvPolicy):
+    """:data:`FIXED_GRASP` in every trial (the best fixed action)."""
+
+    name = "fixed"
+
+    def act_one(self, env: int, observation) -> np.ndarray:
+        return fixed_action(*FIXED_GRASP)
 
 
 class RandomGraspPolicy(PerEnvPolicy):
