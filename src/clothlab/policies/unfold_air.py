@@ -72,7 +72,7 @@ FIXED_ORIENTATIONS = {
 }
 #: The best fixed grasp found by ``benchmarks/unfold_air_fixed_search.py`` (TCP point [m],
 #: orientation name; results in ``benchmarks/results/unfold_air_fixed_search.json``).
-FIXED_GRASP = ((0.0, 0.0, 0.65), "side")
+FIXED_GRASP = ((0.0, 0.0, 0.8), "side")
 
 
 def fixed_action(point, orientation: str) -> np.ndarray:
