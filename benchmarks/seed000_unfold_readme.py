@@ -23,6 +23,7 @@ ROWS = (
     ("6-DoF, Seg., crop, RGB-D: shipped `net` (RUNS A 4)", "unfold_air_net", "full"),
     ("3-DoF, RGB (RUNS B 1)", "unfold_air_net_3dof", "3dof"),
     ("random cloth pixel", "unfold_air_random", None),
+    ("best fixed grasp (one pose for every trial)", "unfold_air_fixed", None),
     ("corner heuristic", "unfold_air_heuristic", None),
     ("oracle (best reachable of 16 tried grasps)", "unfold_air_oracle", None),
 )

@@ -28,8 +28,9 @@ class UnfoldAirBench(CommandConfig):
     """Evaluate a grasp selector for unfolding in the air (seed 000)."""
 
     policy: str = "net"
-    """net (the shipped grasp-point network), random (a random cloth pixel), heuristic (a
-    corner keypoint), oracle (the best of 16 grasps tried in simulation)."""
+    """net (the shipped grasp-point network), random (a random cloth pixel), fixed (the best
+    single grasp pose), heuristic (a corner keypoint), oracle (the best of 16 grasps tried in
+    simulation)."""
     weights: Path | None = None
     """For --policy net: a `clothlab train grasp-net` model file instead of the shipped one."""
     trials: int = 80
