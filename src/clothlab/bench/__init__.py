@@ -40,6 +40,7 @@ SUITES: dict[str, str] = {
     "fling": "clothlab.bench.fling",
     "fold": "clothlab.bench.fold",
     "tiago-fold": "clothlab.bench.tiago_fold",
+    "pick": "clothlab.bench.pick",
     "unfold-air": "clothlab.bench.unfold_air",
 }
 

@@ -47,6 +47,10 @@ class PPOConfig:
         init_log_std: Initial log standard deviation of the policy.
         normalize_observations: Running mean/std normalization of observations.
         seed: Seed of initialization, sampling and environment resets.
+        reward_scale: Factor on the rewards before learning (returns of order 1-10 suit the
+            value network; logged returns stay unscaled).
+        clip_value_loss: Clip the value update like the policy (CleanRL's ``clip_vloss``).
+        activation: ``"tanh"`` or ``"elu"`` hidden activations.
     """
 
     total_steps: int = 20_000
@@ -65,6 +69,15 @@ class PPOConfig:
     init_log_std: float = -0.5
     normalize_observations: bool = True
     seed: int = 0
+    reward_scale: float = 1.0
+    clip_value_loss: bool = True
+    activation: str = "tanh"
+
+    def __post_init__(self) -> None:
+        if self.activation not in ("tanh", "elu"):
+            raise ValueError(f"activation must be 'tanh' or 'elu', got {self.activation!r}")
+        if not self.reward_scale > 0:
+            raise ValueError(f"reward_scale must be positive, got {self.reward_scale}")
 
 
 def _config_of(state: dict) -> PPOConfig:
@@ -130,7 +143,7 @@ class RunningNorm:
         self.count = float(state["count"])
 
 
-def _mlp(sizes: list[int], out_gain: float) -> nn.Sequential:
+def _mlp(sizes: list[int], out_gain: float, activation: str = "tanh") -> nn.Sequential:
     layers: list[nn.Module] = []
     for i in range(len(sizes) - 1):
         linear = nn.Linear(sizes[i], sizes[i + 1])
@@ -139,7 +152,7 @@ def _mlp(sizes: list[int], out_gain: float) -> nn.Sequential:
         nn.init.zeros_(linear.bias)
         layers.append(linear)
         if not last:
-            layers.append(nn.Tanh())
+            layers.append(nn.Tanh() if activation == "tanh" else nn.ELU())
     return nn.Sequential(*layers)
 
 
@@ -148,8 +161,8 @@ class Agent(nn.Module):
 
     def __init__(self, obs_dim: int, action_dim: int, config: PPOConfig) -> None:
         super().__init__()
-        self.critic = _mlp([obs_dim, *config.hidden, 1], 1.0)
-        self.actor_mean = _mlp([obs_dim, *config.hidden, action_dim], 0.01)
+        self.critic = _mlp([obs_dim, *config.hidden, 1], 1.0, config.activation)
+        self.actor_mean = _mlp([obs_dim, *config.hidden, action_dim], 0.01, config.activation)
         self.mean_offset = nn.Parameter(torch.zeros(action_dim), requires_grad=False)
         self.log_std = nn.Parameter(torch.full((action_dim,), config.init_log_std))
 
@@ -192,6 +205,7 @@ class PPO:
         self.steps = 0
         self.updates = 0
         self.history: list[dict] = []
+        self.finished = {"episodes": 0, "successes": 0}
         self._obs = None
         self._episode = 0
         self._env_seeds = np.zeros(self.num_envs, dtype=np.int64)  # seed of each env's episode
@@ -244,6 +258,8 @@ class PPO:
         rew_buf = np.zeros((t, n), np.float32)
         done_buf = np.zeros((t, n), np.float32)
         val_buf = np.zeros((t, n), np.float32)
+        raw_buf = np.zeros((t, n), np.float32)
+        episodes = successes = 0
         infos: list[dict] = []
         for step in range(t):
             if config.normalize_observations:
@@ -259,9 +275,21 @@ class PPO:
             done = np.logical_or(terminated, truncated)
             obs_buf[step], act_buf[step] = obs, action.numpy()
             logp_buf[step], val_buf[step] = logp.numpy(), value.numpy()
-            rew_buf[step], done_buf[step] = reward, done
             infos.append(info)
             next_obs = np.asarray(next_obs, dtype=np.float64).reshape(n, -1)
+            raw_buf[step] = reward
+            learn_reward = np.asarray(reward, dtype=np.float64) * config.reward_scale
+            cut = np.asarray(truncated, bool) & ~np.asarray(terminated, bool)
+            if cut.any():  # a time limit is not the end of the task: bootstrap its value
+                with torch.no_grad():
+                    final = agent.value(torch.from_numpy(self._normalized(next_obs[cut])))
+                learn_reward[cut] += config.gamma * final.numpy()
+            rew_buf[step], done_buf[step] = learn_reward, done
+            if done.any() and "success" in info:
+                self.finished["episodes"] += int(done.sum())
+                self.finished["successes"] += int(np.asarray(info["success"])[done].sum())
+                episodes += int(done.sum())
+                successes += int(np.asarray(info["success"])[done].sum())
             if done.any():
                 fresh = self._reset(done)
                 next_obs = np.where(done[:, None], fresh, next_obs)
@@ -302,9 +330,13 @@ class PPO:
                 clipped = b_val[idx] + (value - b_val[idx]).clamp(
                     -config.clip_coef, config.clip_coef
                 )
-                value_loss = (
-                    0.5 * torch.max((value - b_ret[idx]) ** 2, (clipped - b_ret[idx]) ** 2).mean()
-                )
+                if config.clip_value_loss:
+                    value_loss = (
+                        0.5
+                        * torch.max((value - b_ret[idx]) ** 2, (clipped - b_ret[idx]) ** 2).mean()
+                    )
+                else:
+                    value_loss = 0.5 * ((value - b_ret[idx]) ** 2).mean()
                 entropy = dist.entropy().sum(-1).mean()
                 loss = policy_loss + config.value_coef * value_loss - config.entropy_coef * entropy
                 self.optimizer.zero_grad()
@@ -316,13 +348,16 @@ class PPO:
         stats = {
             "update": self.updates,
             "steps": self.steps,
-            "return": float(rew_buf.sum() / max(done_buf.sum(), 1.0)),
-            "reward_mean": float(rew_buf.mean()),
+            "return": float(raw_buf.sum() / max(done_buf.sum(), 1.0)),
+            "reward_mean": float(raw_buf.mean()),
             "value_loss": float(value_loss.item()),
             "policy_loss": float(policy_loss.item()),
             "clip_fraction": float(np.mean(clip_fractions)),
             "std": float(agent.log_std.exp().mean().item()),
         }
+        if episodes:
+            stats["episodes"] = episodes
+            stats["success_rate"] = successes / episodes
         for key in infos[-1] if infos else ():
             if key.startswith("reward/") or key == "coverage":
                 values = np.concatenate([np.ravel(i[key]) for i in infos if key in i])

@@ -57,6 +57,12 @@ POLICIES: dict[str, dict[str, str]] = {
         "fixed": "clothlab.policies.unfold_air:FixedGraspPolicy",
         "oracle": "clothlab.policies.unfold_air:OracleGraspPolicy",
     },
+    "pick": {
+        "ppo": "clothlab.policies.pick:PPOPickPolicy",
+        "scripted": "clothlab.policies.pick:ScriptedPickPolicy",
+        "random": "clothlab.policies.pick:RandomPickPolicy",
+        "fixed": "clothlab.policies.pick:FixedPickPolicy",
+    },
     "fake-folding": FOLD_POLICIES,
     "tiago-folding": FOLD_POLICIES,  # the same regressors on the head camera's layer image
 }

@@ -79,6 +79,21 @@ ENVS: dict[str, EnvEntry] = {
         "the ICRA 2024 stretch; coverage from the front camera (seed 000)",
         smoke_kwargs={"move_seconds": 0.3, "settle_seconds": 0.1, "swing_seconds": 0.2},
     ),
+    "clothlab/PickStatic-v0": EnvEntry(
+        "clothlab/PickStatic-v0",
+        "clothlab.tasks.pick:PickTask",
+        "a Panda picks an object from the table and lifts it 15 cm, per-step delta-pose "
+        "actions (seed 004)",
+        smoke_kwargs={"max_episode_steps": 20, "threads": 1},
+        full_observation_kwargs={"obs": "bbox"},
+    ),
+    "clothlab/PickConveyor-v0": EnvEntry(
+        "clothlab/PickConveyor-v0",
+        "clothlab.tasks.pick:PickConveyorTask",
+        "a Panda picks an object from a belt moving at 5 cm/s and lifts it 10 cm (seed 004)",
+        smoke_kwargs={"max_episode_steps": 20, "threads": 1},
+        full_observation_kwargs={"obs": "bbox"},
+    ),
     "clothlab/FakeFolding-v0": EnvEntry(
         "clothlab/FakeFolding-v0",
         "clothlab.tasks.fake_folding:FakeFoldingTask",

@@ -1,0 +1,205 @@
+"""``clothlab bench pick``: picking success on ``clothlab/PickStatic-v0`` /
+``PickConveyor-v0`` (seed ``004_4cf5b7ae640a24f4.txt``, results of Chapter 3).
+
+Episode ``i`` of ``--seed S`` has seed ``100000 S + i`` (object drawn from the set by it, start
+position, yaw). ``picks_per_minute`` is successes per minute of *simulated* time (episodes end
+on success, so a fast policy picks more per minute); ``time_to_lift_mean`` averages the
+simulated time from the start to success over the successful episodes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from clothlab.bench import Suite, git_revision
+from clothlab.bench.fling import bootstrap_ci
+from clothlab.checks import CommandConfig, require_flag, require_writable
+from clothlab.policies import POLICIES
+from clothlab.serialization import machine
+
+
+@dataclass
+class PickBench(CommandConfig):
+    """Evaluate a picking policy (seed 004)."""
+
+    env: str = "static"
+    """static (table) or conveyor (belt at --belt-speed)."""
+    gripper: str = "jaw"
+    """jaw (the Panda hand). The seed's five-finger hand is not available (see README)."""
+    obs: str = "pose"
+    """pose (object position + quaternion) or bbox (its 8 bounding-box corners)."""
+    objects: str = "lemon"
+    """Object set: lemon, shapes or bottles."""
+    split: str = "train"
+    """train or held-out objects of the set."""
+    policy: str = "ppo"
+    """ppo (the shipped policy of --env/--objects/--obs), scripted (engineered, reads the
+    object state), fixed (one blind plan), random."""
+    weights: Path | None = None
+    """For --policy ppo: a `clothlab train pick` policy (.npz) instead of the shipped one."""
+    belt_speed: float = 0.05
+    """Belt speed [m/s] (conveyor)."""
+    episodes: int = 500
+    """Episodes to run."""
+    seed: int = 0
+    """Episode i has seed 100000 * seed + i."""
+    num_envs: int = 50
+    """Episodes simulated at once."""
+    json: str | None = None
+    """Write the results as JSON to this path, or '-' for standard output."""
+    progress: bool = True
+    """Show a progress bar."""
+
+    def validate(self) -> None:
+        names = sorted(POLICIES["pick"])
+        require_flag("env", self.env in ("static", "conveyor"), "static or conveyor", self.env)
+        require_flag(
+            "gripper",
+            self.gripper == "jaw",
+            "only jaw (the Panda hand) exists; the seed's five-finger hand has no offline "
+            "model here",
+            self.gripper,
+        )
+        require_flag("obs", self.obs in ("pose", "bbox"), "pose or bbox", self.obs)
+        require_flag(
+            "objects",
+            self.objects in ("lemon", "shapes", "bottles"),
+            "lemon, shapes or bottles",
+            self.objects,
+        )
+        require_flag("split", self.split in ("train", "held-out"), "train or held-out", self.split)
+        require_flag("policy", self.policy in names, f"must be one of {names}", self.policy)
+        if self.weights is not None:
+            require_flag(
+                "policy", self.policy == "ppo", "--weights needs --policy ppo", self.policy
+            )
+        require_flag(
+            "belt-speed", 0.0 <= self.belt_speed <= 0.5, "must be in [0, 0.5] m/s", self.belt_speed
+        )
+        require_flag("episodes", self.episodes >= 1, "must be >= 1", self.episodes)
+        require_flag("seed", 0 <= self.seed < 20_000, "must lie in [0, 20000)", self.seed)
+        require_flag("num-envs", self.num_envs >= 1, "must be >= 1", self.num_envs)
+        require_writable("json", self.json)
+
+
+def env_settings(args: PickBench) -> dict:
+    """The environment's settings for a bench run (a learned policy's own training settings
+    for the reward and heights, the bench's object set, split and belt)."""
+    kwargs: dict[str, Any] = {"objects": args.objects, "split": args.split, "obs": args.obs}
+    if args.env == "conveyor":
+        kwargs["belt_speed"] = args.belt_speed
+    if args.policy == "ppo":
+        from clothlab.policies.pick import PickNetwork, shipped_policy
+
+        path = args.weights or shipped_policy(args.env, args.objects, args.obs)
+        if Path(path).is_file():
+            trained = PickNetwork(path).env_kwargs
+            for key in ("target_height", "max_episode_steps", "orientation_dofs"):
+                if key in trained:
+                    kwargs[key] = trained[key]
+    return kwargs
+
+
+def summarize(episodes: list[dict], policy_dt: float) -> dict[str, Any]:
+    """Success rate (95 % CI), picks per simulated minute, time to lift."""
+    success = np.array([bool(e["succeeded"]) for e in episodes])
+    seconds = np.array([e["steps"] * policy_dt for e in episodes])
+    lift_times = np.array([e["time_to_lift"] for e in episodes if e["succeeded"]])
+    return {
+        "episodes": len(episodes),
+        "success_rate": float(success.mean()),
+        "success_ci95": bootstrap_ci(success, np.mean),
+        "picks_per_minute": float(success.sum() / (seconds.sum() / 60.0)),
+        "time_to_lift_mean": float(lift_times.mean()) if len(lift_times) else None,
+        "diverged": int(sum(bool(e["diverged"]) for e in episodes)),
+    }
+
+
+def run_pick_bench(args: PickBench) -> dict:
+    """Runs the episodes and returns the JSON-ready results."""
+    from clothlab.policies import make_policy
+    from clothlab.tasks.pick import PickConveyorTask, PickTask
+    from clothlab.tasks.rollout import run_episodes
+
+    if args.weights is not None and not Path(args.weights).is_file():
+        raise FileNotFoundError(
+            f"--weights {args.weights} does not exist; train one with `clothlab train pick`"
+        )
+    cls = PickConveyorTask if args.env == "conveyor" else PickTask
+    config = cls.Config(**env_settings(args))
+    task = cls(config, min(args.num_envs, args.episodes))
+    kwargs = {"weights": args.weights} if args.weights is not None else {}
+    policy = make_policy(task, args.policy, **kwargs)
+    seeds = [100_000 * args.seed + i for i in range(args.episodes)]
+    result = run_episodes(
+        task, policy, seeds, label=f"pick {args.env}: {args.policy}", progress=args.progress
+    )
+    task.close()
+    episodes = [
+        {**e, "succeeded": bool(e["terminated"]) and not bool(e["diverged"])}
+        for e in result.episodes
+    ]
+    names = [obj.name for obj in task.objects]
+    per_object = {}
+    for k, name in enumerate(names):
+        mine = [e for e in episodes if int(e["object"]) == k]
+        if mine:
+            per_object[name] = {
+                "episodes": len(mine),
+                "success_rate": float(np.mean([e["succeeded"] for e in mine])),
+            }
+    return {
+        "env": args.env,
+        "gripper": args.gripper,
+        "obs": args.obs,
+        "objects": args.objects,
+        "split": args.split,
+        "policy": args.policy,
+        **summarize(episodes, config.policy_dt),
+        "per_object": per_object,
+        "target_height": config.target_height,
+        "belt_speed": config.belt_speed if args.env == "conveyor" else 0.0,
+        "env_steps_per_second": result.env_steps / max(result.wall_seconds, 1e-9),
+        "config": {k: str(v) for k, v in asdict(args).items()},
+        "git_revision": git_revision(),
+        "machine": machine(),
+        "episode_results": [
+            {
+                "seed": e["seed"],
+                "object": names[int(e["object"])],
+                "success": e["succeeded"],
+                "steps": int(e["steps"]),
+            }
+            for e in episodes
+        ],
+    }
+
+
+def pick_table(args: PickBench, results: dict) -> Any:
+    """The results as a rich table."""
+    from rich.table import Table
+
+    title = (
+        f"pick {args.env} ({args.objects}, {args.split}, {args.obs}): {args.policy}, "
+        f"{args.episodes} episodes from seed {args.seed}"
+    )
+    table = Table(title=title)
+    for column in ("success", "95 % CI", "picks/min (sim)", "time to lift [s]", "diverged"):
+        table.add_column(column)
+    ttl = results["time_to_lift_mean"]
+    low, high = results["success_ci95"]
+    table.add_row(
+        f"{results['success_rate']:.3f}",
+        f"{low:.3f}-{high:.3f}",
+        f"{results['picks_per_minute']:.1f}",
+        "-" if ttl is None else f"{ttl:.2f}",
+        str(results["diverged"]),
+    )
+    return table
+
+
+SUITE = Suite(PickBench, run_pick_bench, pick_table, ("pick",))

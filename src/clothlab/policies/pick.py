@@ -1,0 +1,271 @@
+"""Policies of the picking environments (``clothlab/PickStatic-v0``, ``PickConveyor-v0``).
+
+- ``scripted``: the engineered baseline (no learning): above the object, jaw turned across
+  its narrower horizontal axis, down to its centre, close, lift — leading a moving object by
+  its measured velocity. It reads the object's state from the task's policy context.
+- ``random``: uniform random actions.
+- ``fixed``: one fixed plan, blind to the object (the same grasp point every episode).
+- ``ppo``: the trained state-space policy (numpy inference of an exported PPO policy).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from clothlab.policies.base import Policy
+from clothlab.policies.networks import StoredNetwork, forward
+from clothlab.tasks.pick_control import HAND_QUAT, HAND_TCP, hand_yaw
+
+ASSETS = Path(__file__).resolve().parents[1] / "assets"
+#: The fixed plan's grasp (x, y, z [m], jaw yaw [rad]): the mean start of the static object
+#: at the lemon's centre height, jaw across y (``benchmarks/pick_fixed_search.py`` compares
+#: it with its neighbours).
+FIXED_GRASP = (0.0, 0.0, 0.027, 0.0)
+
+
+@dataclass
+class ScriptedPick:
+    """Approach, descend, close, lift, per environment, from the task's policy context.
+
+    Attributes:
+        max_translation: The task's displacement per unit action [m].
+        max_rotation: The task's rotation per unit action [rad].
+        policy_dt: Simulated time per policy step [s].
+        orientation_dofs: The task's rotational action dimensions (1 or 3).
+    """
+
+    max_translation: float
+    max_rotation: float
+    policy_dt: float
+    orientation_dofs: int = 1
+
+    def __post_init__(self) -> None:
+        self._phase: np.ndarray | None = None
+        self._timer: np.ndarray | None = None
+        self._last_com: np.ndarray | None = None
+
+    def reset(self, num_envs: int, envs: np.ndarray | None = None) -> None:
+        """Starts the episodes of ``envs`` (all by default)."""
+        if self._phase is None or len(self._phase) != num_envs:
+            self._phase = np.zeros(num_envs, np.int64)
+            self._timer = np.zeros(num_envs, np.int64)
+            self._last_com = np.full((num_envs, 3), np.nan)
+        ids = np.arange(num_envs) if envs is None else np.asarray(envs)
+        self._phase[ids], self._timer[ids] = 0, 0
+        self._last_com[ids] = np.nan
+
+    def __call__(self, observation: np.ndarray, context: dict) -> np.ndarray:
+        n = len(observation)
+        if self._phase is None or len(self._phase) != n:
+            self.reset(n)
+        actions = np.zeros((n, 3 + self.orientation_dofs + 1))
+        for env in range(n):
+            actions[env] = self._act(env, observation[env], context, env)
+        return actions
+
+    def _act(self, env: int, obs: np.ndarray, context: dict, k: int) -> np.ndarray:
+        com, rotation, half = context["com"][k], context["rotation"][k], context["half"][k]
+        tcp = obs[HAND_TCP]
+        tcp_quat = obs[HAND_QUAT]
+        velocity = np.zeros(3)
+        if np.all(np.isfinite(self._last_com[env])):
+            velocity = (com - self._last_com[env]) / self.policy_dt
+            velocity[2] = 0.0
+        self._last_com[env] = com
+        phase = self._phase[env]
+        # Jaw across the narrower horizontal axis of the object.
+        axes = rotation[:, :2]
+        narrow = axes[:, 0] if half[0] < half[1] else axes[:, 1]
+        jaw_yaw = np.arctan2(narrow[1], narrow[0])
+        import mujoco
+
+        tcp_rotation = np.zeros(9)
+        mujoco.mju_quat2Mat(tcp_rotation, np.asarray(tcp_quat, dtype=np.float64))
+        current = hand_yaw(tcp_rotation.reshape(3, 3))
+        # The jaw closes along the hand's x axis; yaw is defined modulo pi for a parallel jaw.
+        error = np.angle(np.exp(1j * 2 * (jaw_yaw - current))) / 2
+        lead = velocity * 0.4
+        grasp = com + lead
+        target = tcp.copy()
+        close = 1.0
+        if phase == 0:  # above the object
+            target = np.array([grasp[0], grasp[1], com[2] + 0.12])
+            if np.linalg.norm(target[:2] - tcp[:2]) < 0.01 and abs(error) < 0.1:
+                self._phase[env] = 1
+        elif phase == 1:  # down to the centre
+            target = np.array([grasp[0], grasp[1], com[2]])
+            if tcp[2] - com[2] < 0.008:
+                self._phase[env], self._timer[env] = 2, 0
+        elif phase == 2:  # close
+            target = np.array([grasp[0], grasp[1], com[2]])
+            close = -1.0
+            self._timer[env] += 1
+            if self._timer[env] >= 10:
+                self._phase[env] = 3
+        else:  # lift
+            target = np.array([tcp[0], tcp[1], tcp[2] + 0.05])
+            close = -1.0
+        move = np.clip((target - tcp) / self.max_translation, -1.0, 1.0)
+        turn = np.zeros(self.orientation_dofs)
+        turn[-1] = np.clip(error / max(self.max_rotation, 1e-9), -1.0, 1.0)
+        return np.concatenate([move, turn, [close]])
+
+
+def elu(x: np.ndarray) -> np.ndarray:
+    """ELU activation (torch's, alpha 1)."""
+    return np.where(x > 0, x, np.expm1(np.minimum(x, 0.0)))
+
+
+class PickNetwork:
+    """An exported deterministic PPO picking policy: observations (B, D) -> actions (B, A).
+
+    Args:
+        path: ``pick_<name>.npz`` written by ``clothlab train pick``.
+    """
+
+    def __init__(self, path: Path | str) -> None:
+        def check(meta: dict, layers, extras: dict) -> None:
+            inputs, outputs = layers[0][0].shape[1], layers[-1][0].shape[0]
+            expected = {"mean_offset": outputs, "obs_mean": inputs, "obs_var": inputs}
+            for name, size in expected.items():
+                if extras[name].shape != (size,):
+                    raise ValueError(f"{name} has shape {extras[name].shape}, expected ({size},)")
+            if np.any(extras["obs_var"] < 0):
+                raise ValueError("obs_var holds negative variances")
+            if meta.get("config", {}).get("activation", "tanh") not in ("tanh", "elu"):
+                raise ValueError("meta names an unknown activation")
+            if "env_kwargs" not in meta:
+                raise ValueError("meta lacks env_kwargs (not a picking policy)")
+
+        stored = StoredNetwork(
+            path,
+            "clothlab-ppo-policy-1",
+            "picking policy",
+            "clothlab train pick",
+            extras=("mean_offset", "obs_mean", "obs_var"),
+            check=check,
+        )
+        self.path, self.meta, self.layers = stored.path, stored.meta, stored.layers
+        self.offset = stored.extras["mean_offset"]
+        self.obs_mean, self.obs_var = stored.extras["obs_mean"], stored.extras["obs_var"]
+        self.input_dim = stored.input_dim
+        self.activation = elu if self.meta["config"].get("activation") == "elu" else np.tanh
+        self.normalize = bool(self.meta["config"].get("normalize_observations", True))
+
+    @property
+    def env_kwargs(self) -> dict:
+        """The environment settings the policy was trained with."""
+        return dict(self.meta["env_kwargs"])
+
+    def __call__(self, observation: np.ndarray) -> np.ndarray:
+        x = np.asarray(observation, dtype=np.float64)
+        if x.ndim != 2 or x.shape[1] != self.input_dim:
+            raise ValueError(
+                f"observations must have shape (B, {self.input_dim}), got {x.shape}; was the "
+                f"policy trained with another --obs?"
+            )
+        if self.normalize:
+            x = np.clip((x - self.obs_mean) / np.sqrt(self.obs_var + 1e-8), -10.0, 10.0)
+        x = x.astype(np.float32).astype(np.float64)  # the network saw float32 inputs
+        return np.clip(forward(x, self.layers, self.activation) + self.offset, -1.0, 1.0)
+
+
+def shipped_policy(env: str, objects: str, obs: str = "pose") -> Path:
+    """Path of the shipped policy of an environment, object set and observation."""
+    suffix = "" if obs == "pose" else f"_{obs}"
+    return ASSETS / f"pick_{env}_{objects}{suffix}.npz"
+
+
+class PPOPickPolicy(Policy):
+    """The shipped PPO policy of the task's environment/objects/observation (``weights=``
+    another ``pick_*.npz``)."""
+
+    name = "ppo"
+
+    def __init__(self, context, num_envs: int, weights: Path | str | None = None) -> None:
+        super().__init__(context, num_envs)
+        config = context.config
+        path = weights or shipped_policy(config.env, config.objects, config.obs)
+        if not Path(path).is_file():
+            raise FileNotFoundError(
+                f"no picking policy at {path}; train one with `clothlab train pick --env "
+                f"{config.env} --objects {config.objects} --obs {config.obs}`"
+            )
+        self.network = PickNetwork(path)
+
+    def act(self, observation, env_ids):
+        return self.network(np.asarray(observation)[np.asarray(env_ids)])
+
+
+class ScriptedPickPolicy(Policy):
+    """The engineered baseline (:class:`ScriptedPick`) reading the live task state."""
+
+    name = "scripted"
+
+    def __init__(self, context, num_envs: int) -> None:
+        super().__init__(context, num_envs)
+        config = context.config
+        self.script = ScriptedPick(
+            config.max_translation, config.max_rotation, config.policy_dt, config.orientation_dofs
+        )
+        self.script.reset(num_envs)
+
+    def reset(self, env_ids, seeds) -> None:
+        super().reset(env_ids, seeds)
+        self.script.reset(self.num_envs, np.asarray(env_ids))
+
+    def act(self, observation, env_ids):
+        state = self.context.state()
+        obs = np.asarray(observation)
+        return np.stack([self.script._act(int(e), obs[e], state, int(e)) for e in env_ids])
+
+
+class RandomPickPolicy(Policy):
+    """Uniform random actions in [-1, 1]."""
+
+    name = "random"
+
+    def act(self, observation, env_ids):
+        dim = self.context.config.action_dim
+        return np.stack([self.rng(int(e)).uniform(-1.0, 1.0, dim) for e in env_ids])
+
+
+class FixedPickPolicy(Policy):
+    """The best fixed plan, blind to the object: the same grasp every episode (over a fixed
+    point, down, close, lift), servoed on the hand's own position only. ``grasp=`` sets the
+    grasp point (x, y, z) [m] and jaw yaw [rad]; the default is :data:`FIXED_GRASP`."""
+
+    name = "fixed"
+
+    def __init__(self, context, num_envs: int, grasp=None) -> None:
+        super().__init__(context, num_envs)
+        chosen = np.asarray(FIXED_GRASP if grasp is None else grasp, dtype=float)
+        if chosen.shape != (4,) or not np.all(np.isfinite(chosen)):
+            raise ValueError(f"a fixed grasp is (x, y, z, yaw), got {chosen}")
+        config = context.config
+        self.grasp = chosen
+        self.script = ScriptedPick(
+            config.max_translation, config.max_rotation, config.policy_dt, config.orientation_dofs
+        )
+        self.script.reset(num_envs)
+
+    def reset(self, env_ids, seeds) -> None:
+        super().reset(env_ids, seeds)
+        self.script.reset(self.num_envs, np.asarray(env_ids))
+
+    def act(self, observation, env_ids):
+        x, y, z, yaw = self.grasp
+        rotation = np.array(
+            [[np.cos(yaw), -np.sin(yaw), 0], [np.sin(yaw), np.cos(yaw), 0], [0, 0, 1]]
+        )
+        # A phantom object at the fixed grasp point: the script goes there and lifts.
+        state = {
+            "com": np.tile([x, y, z], (self.num_envs, 1)),
+            "rotation": np.tile(rotation, (self.num_envs, 1, 1)),
+            "half": np.tile([0.01, 0.02, 0.01], (self.num_envs, 1)),
+        }
+        obs = np.asarray(observation)
+        return np.stack([self.script._act(int(e), obs[e], state, int(e)) for e in env_ids])
