@@ -271,6 +271,7 @@ def _train(args: list[str]) -> None:
         from clothlab.learning.train_fling import TrainFling
         from clothlab.learning.train_fold import TrainFold
         from clothlab.learning.train_grasp_net import TrainGraspNet
+        from clothlab.learning.train_pick import TrainPick, report
     except ImportError as error:  # torch is in the [learn] extra
         raise ImportError(
             f"`clothlab train` needs the learning extra ({error}); install it with "
@@ -282,6 +283,7 @@ def _train(args: list[str]) -> None:
         "fling": (TrainFling, _train_fling),
         "fold": (TrainFold, _train_fold),
         "grasp-net": (TrainGraspNet, _train_grasp_net),
+        "pick": (TrainPick, report),
     }
     config = _parse(
         {name: command for name, (command, _) in commands.items()},
@@ -323,6 +325,11 @@ def _dispatch(argv: list[str]) -> None:
     if argv[:1] == ["train"]:
         _train(argv[1:])
         return
+    if argv[:1] == ["sweep"]:
+        from clothlab.learning.sweep_pick import sweep_cli
+
+        sweep_cli(argv[1:])
+        return
     if argv[:2] == ["record", "unfold-air"]:
         _record_unfold_air(argv[2:])
         return
@@ -338,6 +345,7 @@ def _dispatch(argv: list[str]) -> None:
         "measure": (Measure, run_measure),
         "train": (_TrainHelp, None),
         "export": (_ExportHelp, None),
+        "sweep": (_SweepHelp, None),
     }
     config = _parse(
         {name: command for name, (command, _) in commands.items()},
@@ -377,6 +385,11 @@ class _ExportHelp:
 @dataclass
 class _TrainHelp:
     """Train a learned policy: `clothlab train bc --help` lists its options."""
+
+
+@dataclass
+class _SweepHelp:
+    """Parameter sweeps with Optuna + Ray Tune: `clothlab sweep pick --help`."""
 
 
 @dataclass

@@ -51,6 +51,8 @@ class PPOConfig:
             value network; logged returns stay unscaled).
         clip_value_loss: Clip the value update like the policy (CleanRL's ``clip_vloss``).
         activation: ``"tanh"`` or ``"elu"`` hidden activations.
+        freeze_normalization: Keep the observation statistics as they are (e.g. those of
+            the demonstrations a cloned policy was fitted on).
     """
 
     total_steps: int = 20_000
@@ -72,6 +74,7 @@ class PPOConfig:
     reward_scale: float = 1.0
     clip_value_loss: bool = True
     activation: str = "tanh"
+    freeze_normalization: bool = False
 
     def __post_init__(self) -> None:
         if self.activation not in ("tanh", "elu"):
@@ -262,7 +265,7 @@ class PPO:
         episodes = successes = 0
         infos: list[dict] = []
         for step in range(t):
-            if config.normalize_observations:
+            if config.normalize_observations and not config.freeze_normalization:
                 self.norm.update(self._obs)
             obs = self._normalized(self._obs)
             with torch.no_grad():

@@ -43,11 +43,18 @@ class TrainPick(CommandConfig):
     """Stop after this much wall-clock training time (the issue's budget: 60 minutes)."""
     seed: int = 0
     """Seed of the run."""
-    learning_rate: float = 5e-4
-    """Adam step size (seed Table 2.3: 5e-4)."""
+    learning_rate: float = 1e-4
+    """Adam step size (seed Table 2.3: 5e-4 from scratch; fine-tuning a clone takes 1e-4)."""
+    imitation: bool = True
+    """Start from a clone of the scripted grasp (see clothlab.learning.pick_imitation);
+    --no-imitation trains from scratch as the seed does."""
+    demo_episodes: int = 400
+    """Scripted episodes cloned before PPO (with --imitation)."""
+    demo_noise: float = 0.3
+    """Action noise of the demonstrations (standard deviation, normalized actions)."""
     overrides: dict[str, float] = field(default_factory=dict)
-    """Environment settings to change (the sweep's reward weights and heights), e.g.
-    {"target_height": 0.1}."""
+    """Environment settings to change (the sweep's reward weights and heights), as name value
+    pairs: --overrides target_height 0.1 success_bonus 500."""
     threads: int = 2
     """Threads stepping MuJoCo."""
     out_dir: Path = Path("runs/pick")
@@ -66,6 +73,8 @@ class TrainPick(CommandConfig):
             raise ValueError("--num-envs must be >= 1 and --total-steps >= --num-envs")
         if not self.max_minutes > 0:
             raise ValueError(f"--max-minutes must be positive, got {self.max_minutes}")
+        if self.demo_episodes < 1 or not 0.0 <= self.demo_noise <= 1.0:
+            raise ValueError("--demo-episodes must be >= 1 and --demo-noise in [0, 1]")
         if not 1e-6 <= self.learning_rate <= 1e-2:
             raise ValueError(f"--learning-rate must be in [1e-6, 1e-2], got {self.learning_rate}")
         known = set(PickConfig.__dataclass_fields__)
@@ -115,11 +124,12 @@ def ppo_config(args: TrainPick):
         entropy_coef=0.0,
         max_grad_norm=1.0,
         hidden=(256, 128, 64),
-        init_log_std=-0.5,
+        init_log_std=-1.0 if args.imitation else -0.5,
         seed=args.seed,
         reward_scale=0.01,
         clip_value_loss=False,
         activation="elu",
+        freeze_normalization=args.imitation,
     )
 
 
@@ -137,8 +147,30 @@ def train_pick(args: TrainPick) -> dict:
     )
     config = ppo_config(args)
     ppo = PPO(envs, config)
-    updates = max(1, config.total_steps // (args.num_envs * config.rollout_steps))
     start = time.perf_counter()
+    imitation = {}
+    if args.imitation:
+        from clothlab.learning.pick_imitation import clone_into, collect_demonstrations
+        from clothlab.tasks.pick import PickConveyorTask, PickTask
+
+        cls = PickConveyorTask if args.env == "conveyor" else PickTask
+        task = cls(cls.Config(**args.env_kwargs()), args.num_envs)
+        demos = collect_demonstrations(
+            task,
+            args.demo_episodes,
+            args.demo_noise,
+            seed=args.seed + 1,
+            gamma=config.gamma,
+            reward_scale=config.reward_scale,
+        )
+        task.close()
+        imitation = {
+            "demo_episodes": demos.episodes,
+            "demo_steps": len(demos.actions),
+            "demo_success_rate": demos.success_rate,
+            **clone_into(ppo, demos),
+        }
+    updates = max(1, config.total_steps // (args.num_envs * config.rollout_steps))
     deadline = start + 60.0 * args.max_minutes
     with progress_bar(args.progress, f"PPO pick ({args.run_name})", updates) as advance:
         while ppo.updates < updates and time.perf_counter() < deadline:
@@ -156,6 +188,7 @@ def train_pick(args: TrainPick) -> dict:
         "env_kwargs": {k: v for k, v in args.env_kwargs().items() if k != "threads"},
         "training_seconds": seconds,
         "steps": ppo.steps,
+        "imitation": imitation,
     }
     policy_path = out / f"pick_{args.run_name}.npz"
     ppo.export_policy(policy_path, meta)
@@ -169,8 +202,21 @@ def train_pick(args: TrainPick) -> dict:
         "updates": ppo.updates,
         "training_seconds": seconds,
         "training_success_rate": float(np.mean(rates)) if rates else float("nan"),
+        "imitation": imitation,
         "policy": str(policy_path),
     }
+
+
+def report(args: TrainPick) -> None:
+    """``clothlab train pick``: trains and prints the summary."""
+    from rich.console import Console
+
+    summary = train_pick(args)
+    Console().print(
+        f"pick {summary['name']}: {summary['steps']:,} steps in "
+        f"{summary['training_seconds'] / 60:.1f} min, success of the last training episodes "
+        f"{summary['training_success_rate']:.1%} -> {summary['policy']}"
+    )
 
 
 def plot_curves(history: list[dict], path: Path, title: str) -> None:
