@@ -37,7 +37,7 @@ class TrainPick(CommandConfig):
     """pose (object position + quaternion) or bbox (its 8 box corners)."""
     num_envs: int = 64
     """Environments simulated at once."""
-    total_steps: int = 4_000_000
+    total_steps: int = 1_000_000
     """Environment steps (policy decisions, all environments together)."""
     max_minutes: float = 60.0
     """Stop after this much wall-clock training time (the issue's budget: 60 minutes)."""
