@@ -143,6 +143,15 @@ def run_pick_bench(args: PickBench) -> dict:
         {**e, "succeeded": bool(e["terminated"]) and not bool(e["diverged"])}
         for e in result.episodes
     ]
+    training = None
+    if args.policy == "ppo":
+        meta = policy.network.meta
+        training = {
+            "seconds": meta.get("training_seconds"),
+            "steps": meta.get("steps"),
+            "imitation": meta.get("imitation", {}),
+            "env_kwargs": meta.get("env_kwargs", {}),
+        }
     names = [obj.name for obj in task.objects]
     per_object = {}
     for k, name in enumerate(names):
@@ -161,6 +170,7 @@ def run_pick_bench(args: PickBench) -> dict:
         "policy": args.policy,
         **summarize(episodes, config.policy_dt),
         "per_object": per_object,
+        "training": training,
         "target_height": config.target_height,
         "belt_speed": config.belt_speed if args.env == "conveyor" else 0.0,
         "env_steps_per_second": result.env_steps / max(result.wall_seconds, 1e-9),

@@ -20,10 +20,9 @@ from clothlab.policies.networks import StoredNetwork, forward
 from clothlab.tasks.pick_control import HAND_QUAT, HAND_TCP, hand_yaw
 
 ASSETS = Path(__file__).resolve().parents[1] / "assets"
-#: The fixed plan's grasp (x, y, z [m], jaw yaw [rad]): the mean start of the static object
-#: at the lemon's centre height, jaw across y (``benchmarks/pick_fixed_search.py`` compares
-#: it with its neighbours).
-FIXED_GRASP = (0.0, 0.0, 0.027, 0.0)
+#: The fixed plan's grasp per environment (x, y, z [m], jaw yaw [rad]): the best of the grid
+#: of ``benchmarks/pick_fixed_search.py`` on the training bottles (its JSON has the grid).
+FIXED_GRASPS = {"static": (0.0, 0.0, 0.027, 0.0), "conveyor": (0.0, 0.0, 0.037, 0.0)}
 
 
 @dataclass
@@ -236,13 +235,15 @@ class RandomPickPolicy(Policy):
 class FixedPickPolicy(Policy):
     """The best fixed plan, blind to the object: the same grasp every episode (over a fixed
     point, down, close, lift), servoed on the hand's own position only. ``grasp=`` sets the
-    grasp point (x, y, z) [m] and jaw yaw [rad]; the default is :data:`FIXED_GRASP`."""
+    grasp point (x, y, z) [m] and jaw yaw [rad]; the default is the environment's entry of
+    :data:`FIXED_GRASPS`."""
 
     name = "fixed"
 
     def __init__(self, context, num_envs: int, grasp=None) -> None:
         super().__init__(context, num_envs)
-        chosen = np.asarray(FIXED_GRASP if grasp is None else grasp, dtype=float)
+        default = FIXED_GRASPS[context.config.env]
+        chosen = np.asarray(default if grasp is None else grasp, dtype=float)
         if chosen.shape != (4,) or not np.all(np.isfinite(chosen)):
             raise ValueError(f"a fixed grasp is (x, y, z, yaw), got {chosen}")
         config = context.config

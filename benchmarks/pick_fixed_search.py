@@ -1,0 +1,61 @@
+"""The grid behind ``clothlab.policies.pick.FIXED_GRASPS``: the best blind plan (one grasp point
+and jaw yaw for every episode) on the training bottles of each environment.
+
+    python benchmarks/pick_fixed_search.py --json benchmarks/results/pick_fixed_search.json
+
+Each candidate runs 40 episodes (seeds 900000 + i, not the benchmark's); the grid: x from
+-0.15 to 0.15 m in 5 cm steps, y 0, the bottles' centre height, yaw 0 and pi/2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from clothlab.bench import git_revision
+from clothlab.policies.pick import FixedPickPolicy
+from clothlab.serialization import machine
+from clothlab.tasks.pick import PickConveyorTask, PickTask
+from clothlab.tasks.rollout import run_episodes
+
+EPISODES = 40
+
+
+def search(env: str) -> dict:
+    cls = PickConveyorTask if env == "conveyor" else PickTask
+    task = cls(cls.Config(objects="bottles"), 40)
+    surface = 0.01 if env == "conveyor" else 0.0
+    rows = []
+    for x in np.arange(-0.15, 0.151, 0.05):
+        for yaw in (0.0, np.pi / 2):
+            grasp = (round(float(x), 3), 0.0, surface + 0.025, float(yaw))
+            policy = FixedPickPolicy(task.policy_context(), task.num_envs, grasp=grasp)
+            seeds = [900_000 + i for i in range(EPISODES)]
+            result = run_episodes(task, policy, seeds, progress=False)
+            success = float(np.mean([bool(e["success"]) for e in result.episodes]))
+            rows.append({"grasp": list(grasp), "success_rate": success})
+            print(env, grasp, success, flush=True)
+    task.close()
+    best = max(rows, key=lambda r: r["success_rate"])
+    return {"grid": rows, "best": best}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--json", type=Path, default=None)
+    args = parser.parse_args()
+    results = {env: search(env) for env in ("static", "conveyor")}
+    results.update({"episodes": EPISODES, "git_revision": git_revision(), "machine": machine()})
+    text = json.dumps(results, indent=1)
+    if args.json is None:
+        sys.stdout.write(text + "\n")
+    else:
+        args.json.write_text(text)
+
+
+if __name__ == "__main__":
+    main()
