@@ -71,6 +71,13 @@ def test_starts_command_prints_coverage(tmp_path, capsys):
         (["record", "unfold-air", "--states", "0"], "--states"),
         (["train", "grasp-net", "--dof", "4"], "--dof"),
         (["demo", "--stage", "fold-in-space"], "--stage"),
+        (["bench", "pick", "--gripper", "hand"], "--gripper"),
+        (["bench", "pick", "--episodes", "0"], "--episodes"),
+        (["bench", "pick", "--objects", "ycb"], "--objects"),
+        (["bench", "pick", "--weights", "missing.npz"], "--weights"),
+        (["train", "pick", "--env", "river"], "--env"),
+        (["train", "pick", "--overrides", "gravity", "1"], "--overrides"),
+        (["sweep", "pick", "--trials", "0"], "--trials"),
     ],
 )
 def test_bad_arguments_end_in_one_line_naming_the_flag(capsys, argv, flag):

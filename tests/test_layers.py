@@ -26,7 +26,7 @@ LAYERS = [
     {"data"},
     {"learning"},
     {"bench"},
-    {"demo", "demo_unfold", "measure", "cli"},
+    {"demo", "demo_unfold", "demo_pick", "sweep", "measure", "cli"},
 ]
 RANK = {name: rank for rank, names in enumerate(LAYERS) for name in names}
 

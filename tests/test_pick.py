@@ -218,3 +218,18 @@ def test_baseline_policies_and_policy_files(tmp_path):
     corrupt.write_bytes(b"not a zip")
     with pytest.raises(ValueError, match="corrupt.npz"):
         PickNetwork(corrupt)
+
+
+def test_the_front_camera_sees_the_robot_and_the_object():
+    task = PickTask(PickConfig(threads=1), 1)
+    task.reset(np.arange(1), np.arange(1))
+    image = task.render()[0]
+    assert image.shape == (224, 224, 3) and image.dtype == np.uint8
+    from clothlab.tasks.pick_render import pick_camera
+
+    pixels, depth = pick_camera().project(task.com[:1])
+    u, v = np.round(pixels[0]).astype(int)
+    assert depth[0] > 0 and 0 <= u < 224 and 0 <= v < 224
+    colour = image[v, u].astype(float) / 255
+    assert colour[0] > 0.5 and colour[2] < 0.4  # the yellow lemon, not the grey table
+    assert np.ptp(image.reshape(-1, 3), axis=0).max() > 100  # not a blank picture

@@ -81,7 +81,7 @@ def test_train_pick_rejects_bad_settings(tmp_path):
 def test_an_optuna_ray_sweep_of_two_tiny_trials(tmp_path):
     pytest.importorskip("ray")
     pytest.importorskip("optuna")
-    from clothlab.learning.sweep_pick import SEARCH_SPACE, SweepPick, sweep_pick
+    from clothlab.sweep import SEARCH_SPACE, SweepPick, sweep_pick
 
     results = sweep_pick(
         SweepPick(

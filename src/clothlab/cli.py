@@ -60,9 +60,13 @@ def _demo(config) -> None:
     from rich.console import Console
 
     from clothlab.demo import run_demo
+    from clothlab.demo_pick import pick_lines
 
     summary = run_demo(config)
     console = Console()
+    if "pick" in summary:
+        console.print(pick_lines(summary["pick"], config.out))
+        return
     if "unfold_air" in summary:
         trial = summary["unfold_air"]
         outcome = "held by both grippers" if trial["grasp_success"] else trial["failure"]
@@ -326,7 +330,7 @@ def _dispatch(argv: list[str]) -> None:
         _train(argv[1:])
         return
     if argv[:1] == ["sweep"]:
-        from clothlab.learning.sweep_pick import sweep_cli
+        from clothlab.sweep import sweep_cli
 
         sweep_cli(argv[1:])
         return

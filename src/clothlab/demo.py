@@ -38,8 +38,9 @@ class DemoConfig(CommandConfig):
     fling: bool = True
     """Also fling a cloth with two UR5 arms and the shipped Fling-v1 PPO policy (fling.gif)."""
     stage: str = "flatten"
-    """flatten (the flattening episode, and the fling unless --no-fling) or unfold-air (one
-    unfolding-in-the-air trial with the grasp-point network: unfold_air.gif, metrics.json)."""
+    """flatten (the flattening episode, and the fling unless --no-fling), unfold-air (one
+    unfolding-in-the-air trial with the grasp-point network: unfold_air.gif, metrics.json) or
+    pick (the PPO policy picks a held-out bottle from the moving belt: pick.gif)."""
     item: int = 0
     """--stage unfold-air: the item (0-3 towels, 4-7 T-shirts; 2, 3, 6, 7 unseen in training)."""
     fps: int = 20
@@ -52,13 +53,19 @@ class DemoConfig(CommandConfig):
         require_flag("policy", self.policy in names, f"must be one of {names}", self.policy)
         require_flag("seed", self.seed >= 0, "must be >= 0", self.seed)
         require_flag("fps", self.fps > 0, "must be > 0", self.fps)
-        stages = ("flatten", "unfold-air")
+        stages = ("flatten", "unfold-air", "pick")
         require_flag("stage", self.stage in stages, f"must be one of {stages}", self.stage)
         require_flag("item", 0 <= self.item < 8, "must lie in [0, 8)", self.item)
 
 
 def run_demo(config: DemoConfig) -> dict:
     """Runs the episode; returns the summary also written to ``metrics.json``."""
+    if config.stage == "pick":
+        from clothlab.demo_pick import run_pick_segment
+
+        summary = {"pick": run_pick_segment(config.out, config.seed, config.fps)}
+        (config.out / "metrics.json").write_text(json.dumps(summary, indent=2))
+        return summary
     if config.stage == "unfold-air":
         from clothlab.demo_unfold import run_unfold_air_segment
 

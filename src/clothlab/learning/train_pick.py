@@ -183,7 +183,10 @@ def train_pick(args: TrainPick) -> dict:
     out = args.out_dir
     out.mkdir(parents=True, exist_ok=True)
     ppo.save(out / f"{args.run_name}.pt")
+    from clothlab.serialization import git_revision
+
     meta = {
+        "git_revision": git_revision(),
         "env": env_id(args.env),
         "env_kwargs": {k: v for k, v in args.env_kwargs().items() if k != "threads"},
         "training_seconds": seconds,

@@ -1,0 +1,110 @@
+"""Seed 004's picking results in simulation: every row of the README's ``pick`` table, each a
+``clothlab bench pick`` run (500 episodes, seed 0) written to ``benchmarks/results``.
+
+    python benchmarks/seed004_pick.py            # all rows
+    python benchmarks/seed004_pick.py --only pick_static_lemon_pose_train_ppo
+
+File names: ``pick_<env>_<objects>_<obs>_<split>_<policy>.json``; policy ``scratch`` is the
+PPO policy trained without the imitation start (``assets/pick_static_lemon_scratch.npz``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+RESULTS = Path(__file__).resolve().parent / "results"
+EPISODES = 500
+
+#: (env, objects, obs, split, policy) of every row.
+ROWS = (
+    *[("static", "lemon", "pose", "train", p) for p in ("ppo", "scripted", "fixed", "random")],
+    ("static", "lemon", "pose", "train", "scratch"),
+    ("static", "lemon", "bbox", "train", "ppo"),
+    ("static", "shapes", "pose", "train", "ppo"),
+    ("static", "shapes", "pose", "held-out", "ppo"),
+    ("static", "shapes", "bbox", "train", "ppo"),
+    ("static", "shapes", "bbox", "held-out", "ppo"),
+    *[("static", "bottles", "pose", "train", p) for p in ("ppo", "scripted", "fixed", "random")],
+    ("static", "bottles", "pose", "held-out", "ppo"),
+    *[("conveyor", "bottles", "pose", "train", p) for p in ("ppo", "scripted", "fixed", "random")],
+    ("conveyor", "bottles", "pose", "held-out", "ppo"),
+)
+
+
+def stem(row: tuple[str, ...]) -> str:
+    """The results file name (without ``.json``) of a row."""
+    env, objects, obs, split, policy = row
+    return f"pick_{env}_{objects}_{obs}_{split.replace('-', '')}_{policy}"
+
+
+def run(row: tuple[str, ...]) -> dict:
+    from clothlab.bench.pick import PickBench, run_pick_bench
+
+    from clothlab.policies.pick import ASSETS
+
+    env, objects, obs, split, policy = row
+    weights = None
+    if policy == "scratch":  # trained with --no-imitation (the seed's way), shipped beside
+        policy, weights = "ppo", ASSETS / f"pick_{env}_{objects}_scratch.npz"
+    args = PickBench(
+        env=env,
+        objects=objects,
+        obs=obs,
+        split=split,
+        policy=policy,
+        weights=weights,
+        episodes=EPISODES,
+    )
+    return run_pick_bench(args)
+
+
+def copy_histories(folder: Path) -> None:
+    """``pick_training_<name>.json``: each run's history with its policy's training summary."""
+    from clothlab.bench import git_revision
+    from clothlab.policies.pick import PickNetwork
+
+    for history in sorted(folder.glob("*_history.json")):
+        name = history.name.removesuffix("_history.json")
+        meta = PickNetwork(folder / f"pick_{name}.npz").meta
+        out = {
+            "name": name,
+            "env": meta["env"],
+            "env_kwargs": meta["env_kwargs"],
+            "training_seconds": meta["training_seconds"],
+            "steps": meta["steps"],
+            "imitation": meta.get("imitation", {}),
+            "ppo": meta["config"],
+            "history": json.loads(history.read_text()),
+            # the commit the policy was trained at (older exports: the commit copying it)
+            "git_revision": meta.get("git_revision", git_revision()),
+        }
+        (RESULTS / f"pick_training_{name}.json").write_text(json.dumps(out, indent=1))
+        print(f"pick_training_{name}.json", flush=True)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--only", nargs="*", default=None, help="file stems to (re)run")
+    parser.add_argument(
+        "--histories",
+        type=Path,
+        default=None,
+        help="instead: copy the training histories of the shipped policies from this run folder",
+    )
+    args = parser.parse_args()
+    if args.histories is not None:
+        copy_histories(args.histories)
+        return
+    for row in ROWS:
+        name = stem(row)
+        if args.only and name not in args.only:
+            continue
+        results = run(row)
+        (RESULTS / f"{name}.json").write_text(json.dumps(results, indent=1))
+        print(f"{name}: success {results['success_rate']:.3f}", flush=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,58 @@
+"""Seed 004's picking table (rendered by ``readme_tables.py`` from ``benchmarks/results``):
+clothlab's success rates beside the seed's, with the baselines and the training time."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from seed004_pick import ROWS, stem
+
+#: The seed's figure for the closest experiment (Chapter 3), by (env, objects, split).
+SEED = {
+    ("static", "lemon", "train"): "98 % jaw, 97 % hand (lemon)",
+    ("static", "shapes", "train"): "per YCB object, 0-100 % (Fig. 3.4)",
+    ("static", "bottles", "train"): "25 % jaw, 80 % hand",
+    ("conveyor", "bottles", "train"): "87 % hand (10 cm target)",
+}
+POLICY_NAMES = {
+    "ppo": "PPO (shipped)",
+    "scripted": "scripted (reads the object state)",
+    "fixed": "best fixed plan (blind)",
+    "random": "random",
+    "scratch": "PPO from scratch (`--no-imitation`)",
+}
+
+
+def _ci(r: dict) -> str:
+    low, high = r["success_ci95"]
+    return f"{100 * r['success_rate']:.1f} ({100 * low:.1f}-{100 * high:.1f})"
+
+
+def pick(load: Callable[[str], dict], revision: Callable[..., str]) -> str:
+    lines = [
+        "| task | objects | obs | policy | success % (95 % CI) | picks/min (sim.) "
+        "| time to lift [s] | training | seed 004 |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    results = []
+    for row in ROWS:
+        env, objects, obs, split, policy = row
+        r = load(stem(row))
+        results.append(r)
+        training = "-"
+        if r.get("training"):
+            t = r["training"]
+            training = f"{t['seconds'] / 60:.1f} min, {t['steps'] / 1e6:.2f} M steps"
+        task = "table" if env == "static" else f"belt {100 * r['belt_speed']:.0f} cm/s"
+        ttl = r["time_to_lift_mean"]
+        seed = SEED.get((env, objects, split), "") if policy == "ppo" else ""
+        lines.append(
+            f"| {task} | {objects} ({split}) | {obs} | {POLICY_NAMES[policy]} | {_ci(r)} | "
+            f"{r['picks_per_minute']:.1f} | {'-' if ttl is None else f'{ttl:.2f}'} | "
+            f"{training} | {seed} |"
+        )
+    lines += [
+        "",
+        f"Measured at commit {revision(*results)}, {results[0]['episodes']} episodes each.",
+    ]
+    return "\n".join(lines)

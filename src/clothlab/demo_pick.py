@@ -1,0 +1,53 @@
+"""``clothlab demo --stage pick``: the shipped PPO policy picks a deformed bottle from the belt
+moving at 5 cm/s (seed 004), filmed by the seed's front camera (``pick.gif``)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import imageio.v3 as iio
+import numpy as np
+
+from clothlab.policies import make_policy
+
+
+def run_pick_segment(out: Path, seed: int, fps: int, env: str = "conveyor") -> dict:
+    """One episode of the shipped picking policy -> ``pick.gif`` (every policy step, 50 Hz,
+    shown at ``fps``)."""
+    from clothlab.tasks.pick import PickConveyorTask, PickTask
+
+    cls = PickConveyorTask if env == "conveyor" else PickTask
+    task = cls(cls.Config(objects="bottles", split="held-out", threads=1), 1)
+    policy = make_policy(task, "ppo")
+    episode_seed = 100_000 * 9000 + seed  # beyond the benchmark's seeds
+    ids = np.array([0])
+    task.reset(ids, np.array([episode_seed]))
+    policy.reset(ids, np.array([episode_seed]))
+    frames = [task.render()[0]]
+    result = None
+    for _ in range(task.config.max_episode_steps):
+        result = task.step(policy.act(task.observation(), ids))
+        frames.append(task.render()[0])
+        if result.done[0]:
+            break
+    frames += [frames[-1]] * fps
+    out.mkdir(parents=True, exist_ok=True)
+    iio.imwrite(out / "pick.gif", np.stack(frames[::2]), duration=2000 / fps / 2, loop=0)
+    info = result.info
+    return {
+        "object": task.objects[int(info["object"][0])].name,
+        "seed": int(episode_seed),
+        "env": env,
+        "success": bool(info["success"][0]),
+        "lift": float(info["lift"][0]),
+        "seconds": float(info["time"][0]),
+    }
+
+
+def pick_lines(trial: dict, out: Path) -> str:
+    """What ``clothlab demo --stage pick`` prints."""
+    outcome = f"lifted it {trial['lift']:.2f} m" if trial["success"] else "missed it"
+    return (
+        f"the PPO policy on {trial['object']} (belt at 5 cm/s): {outcome} in "
+        f"{trial['seconds']:.2f} s\n  wrote {out / 'pick.gif'}, {out / 'metrics.json'}"
+    )
