@@ -41,7 +41,6 @@ def stem(row: tuple[str, ...]) -> str:
 
 def run(row: tuple[str, ...]) -> dict:
     from clothlab.bench.pick import PickBench, run_pick_bench
-
     from clothlab.policies.pick import ASSETS
 
     env, objects, obs, split, policy = row
