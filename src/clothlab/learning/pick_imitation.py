@@ -79,7 +79,7 @@ def collect_demonstrations(
         ids = np.nonzero(active)[0]
         clean = np.zeros((n, config.action_dim))
         for env in ids:
-            clean[env] = script._act(int(env), obs[env], state, int(env))
+            clean[env] = script.act_one(int(env), obs[env], state)
         executed = np.clip(clean + noise * rng.standard_normal(clean.shape), -1.0, 1.0)
         out = task.step(executed, active=active)
         for env in ids:

@@ -62,11 +62,13 @@ class ScriptedPick:
             self.reset(n)
         actions = np.zeros((n, 3 + self.orientation_dofs + 1))
         for env in range(n):
-            actions[env] = self._act(env, observation[env], context, env)
+            actions[env] = self.act_one(env, observation[env], context)
         return actions
 
-    def _act(self, env: int, obs: np.ndarray, context: dict, k: int) -> np.ndarray:
-        com, rotation, half = context["com"][k], context["rotation"][k], context["half"][k]
+    def act_one(self, env: int, obs: np.ndarray, state: dict) -> np.ndarray:
+        """The action of environment ``env`` from its observation and the batch's object
+        ``state`` (:meth:`clothlab.tasks.pick.PickTask.object_state`)."""
+        com, rotation, half = state["com"][env], state["rotation"][env], state["half"][env]
         tcp = obs[HAND_TCP]
         tcp_quat = obs[HAND_QUAT]
         velocity = np.zeros(3)
@@ -219,7 +221,7 @@ class ScriptedPickPolicy(Policy):
     def act(self, observation, env_ids):
         state = self.context.state()
         obs = np.asarray(observation)
-        return np.stack([self.script._act(int(e), obs[e], state, int(e)) for e in env_ids])
+        return np.stack([self.script.act_one(int(e), obs[e], state) for e in env_ids])
 
 
 class RandomPickPolicy(Policy):
@@ -269,4 +271,4 @@ class FixedPickPolicy(Policy):
             "half": np.tile([0.01, 0.02, 0.01], (self.num_envs, 1)),
         }
         obs = np.asarray(observation)
-        return np.stack([self.script._act(int(e), obs[e], state, int(e)) for e in env_ids])
+        return np.stack([self.script.act_one(int(e), obs[e], state) for e in env_ids])
