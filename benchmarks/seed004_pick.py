@@ -83,6 +83,56 @@ def copy_histories(folder: Path) -> None:
         print(f"pick_training_{name}.json", flush=True)
 
 
+def figure(path: Path) -> None:
+    """Four frames of the shipped conveyor policy picking a held-out bottle (front camera),
+    and the success rate of the finished training episodes of every shipped policy."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from clothlab.policies import make_policy
+    from clothlab.tasks.pick import PickConveyorTask
+
+    task = PickConveyorTask(PickConveyorTask.Config(objects="bottles", split="held-out"), 1)
+    policy = make_policy(task, "ppo")
+    ids, seed = np.array([0]), np.array([900_000_000])
+    task.reset(ids, seed)
+    policy.reset(ids, seed)
+    frames, times = [task.render()[0]], [0.0]
+    for step in range(task.config.max_episode_steps):
+        out = task.step(policy.act(task.observation(), ids))
+        if step % 8 == 7 or out.done[0]:
+            frames.append(task.render()[0])
+            times.append(float(out.info["time"][0]))
+        if out.done[0]:
+            break
+    chosen = np.linspace(0, len(frames) - 1, 4).round().astype(int)
+    fig = plt.figure(figsize=(12, 3.2))
+    for k, index in enumerate(chosen):
+        ax = fig.add_subplot(1, 5, k + 1)
+        ax.imshow(frames[index])
+        ax.set_title(f"t = {times[index]:.2f} s", fontsize=8)
+        ax.axis("off")
+    ax = fig.add_subplot(1, 5, 5)
+    for history in sorted(RESULTS.glob("pick_training_*.json")):
+        run = json.loads(history.read_text())
+        points = [(h["steps"], h["success_rate"]) for h in run["history"] if "success_rate" in h]
+        if points:
+            steps, rates = np.array(points).T
+            smooth = np.convolve(rates, np.ones(10) / 10, mode="valid")
+            ax.plot(steps[9:] / 1e6, smooth, label=run["name"], linewidth=1)
+    ax.set_xlabel("environment steps [M]", fontsize=7)
+    ax.set_ylabel("training success (10-update mean)", fontsize=7)
+    ax.tick_params(labelsize=6)
+    ax.legend(fontsize=5)
+    fig.suptitle("clothlab/PickConveyor-v0: shipped PPO policy, held-out bottle, belt 5 cm/s")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--only", nargs="*", default=None, help="file stems to (re)run")
@@ -92,7 +142,16 @@ def main() -> None:
         default=None,
         help="instead: copy the training histories of the shipped policies from this run folder",
     )
+    parser.add_argument(
+        "--figure",
+        type=Path,
+        default=None,
+        help="instead: draw the shipped conveyor policy's pick and the training curves here",
+    )
     args = parser.parse_args()
+    if args.figure is not None:
+        figure(args.figure)
+        return
     if args.histories is not None:
         copy_histories(args.histories)
         return
