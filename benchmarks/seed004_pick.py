@@ -25,6 +25,7 @@ ROWS = (
     ("static", "shapes", "pose", "train", "ppo"),
     ("static", "shapes", "pose", "held-out", "ppo"),
     ("static", "shapes", "bbox", "train", "ppo"),
+    ("static", "shapes", "bbox", "train", "scripted"),
     ("static", "shapes", "bbox", "held-out", "ppo"),
     *[("static", "bottles", "pose", "train", p) for p in ("ppo", "scripted", "fixed", "random")],
     ("static", "bottles", "pose", "held-out", "ppo"),

@@ -22,7 +22,7 @@ from clothlab.tasks.pick_control import HAND_QUAT, HAND_TCP, hand_yaw
 ASSETS = Path(__file__).resolve().parents[1] / "assets"
 #: The fixed plan's grasp per environment (x, y, z [m], jaw yaw [rad]): the best of the grid
 #: of ``benchmarks/pick_fixed_search.py`` on the training bottles (its JSON has the grid).
-FIXED_GRASPS = {"static": (0.0, 0.0, 0.027, 0.0), "conveyor": (0.0, 0.0, 0.037, 0.0)}
+FIXED_GRASPS = {"static": (0.0, 0.0, 0.025, 0.0), "conveyor": (-0.1, 0.0, 0.035, 0.0)}
 
 
 @dataclass
