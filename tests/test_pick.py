@@ -233,3 +233,18 @@ def test_the_front_camera_sees_the_robot_and_the_object():
     colour = image[v, u].astype(float) / 255
     assert colour[0] > 0.5 and colour[2] < 0.4  # the yellow lemon, not the grey table
     assert np.ptp(image.reshape(-1, 3), axis=0).max() > 100  # not a blank picture
+
+
+def test_demo_stage_pick_writes_the_gif_of_a_successful_pick(tmp_path, capsys):
+    import json
+
+    from clothlab.cli import main
+
+    main(["demo", "--stage", "pick", "--out", str(tmp_path)])
+    assert "lifted it" in capsys.readouterr().out
+    summary = json.loads((tmp_path / "metrics.json").read_text())["pick"]
+    assert summary["success"] and summary["lift"] >= 0.10
+    import imageio.v3 as iio
+
+    frames = iio.imread(tmp_path / "pick.gif", index=None)
+    assert frames.shape[0] > 10 and frames.shape[1:3] == (224, 224)
