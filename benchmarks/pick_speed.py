@@ -1,0 +1,79 @@
+"""Stepping speed of ``clothlab/PickStatic-v0`` / ``PickConveyor-v0``: environment steps per
+second with 1 and 2 stepping threads, measured in one process (the ratio is the claim).
+
+    python benchmarks/pick_speed.py --json benchmarks/results/pick_speed.json
+
+64 environments, random actions (seeded), 200 policy steps each after a 20-step warm-up, best
+of 3 alternating repeats per setting; the bottles set (8 mesh slabs each) on the table and the
+belt.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from clothlab.bench import git_revision
+from clothlab.serialization import machine
+from clothlab.tasks.pick import PickConveyorTask, PickTask
+
+NUM_ENVS, STEPS, WARMUP, REPEATS = 64, 200, 20, 3
+
+
+def steps_per_second(cls, threads: int) -> float:
+    task = cls(cls.Config(objects="bottles", threads=threads), NUM_ENVS)
+    task.reset(np.arange(NUM_ENVS), np.arange(NUM_ENVS))
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-1, 1, (WARMUP + STEPS, NUM_ENVS, task.action_space.shape[0]))
+    for a in actions[:WARMUP]:
+        task.step(a)
+    start = time.perf_counter()
+    for a in actions[WARMUP:]:
+        task.step(a)
+    elapsed = time.perf_counter() - start
+    task.close()
+    return NUM_ENVS * STEPS / elapsed
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--json", type=Path, default=None)
+    args = parser.parse_args()
+    results = {}
+    for name, cls in (("static", PickTask), ("conveyor", PickConveyorTask)):
+        best = {1: 0.0, 2: 0.0}
+        for _ in range(REPEATS):
+            for threads in (1, 2):
+                best[threads] = max(best[threads], steps_per_second(cls, threads))
+        results[name] = {
+            "steps_per_second_1_thread": best[1],
+            "steps_per_second_2_threads": best[2],
+            "ratio": best[2] / best[1],
+        }
+        print(
+            f"{name}: {best[1]:.0f} steps/s with 1 thread, {best[2]:.0f} with 2 "
+            f"({best[2] / best[1]:.2f}x)",
+            flush=True,
+        )
+    results.update(
+        {
+            "num_envs": NUM_ENVS,
+            "steps": STEPS,
+            "git_revision": git_revision(),
+            "machine": machine(),
+        }
+    )
+    text = json.dumps(results, indent=1)
+    if args.json is None:
+        sys.stdout.write(text + "\n")
+    else:
+        args.json.write_text(text)
+
+
+if __name__ == "__main__":
+    main()
