@@ -59,9 +59,7 @@ def collect_demonstrations(
     from clothlab.policies.pick import ScriptedPick
 
     config, n = task.config, task.num_envs
-    script = ScriptedPick(
-        config.max_translation, config.max_rotation, config.policy_dt, config.orientation_dofs
-    )
+    script = ScriptedPick.for_config(config)
     rng = np.random.default_rng(seed)
     seeds = [seed * 1_000_000 + i for i in range(episodes)]
     next_episode = min(n, episodes)

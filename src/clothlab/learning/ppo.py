@@ -117,6 +117,30 @@ def load_policy(path: Path | str) -> Callable[[np.ndarray], np.ndarray]:
     return act
 
 
+def plot_history(
+    history: list[dict], path: Path | str, title: str, keys: list[str], xlabel: str
+) -> None:
+    """One small plot per logged quantity (``keys``, then every ``reward/<term>``) against
+    the run's ``steps``, written as a PNG."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    keys = list(keys) + sorted(k for k in history[0] if k.startswith("reward/"))
+    fig, axes = plt.subplots(1, len(keys), figsize=(2.6 * len(keys), 2.6))
+    steps = [h["steps"] for h in history]
+    for ax, key in zip(np.atleast_1d(axes), keys, strict=True):
+        ax.plot(steps, [h.get(key, np.nan) for h in history])
+        ax.set_title(key, fontsize=8)
+        ax.set_xlabel(xlabel, fontsize=7)
+        ax.tick_params(labelsize=6)
+    fig.suptitle(title, fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 class RunningNorm:
     """Running mean and variance of observations (parallel Welford update)."""
 

@@ -153,23 +153,9 @@ def train_fling(args: TrainFling) -> dict:
 
 def plot_curves(history: list[dict], path: Path, title: str) -> None:
     """Return, every reward term and coverage per update."""
-    import matplotlib
+    from clothlab.learning.ppo import plot_history
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    keys = ["return", "coverage"] + sorted(k for k in history[0] if k.startswith("reward/"))
-    fig, axes = plt.subplots(1, len(keys), figsize=(2.6 * len(keys), 2.6))
-    episodes = [h["steps"] for h in history]
-    for ax, key in zip(np.atleast_1d(axes), keys, strict=True):
-        ax.plot(episodes, [h.get(key, np.nan) for h in history])
-        ax.set_title(key, fontsize=8)
-        ax.set_xlabel("episodes", fontsize=7)
-        ax.tick_params(labelsize=6)
-    fig.suptitle(f"PPO fling: {title}", fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    plot_history(history, path, f"PPO fling: {title}", ["return", "coverage"], "episodes")
 
 
 class CheckpointPolicy(Policy):

@@ -224,20 +224,7 @@ def report(args: TrainPick) -> None:
 
 def plot_curves(history: list[dict], path: Path, title: str) -> None:
     """Success rate of finished episodes and the reward terms against environment steps."""
-    import matplotlib
+    from clothlab.learning.ppo import plot_history
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    keys = ["success_rate", "return"] + sorted(k for k in history[0] if k.startswith("reward/"))
-    fig, axes = plt.subplots(1, len(keys), figsize=(2.6 * len(keys), 2.6))
-    steps = [h["steps"] for h in history]
-    for ax, key in zip(np.atleast_1d(axes), keys, strict=True):
-        ax.plot(steps, [h.get(key, np.nan) for h in history])
-        ax.set_title(key, fontsize=8)
-        ax.set_xlabel("environment steps", fontsize=7)
-        ax.tick_params(labelsize=6)
-    fig.suptitle(f"PPO pick: {title}", fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    keys = ["success_rate", "return"]
+    plot_history(history, path, f"PPO pick: {title}", keys, "environment steps")

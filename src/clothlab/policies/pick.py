@@ -41,6 +41,13 @@ class ScriptedPick:
     policy_dt: float
     orientation_dofs: int = 1
 
+    @classmethod
+    def for_config(cls, config) -> ScriptedPick:
+        """The script for a task's :class:`clothlab.tasks.pick_config.PickConfig`."""
+        return cls(
+            config.max_translation, config.max_rotation, config.policy_dt, config.orientation_dofs
+        )
+
     def __post_init__(self) -> None:
         self._phase: np.ndarray | None = None
         self._timer: np.ndarray | None = None
@@ -208,18 +215,19 @@ class ScriptedPickPolicy(Policy):
 
     def __init__(self, context, num_envs: int) -> None:
         super().__init__(context, num_envs)
-        config = context.config
-        self.script = ScriptedPick(
-            config.max_translation, config.max_rotation, config.policy_dt, config.orientation_dofs
-        )
+        self.script = ScriptedPick.for_config(context.config)
         self.script.reset(num_envs)
 
     def reset(self, env_ids, seeds) -> None:
         super().reset(env_ids, seeds)
         self.script.reset(self.num_envs, np.asarray(env_ids))
 
+    def object_state(self) -> dict[str, np.ndarray]:
+        """What the script aims at: the task's object state."""
+        return self.context.state()
+
     def act(self, observation, env_ids):
-        state = self.context.state()
+        state = self.object_state()
         obs = np.asarray(observation)
         return np.stack([self.script.act_one(int(e), obs[e], state) for e in env_ids])
 
@@ -234,7 +242,7 @@ class RandomPickPolicy(Policy):
         return np.stack([self.rng(int(e)).uniform(-1.0, 1.0, dim) for e in env_ids])
 
 
-class FixedPickPolicy(Policy):
+class FixedPickPolicy(ScriptedPickPolicy):
     """The best fixed plan, blind to the object: the same grasp every episode (over a fixed
     point, down, close, lift), servoed on the hand's own position only. ``grasp=`` sets the
     grasp point (x, y, z) [m] and jaw yaw [rad]; the default is the environment's entry of
@@ -248,27 +256,16 @@ class FixedPickPolicy(Policy):
         chosen = np.asarray(default if grasp is None else grasp, dtype=float)
         if chosen.shape != (4,) or not np.all(np.isfinite(chosen)):
             raise ValueError(f"a fixed grasp is (x, y, z, yaw), got {chosen}")
-        config = context.config
         self.grasp = chosen
-        self.script = ScriptedPick(
-            config.max_translation, config.max_rotation, config.policy_dt, config.orientation_dofs
-        )
-        self.script.reset(num_envs)
 
-    def reset(self, env_ids, seeds) -> None:
-        super().reset(env_ids, seeds)
-        self.script.reset(self.num_envs, np.asarray(env_ids))
-
-    def act(self, observation, env_ids):
+    def object_state(self) -> dict[str, np.ndarray]:
+        """A phantom object at the fixed grasp point: the script goes there and lifts."""
         x, y, z, yaw = self.grasp
         rotation = np.array(
             [[np.cos(yaw), -np.sin(yaw), 0], [np.sin(yaw), np.cos(yaw), 0], [0, 0, 1]]
         )
-        # A phantom object at the fixed grasp point: the script goes there and lifts.
-        state = {
+        return {
             "com": np.tile([x, y, z], (self.num_envs, 1)),
             "rotation": np.tile(rotation, (self.num_envs, 1, 1)),
             "half": np.tile([0.01, 0.02, 0.01], (self.num_envs, 1)),
         }
-        obs = np.asarray(observation)
-        return np.stack([self.script.act_one(int(e), obs[e], state) for e in env_ids])
