@@ -25,26 +25,20 @@ A simulation that produces NaN or MuJoCo's instability warnings ends its episode
 from __future__ import annotations
 
 from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor
 from typing import ClassVar
 
 import numpy as np
 from gymnasium import spaces
 
 from clothlab.tasks.base import StepResult, active_mask
+from clothlab.tasks.pick_arm import PandaArms
 from clothlab.tasks.pick_config import (
     FINGERTIP_OFFSET,
     LIFT_OFFSET,
     PickConfig,
     PickConveyorConfig,
 )
-from clothlab.tasks.pick_control import (
-    bounding_box_corners,
-    desired_pose,
-    ik_step,
-    opening_target,
-    quaternion,
-)
+from clothlab.tasks.pick_control import bounding_box_corners, quaternion
 from clothlab.tasks.pick_objects import PickObject, bottle_slabs, object_set
 from clothlab.tasks.pick_scene import pick_model, surface_height
 
@@ -67,17 +61,14 @@ def local_box(obj: PickObject) -> tuple[np.ndarray, np.ndarray]:
     return (low + high) / 2, (high - low) / 2
 
 
-class PickTask:
+class PickTask(PandaArms):
     """``num_envs`` picking episodes (the task contract of :mod:`clothlab.tasks.base`)."""
 
     name: ClassVar[str] = "pick"
     Config: ClassVar[type] = PickConfig
 
     def __init__(self, config: PickConfig, num_envs: int) -> None:
-        import mujoco
-
-        self._mujoco = mujoco
-        self.config, self.num_envs = config, int(num_envs)
+        self.config = config
         train, held_out = object_set(config.objects)
         self.objects = train if config.split == "train" else held_out
         self.conveyor = config.env == "conveyor"
@@ -87,9 +78,8 @@ class PickTask:
         # Positions [m], unit quaternions and the opening [m]: all within +-OBS_BOUND.
         self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (obs_dim,), np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, (config.action_dim,), np.float32)
-        first_model, self.index = pick_model(self.objects[0], self.conveyor, config.timestep)
-        self.models = [first_model] * self.num_envs
-        self.datas = [mujoco.MjData(first_model) for _ in range(self.num_envs)]
+        first_model, index = pick_model(self.objects[0], self.conveyor, config.timestep)
+        self._init_arms(first_model, index, num_envs, config.threads)
         n = self.num_envs
         self.object_id = np.zeros(n, np.int64)
         self.start_height = np.zeros(n)
@@ -98,23 +88,6 @@ class PickTask:
         self.diverged = np.zeros(n, bool)
         self.time_to_lift = np.full(n, np.nan)
         self._obs = np.zeros((n, obs_dim), np.float32)
-        # Measured state of every environment after its last physics step (filled by the
-        # stepping threads): hand, arm joints, TCP Jacobian, object.
-        self.tcp, self.tcp_rotation = np.zeros((n, 3)), np.zeros((n, 3, 3))
-        self.tips, self.opening = np.zeros((n, 2, 3)), np.zeros(n)
-        self.arm_q, self.jacobian = np.zeros((n, 7)), np.zeros((n, 6, 7))
-        self.com, self.object_rotation = np.zeros((n, 3)), np.zeros((n, 3, 3))
-        self.object_origin, self.healthy = np.zeros((n, 3)), np.ones(n, bool)
-        self._ctrl_arm, self._ctrl_fingers = np.zeros((n, 7)), np.zeros(n)
-        self._jac = np.zeros((n, 2, 3, first_model.nv))
-        self._nq_robot = int(max(self.index.arm_qpos.max(), self.index.finger_qpos.max()) + 1)
-        self._qpos = np.zeros((n, self._nq_robot))
-        self._sites = np.zeros((n, first_model.nsite, 3))
-        self._instability = [
-            int(getattr(mujoco.mjtWarning, f"mjWARN_BAD{kind}"))
-            for kind in ("QPOS", "QVEL", "QACC")
-        ]
-        self._pool = ThreadPoolExecutor(config.threads) if config.threads > 1 else None
 
     # ------------------------------------------------------------------ episodes
     def reset(self, env_ids: np.ndarray, seeds: np.ndarray) -> None:
@@ -125,9 +98,8 @@ class PickTask:
             model, _ = pick_model(self.objects[k], self.conveyor, config.timestep)
             if model is not self.models[env]:
                 self.models[env], self.datas[env] = model, mujoco.MjData(model)
+            self._home(env)
             data = self.datas[env]
-            mujoco.mj_resetData(model, data)
-            data.qpos[:] = index.home
             centre = START_CONVEYOR if self.conveyor else START_STATIC
             xy = np.asarray(centre) + rng.normal(0.0, config.start_std, 2)
             if self.conveyor:
@@ -138,8 +110,6 @@ class PickTask:
             q = index.object_qpos
             data.qpos[q : q + 3] = [xy[0], xy[1], rest + DROP_HEIGHT]
             data.qpos[q + 3 : q + 7] = [np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)]
-            data.ctrl[index.arm_ctrl] = index.home[index.arm_qpos]
-            data.ctrl[index.finger_ctrl] = index.home[index.finger_qpos]
             if self.conveyor:
                 data.ctrl[index.belt_ctrl] = config.belt_speed
                 data.qvel[index.belt_dof] = config.belt_speed
@@ -167,16 +137,11 @@ class PickTask:
         mask = active_mask(active, n)
         actions = np.asarray(actions, dtype=np.float64)
         ids = np.nonzero(mask)[0]
-        self._command(ids, actions[ids])
-        if self._pool is not None and len(ids) > 1:
-            chunks = [c for c in np.array_split(ids, config.threads) if len(c)]
-            list(self._pool.map(self._simulate, chunks))
-        else:
-            self._simulate(ids)
+        self._command(ids, actions[ids], self.surface)
+        self._step_arms(ids)
         if on_frame is not None:
             on_frame()
         self.steps[ids] += 1
-        self._unpack(ids[self.healthy[ids]])
         sick = ids[~self.healthy[ids]]
         self.diverged[sick] = True
         ok = ids[self.healthy[ids]]
@@ -215,75 +180,6 @@ class PickTask:
             }
         )
         return StepResult(reward, terminated, truncated, info)
-
-    def _command(self, ids: np.ndarray, actions: np.ndarray) -> None:
-        """Joint and finger targets of the environments ``ids`` from their actions."""
-        if len(ids) == 0:
-            return
-        config = self.config
-        target, target_rotation = desired_pose(
-            self.tcp[ids],
-            self.tcp_rotation[ids],
-            actions,
-            config.max_translation,
-            config.max_rotation,
-            config.orientation_dofs,
-            self.surface,
-        )
-        step = ik_step(
-            self.jacobian[ids], self.tcp[ids], self.tcp_rotation[ids], target, target_rotation
-        )
-        index = self.index
-        self._ctrl_arm[ids] = np.clip(self.arm_q[ids] + step, index.lower, index.upper)
-        self._ctrl_fingers[ids] = opening_target(actions[:, -1]) / 2
-
-    def _simulate(self, ids: np.ndarray) -> None:
-        """Physics of the environments ``ids`` for one policy step (runs in a worker thread;
-        MuJoCo releases the GIL), then their measurements."""
-        mujoco, steps, index = self._mujoco, self.config.control_decimation, self.index
-        arm_ctrl, finger_ctrl = index.arm_ctrl, index.finger_ctrl
-        for env in ids:
-            model, data = self.models[env], self.datas[env]
-            data.ctrl[arm_ctrl] = self._ctrl_arm[env]
-            data.ctrl[finger_ctrl] = self._ctrl_fingers[env]
-            mujoco.mj_step(model, data, nstep=steps)  # one call: one release of the GIL
-            self._measure(env)
-
-    def _measure(self, env: int) -> None:
-        """Kinematics of the current state and the measurements the task uses (few Python
-        operations: this runs for every environment every step)."""
-        mujoco, index = self._mujoco, self.index
-        model, data = self.models[env], self.datas[env]
-        # MuJoCo resets an unstable simulation itself and counts a warning: catch both that
-        # and NaN (which the reset would hide).
-        warnings = data.warning
-        if any(warnings[w].number for w in self._instability) or not np.isfinite(data.qpos).all():
-            self.healthy[env] = False
-            return
-        self.healthy[env] = True
-        # mj_step leaves positions integrated but kinematics from before the last step.
-        mujoco.mj_kinematics(model, data)
-        mujoco.mj_comPos(model, data)
-        jac = self._jac[env]
-        mujoco.mj_jacSite(model, data, jac[0], jac[1], index.tcp_site)
-        self._qpos[env] = data.qpos[: self._nq_robot]
-        self._sites[env] = data.site_xpos[:3]
-        self.tcp_rotation[env] = data.site_xmat[index.tcp_site].reshape(3, 3)
-        body = index.object_body
-        self.com[env] = data.xipos[body]
-        self.object_rotation[env] = data.xmat[body].reshape(3, 3)
-        self.object_origin[env] = data.xpos[body]
-
-    def _unpack(self, ids: np.ndarray) -> None:
-        """Batched views of what :meth:`_measure` copied (hand, joints, Jacobian)."""
-        index = self.index
-        self.tcp[ids] = self._sites[ids, index.tcp_site]
-        self.tips[ids] = self._sites[ids][:, list(index.tip_sites)]
-        self.opening[ids] = self._qpos[ids][:, index.finger_qpos].sum(axis=1)
-        self.arm_q[ids] = self._qpos[ids][:, index.arm_qpos]
-        dofs = index.arm_qpos  # hinge joints: qpos and qvel indices coincide
-        jac = self._jac[ids][:, :, :, dofs]
-        self.jacobian[ids] = jac.reshape(len(ids), 6, len(dofs))
 
     # ------------------------------------------------------------------ observations
     def _observe(self, ids: np.ndarray) -> None:
@@ -339,10 +235,6 @@ class PickTask:
 
     def frame_record(self) -> dict[str, np.ndarray]:
         return {}
-
-    def close(self) -> None:
-        if self._pool is not None:
-            self._pool.shutdown()
 
 
 class PickContext:
