@@ -1,8 +1,9 @@
 """``clothlab bench pick``: picking success on ``clothlab/PickStatic-v0`` /
-``PickConveyor-v0`` (seed ``004_4cf5b7ae640a24f4.txt``, results of Chapter 3).
+``PickConveyor-v0`` / ``PickTextile-v0`` (seed ``004_4cf5b7ae640a24f4.txt``, results of
+Chapter 3; the textile task extends its design to cloth).
 
-Episode ``i`` of ``--seed S`` has seed ``100000 S + i`` (object drawn from the set by it, start
-position, yaw). ``picks_per_minute`` is successes per minute of *simulated* time (episodes end
+Episode ``i`` of ``--seed S`` has seed ``100000 S + i`` (object or crumpled start drawn by it,
+start position, yaw). ``picks_per_minute`` is successes per minute of *simulated* time (episodes end
 on success, so a fast policy picks more per minute); ``time_to_lift_mean`` averages the
 simulated time from the start to success over the successful episodes.
 """
@@ -27,13 +28,14 @@ class PickBench(CommandConfig):
     """Evaluate a picking policy (seed 004)."""
 
     env: str = "static"
-    """static (table) or conveyor (belt at --belt-speed)."""
+    """static (table), conveyor (belt at --belt-speed) or textile (a crumpled cloth on the
+    belt)."""
     gripper: str = "jaw"
     """jaw (the Panda hand). The seed's five-finger hand is not available (see README)."""
     obs: str = "pose"
     """pose (object position + quaternion) or bbox (its 8 bounding-box corners)."""
-    objects: str = "lemon"
-    """Object set: lemon, shapes or bottles."""
+    objects: str | None = None
+    """Object set: lemon, shapes or bottles (default lemon); textile: rags (the only set)."""
     split: str = "train"
     """train or held-out objects of the set."""
     policy: str = "ppo"
@@ -56,7 +58,14 @@ class PickBench(CommandConfig):
 
     def validate(self) -> None:
         names = sorted(POLICIES["pick"])
-        require_flag("env", self.env in ("static", "conveyor"), "static or conveyor", self.env)
+        require_flag(
+            "env",
+            self.env in ("static", "conveyor", "textile"),
+            "static, conveyor or textile",
+            self.env,
+        )
+        if self.objects is None:
+            self.objects = "rags" if self.env == "textile" else "lemon"
         require_flag(
             "gripper",
             self.gripper == "jaw",
@@ -65,12 +74,8 @@ class PickBench(CommandConfig):
             self.gripper,
         )
         require_flag("obs", self.obs in ("pose", "bbox"), "pose or bbox", self.obs)
-        require_flag(
-            "objects",
-            self.objects in ("lemon", "shapes", "bottles"),
-            "lemon, shapes or bottles",
-            self.objects,
-        )
+        sets = ("rags",) if self.env == "textile" else ("lemon", "shapes", "bottles")
+        require_flag("objects", self.objects in sets, " or ".join(sets), self.objects)
         require_flag("split", self.split in ("train", "held-out"), "train or held-out", self.split)
         require_flag("policy", self.policy in names, f"must be one of {names}", self.policy)
         if self.weights is not None:
@@ -90,7 +95,7 @@ def env_settings(args: PickBench) -> dict:
     """The environment's settings for a bench run (a learned policy's own training settings
     for the reward and heights, the bench's object set, split and belt)."""
     kwargs: dict[str, Any] = {"objects": args.objects, "split": args.split, "obs": args.obs}
-    if args.env == "conveyor":
+    if args.env in ("conveyor", "textile"):
         kwargs["belt_speed"] = args.belt_speed
     if args.policy == "ppo":
         from clothlab.policies.pick import PickNetwork, shipped_policy
@@ -122,14 +127,14 @@ def summarize(episodes: list[dict], policy_dt: float) -> dict[str, Any]:
 def run_pick_bench(args: PickBench) -> dict:
     """Runs the episodes and returns the JSON-ready results."""
     from clothlab.policies import make_policy
-    from clothlab.tasks.pick import PickConveyorTask, PickTask
+    from clothlab.tasks.pick import pick_task_class
     from clothlab.tasks.rollout import run_episodes
 
     if args.weights is not None and not Path(args.weights).is_file():
         raise FileNotFoundError(
             f"--weights {args.weights} does not exist; train one with `clothlab train pick`"
         )
-    cls = PickConveyorTask if args.env == "conveyor" else PickTask
+    cls = pick_task_class(args.env)
     config = cls.Config(**env_settings(args))
     task = cls(config, min(args.num_envs, args.episodes))
     kwargs = {"weights": args.weights} if args.weights is not None else {}
@@ -152,7 +157,10 @@ def run_pick_bench(args: PickBench) -> dict:
             "imitation": meta.get("imitation", {}),
             "env_kwargs": meta.get("env_kwargs", {}),
         }
-    names = [obj.name for obj in task.objects]
+    if hasattr(task, "objects"):
+        names = [obj.name for obj in task.objects]
+    else:  # textile: one crumpled start of the split per episode
+        names = [f"{args.split}-start-{k}" for k in range(len(task.starts))]
     per_object = {}
     for k, name in enumerate(names):
         mine = [e for e in episodes if int(e["object"]) == k]
@@ -172,7 +180,7 @@ def run_pick_bench(args: PickBench) -> dict:
         "per_object": per_object,
         "training": training,
         "target_height": config.target_height,
-        "belt_speed": config.belt_speed if args.env == "conveyor" else 0.0,
+        "belt_speed": config.belt_speed if args.env != "static" else 0.0,
         "env_steps_per_second": result.env_steps / max(result.wall_seconds, 1e-9),
         "config": {k: str(v) for k, v in asdict(args).items()},
         "git_revision": git_revision(),

@@ -1,4 +1,5 @@
-"""``clothlab train pick``: per-step PPO on ``clothlab/PickStatic-v0`` / ``PickConveyor-v0``.
+"""``clothlab train pick``: per-step PPO on ``clothlab/PickStatic-v0`` / ``PickConveyor-v0`` /
+``PickTextile-v0``.
 
 Seed ``004_4cf5b7ae640a24f4.txt`` trains with Isaac Gym Envs' default PPO (rl_games: ELU
 networks 256-128-64, learning rate 5e-4 (Table 2.3's fixed value), horizon 32, gamma 0.99,
@@ -10,7 +11,7 @@ Writes ``<out-dir>/<name>.pt`` (checkpoint), ``<name>_history.json`` (per update
 of the episodes that ended, return, every reward term, losses), ``<name>_curves.png`` and the
 exported policy ``pick_<name>.npz`` (numpy inference: :mod:`clothlab.policies.pick`). The
 shipped ``src/clothlab/assets/pick_<name>.npz`` are the defaults of this command copied there
-(``clothlab train pick --env static`` and ``--env conveyor``).
+(``clothlab train pick --env static``, ``--env conveyor``, ``--env textile``).
 """
 
 from __future__ import annotations
@@ -30,9 +31,9 @@ class TrainPick(CommandConfig):
     """Train a picking policy with per-step PPO (seed 004)."""
 
     env: str = "static"
-    """static (table) or conveyor (belt at 5 cm/s)."""
-    objects: str = "lemon"
-    """Object set: lemon, shapes or bottles."""
+    """static (table), conveyor (belt at 5 cm/s) or textile (a crumpled cloth on the belt)."""
+    objects: str | None = None
+    """Object set: lemon, shapes or bottles (default lemon); textile: rags."""
     obs: str = "pose"
     """pose (object position + quaternion) or bbox (its 8 box corners)."""
     num_envs: int = 64
@@ -65,10 +66,12 @@ class TrainPick(CommandConfig):
     """Show a progress bar."""
 
     def validate(self) -> None:
-        from clothlab.tasks.pick_config import PickConfig
+        from clothlab.tasks.pick import pick_task_class
 
-        if self.env not in ("static", "conveyor"):
-            raise ValueError(f"--env must be static or conveyor, got {self.env!r}")
+        if self.env not in ("static", "conveyor", "textile"):
+            raise ValueError(f"--env must be static, conveyor or textile, got {self.env!r}")
+        if self.objects is None:
+            self.objects = "rags" if self.env == "textile" else "lemon"
         if self.num_envs < 1 or self.total_steps < self.num_envs:
             raise ValueError("--num-envs must be >= 1 and --total-steps >= --num-envs")
         if not self.max_minutes > 0:
@@ -77,7 +80,7 @@ class TrainPick(CommandConfig):
             raise ValueError("--demo-episodes must be >= 1 and --demo-noise in [0, 1]")
         if not 1e-6 <= self.learning_rate <= 1e-2:
             raise ValueError(f"--learning-rate must be in [1e-6, 1e-2], got {self.learning_rate}")
-        known = set(PickConfig.__dataclass_fields__)
+        known = set(pick_task_class(self.env).Config.__dataclass_fields__)
         unknown = sorted(set(self.overrides) - known)
         if unknown:
             raise ValueError(f"--overrides has unknown settings {unknown}; known: {sorted(known)}")
@@ -90,20 +93,26 @@ class TrainPick(CommandConfig):
 
     def env_kwargs(self) -> dict:
         """Keyword arguments of the environment."""
-        from clothlab.tasks.pick_config import PickConfig, PickConveyorConfig
+        from clothlab.tasks.pick import pick_task_class
 
         kwargs = {"objects": self.objects, "obs": self.obs, "threads": self.threads}
         kwargs.update(self.overrides)
         if "max_episode_steps" in kwargs:
             kwargs["max_episode_steps"] = int(kwargs["max_episode_steps"])
-        cls = PickConveyorConfig if self.env == "conveyor" else PickConfig
-        cls(**kwargs)
+        pick_task_class(self.env).Config(**kwargs)
         return kwargs
 
 
+ENV_IDS = {
+    "static": "clothlab/PickStatic-v0",
+    "conveyor": "clothlab/PickConveyor-v0",
+    "textile": "clothlab/PickTextile-v0",
+}
+
+
 def env_id(env: str) -> str:
-    """Gymnasium id of a picking environment (``static`` or ``conveyor``)."""
-    return "clothlab/PickConveyor-v0" if env == "conveyor" else "clothlab/PickStatic-v0"
+    """Gymnasium id of a picking environment (``static``, ``conveyor`` or ``textile``)."""
+    return ENV_IDS[env]
 
 
 def ppo_config(args: TrainPick):
@@ -151,9 +160,9 @@ def train_pick(args: TrainPick) -> dict:
     imitation = {}
     if args.imitation:
         from clothlab.learning.pick_imitation import clone_into, collect_demonstrations
-        from clothlab.tasks.pick import PickConveyorTask, PickTask
+        from clothlab.tasks.pick import pick_task_class
 
-        cls = PickConveyorTask if args.env == "conveyor" else PickTask
+        cls = pick_task_class(args.env)
         task = cls(cls.Config(**args.env_kwargs()), args.num_envs)
         demos = collect_demonstrations(
             task,

@@ -255,3 +255,14 @@ class PickConveyorTask(PickTask):
 
     name: ClassVar[str] = "pick"
     Config: ClassVar[type] = PickConveyorConfig
+
+
+def pick_task_class(env: str) -> type:
+    """The task class of a picking environment: ``static``, ``conveyor`` or ``textile``."""
+    if env == "textile":
+        from clothlab.tasks.pick_textile import PickTextileTask
+
+        return PickTextileTask
+    if env not in ("static", "conveyor"):
+        raise ValueError(f"env must be static, conveyor or textile, got {env!r}")
+    return PickConveyorTask if env == "conveyor" else PickTask

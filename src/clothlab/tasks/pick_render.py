@@ -1,9 +1,10 @@
 """Pictures of the picking scene with clothlab's CPU rasterizer (no OpenGL needed): the Panda,
-the object and the belt drawn from their collision geometry as occluders.
+the object and the belt drawn from their collision geometry as occluders, or the textile
+task's cloth.
 
 The camera is the seed's (``004_4cf5b7ae640a24f4.txt``, 3.3.2): in front of the workspace,
-87 degree field of view, 224 x 224 pixels. The rasterizer draws a cloth plus occluders; here the
-cloth is a 2 x 2 particle patch parked under the table, where the table hides it.
+87 degree field of view, 224 x 224 pixels. The rasterizer draws a cloth plus occluders; the rigid
+tasks' cloth is a 2 x 2 particle patch parked under the table, where the table hides it.
 """
 
 from __future__ import annotations
@@ -71,8 +72,8 @@ def _geometry(model) -> tuple[list[int], list[np.ndarray], np.ndarray, np.ndarra
 
 
 def render_pick(task, env: int, size: int = IMAGE_SIZE) -> np.ndarray:
-    """RGB image of one environment of a :class:`clothlab.tasks.pick.PickTask`,
-    shape (size, size, 3), uint8."""
+    """RGB image of one environment of a picking task, shape (size, size, 3), uint8: the
+    rigid tasks' object, or the textile task's cloth (its ``sim``)."""
     model, data = task.models[env], task.datas[env]
     geoms, local, triangles, colors = _geometry(model)
     parts = [
@@ -81,8 +82,12 @@ def render_pick(task, env: int, size: int = IMAGE_SIZE) -> np.ndarray:
     ]
     parts.append(local[-1])
     occluders = Occluders(np.concatenate(parts)[None], triangles, colors, len(triangles) - 12)
-    patch = _hidden_patch()
-    flat = patch.rest_positions
-    positions = np.concatenate([flat, np.full((len(flat), 1), -0.3)], axis=1)[None]
-    renderer = Renderer(pick_camera(size), patch)
+    cloth = getattr(task, "sim", None)
+    if cloth is not None:
+        mesh, positions = cloth.mesh, cloth.positions[env : env + 1]
+    else:
+        mesh = _hidden_patch()
+        flat = mesh.rest_positions
+        positions = np.concatenate([flat, np.full((len(flat), 1), -0.3)], axis=1)[None]
+    renderer = Renderer(pick_camera(size), mesh)
     return renderer.render(positions, table_heights=-0.3, occluders=occluders).rgb[0]

@@ -39,9 +39,9 @@ class SceneIndex:
         lower, upper: Arm joint limits [rad], shape (7,).
         tcp_site: Site between the fingertips (z: approach direction).
         tip_sites: The two fingertip sites.
-        object_body: Body id of the object.
-        object_qpos: First ``qpos`` index of the object's free joint (7 numbers).
-        object_dof: First ``qvel`` index of the free joint (6 numbers).
+        object_body: Body id of the object (-1 without one).
+        object_qpos: First ``qpos`` index of the object's free joint (7 numbers; -1).
+        object_dof: First ``qvel`` index of the free joint (6 numbers; -1).
         belt_qpos: ``qpos`` index of the belt's slide joint (-1 without a belt).
         belt_dof: ``qvel`` index of the belt (-1 without a belt).
         belt_ctrl: Actuator of the belt (-1 without a belt).
@@ -144,8 +144,9 @@ def _add_belt(world) -> None:
 
 
 @cache
-def pick_model(obj: PickObject, conveyor: bool, timestep: float):
-    """The compiled scene with ``obj`` (cached per object, belt and step).
+def pick_model(obj: PickObject | None, conveyor: bool, timestep: float):
+    """The compiled scene with ``obj`` (cached per object, belt and step); ``None``: no rigid
+    object (the textile task's cloth lives in clothlab's solver).
 
     Returns:
         ``(mujoco.MjModel, SceneIndex)``.
@@ -156,7 +157,7 @@ def pick_model(obj: PickObject, conveyor: bool, timestep: float):
     from clothlab.robots.scene import build_spec
 
     world = build_spec(robot_spec(ROBOT), max_obstacles=0)
-    world.modelname = f"clothlab_pick_{obj.name}"
+    world.modelname = f"clothlab_pick_{obj.name if obj is not None else 'textile'}"
     world.option.timestep = timestep
     # Elliptic friction cones and a high impedance ratio keep a pinched object from creeping
     # out of the jaw (MuJoCo's documented recommendation for grasping).
@@ -174,18 +175,19 @@ def pick_model(obj: PickObject, conveyor: bool, timestep: float):
         world.body(f"{PREFIX}panda_{side}finger").add_site(name=f"tip_{k}", pos=list(FINGERTIP))
     if conveyor:
         _add_belt(world)
-    _add_object(world, obj)
+    if obj is not None:
+        _add_object(world, obj)
     model = world.compile()
-    return model, _index(model, conveyor)
+    return model, _index(model, conveyor, obj is not None)
 
 
-def _index(model, conveyor: bool) -> SceneIndex:
+def _index(model, conveyor: bool, with_object: bool) -> SceneIndex:
     import mujoco
 
     arm = [model.joint(f"{PREFIX}panda_joint{i}") for i in range(1, 8)]
     fingers = [model.joint(f"{PREFIX}panda_finger_joint{i}") for i in (1, 2)]
     actuator = {model.actuator(i).name: i for i in range(model.nu)}
-    free = model.joint("object_free")
+    free = model.joint("object_free") if with_object else None
     home = model.qpos0.copy()
     from clothlab.robots.models import PANDA_EXAMPLE
 
@@ -204,9 +206,9 @@ def _index(model, conveyor: bool) -> SceneIndex:
         upper=np.array([j.range[1] for j in arm]),
         tcp_site=model.site(f"{PREFIX}arm_tcp").id,
         tip_sites=(model.site("tip_0").id, model.site("tip_1").id),
-        object_body=model.body("object").id,
-        object_qpos=int(free.qposadr[0]),
-        object_dof=int(free.dofadr[0]),
+        object_body=model.body("object").id if with_object else -1,
+        object_qpos=int(free.qposadr[0]) if free is not None else -1,
+        object_dof=int(free.dofadr[0]) if free is not None else -1,
         belt_qpos=int(belt.qposadr[0]) if belt is not None else -1,
         belt_dof=int(belt.dofadr[0]) if belt is not None else -1,
         belt_ctrl=actuator["belt_drive"] if conveyor else -1,

@@ -94,6 +94,14 @@ ENVS: dict[str, EnvEntry] = {
         smoke_kwargs={"max_episode_steps": 20, "threads": 1},
         full_observation_kwargs={"obs": "bbox"},
     ),
+    "clothlab/PickTextile-v0": EnvEntry(
+        "clothlab/PickTextile-v0",
+        "clothlab.tasks.pick_textile:PickTextileTask",
+        "a Panda picks a crumpled cloth off a belt moving at 5 cm/s and lifts it clear, "
+        "per-step delta-pose actions (seed 004's design on clothlab's solver)",
+        smoke_kwargs={"max_episode_steps": 20, "threads": 1, "num_starts": 4},
+        full_observation_kwargs={"obs": "bbox"},
+    ),
     "clothlab/FakeFolding-v0": EnvEntry(
         "clothlab/FakeFolding-v0",
         "clothlab.tasks.fake_folding:FakeFoldingTask",
