@@ -31,6 +31,8 @@ ROWS = (
     ("static", "bottles", "pose", "held-out", "ppo"),
     *[("conveyor", "bottles", "pose", "train", p) for p in ("ppo", "scripted", "fixed", "random")],
     ("conveyor", "bottles", "pose", "held-out", "ppo"),
+    *[("textile", "rags", "pose", "train", p) for p in ("ppo", "scripted", "fixed", "random")],
+    ("textile", "rags", "pose", "held-out", "ppo"),
 )
 
 

@@ -13,6 +13,7 @@ SEED = {
     ("static", "shapes", "train"): "per YCB object, 0-100 % (Fig. 3.4)",
     ("static", "bottles", "train"): "25 % jaw, 80 % hand",
     ("conveyor", "bottles", "train"): "87 % hand (10 cm target)",
+    ("textile", "rags", "train"): "not in the seed (issue goal 90 %)",
 }
 POLICY_NAMES = {
     "ppo": "PPO (shipped)",
@@ -44,6 +45,8 @@ def pick(load: Callable[[str], dict], revision: Callable[..., str]) -> str:
             t = r["training"]
             training = f"{t['seconds'] / 60:.1f} min, {t['steps'] / 1e6:.2f} M steps"
         task = "table" if env == "static" else f"belt {100 * r['belt_speed']:.0f} cm/s"
+        if env == "textile":
+            task += ", crumpled cloth"
         ttl = r["time_to_lift_mean"]
         seed = SEED.get((env, objects, split), "") if policy == "ppo" else ""
         lines.append(

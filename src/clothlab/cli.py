@@ -276,6 +276,8 @@ def _train(args: list[str]) -> None:
         from clothlab.learning.train_fold import TrainFold
         from clothlab.learning.train_grasp_net import TrainGraspNet
         from clothlab.learning.train_pick import TrainPick, report
+        from clothlab.learning.train_pick_visual import TrainPickVisual
+        from clothlab.learning.train_pick_visual import report as report_visual
     except ImportError as error:  # torch is in the [learn] extra
         raise ImportError(
             f"`clothlab train` needs the learning extra ({error}); install it with "
@@ -288,6 +290,7 @@ def _train(args: list[str]) -> None:
         "fold": (TrainFold, _train_fold),
         "grasp-net": (TrainGraspNet, _train_grasp_net),
         "pick": (TrainPick, report),
+        "pick-visual": (TrainPickVisual, report_visual),
     }
     config = _parse(
         {name: command for name, (command, _) in commands.items()},

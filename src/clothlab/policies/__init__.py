@@ -62,6 +62,7 @@ POLICIES: dict[str, dict[str, str]] = {
         "scripted": "clothlab.policies.pick:ScriptedPickPolicy",
         "random": "clothlab.policies.pick:RandomPickPolicy",
         "fixed": "clothlab.policies.pick:FixedPickPolicy",
+        "visual": "clothlab.policies.pick_visual:VisualPickPolicy",
     },
     "fake-folding": FOLD_POLICIES,
     "tiago-folding": FOLD_POLICIES,  # the same regressors on the head camera's layer image

@@ -35,6 +35,7 @@ from clothlab.tasks.pick_arm import PandaArms
 from clothlab.tasks.pick_config import (
     FINGERTIP_OFFSET,
     LIFT_OFFSET,
+    PROPRIO,
     PickConfig,
     PickConveyorConfig,
 )
@@ -74,9 +75,19 @@ class PickTask(PandaArms):
         self.conveyor = config.env == "conveyor"
         self.surface = surface_height(self.conveyor)
         self.boxes = [local_box(obj) for obj in self.objects]
-        obs_dim = 24 if config.obs == "pose" else 41
+        obs_dim = 41 if config.obs == "bbox" else 24
         # Positions [m], unit quaternions and the opening [m]: all within +-OBS_BOUND.
-        self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (obs_dim,), np.float32)
+        state_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (obs_dim,), np.float32)
+        self.observation_space = state_space
+        if config.obs == "rgb":
+            size = config.image_size
+            self.observation_space = spaces.Dict(
+                {
+                    "rgb": spaces.Box(0, 255, (size, size, 3), np.uint8),
+                    "proprio": spaces.Box(-OBS_BOUND, OBS_BOUND, (14,), np.float32),
+                }
+            )
+            self._images = np.zeros((num_envs, size, size, 3), np.uint8)
         self.action_space = spaces.Box(-1.0, 1.0, (config.action_dim,), np.float32)
         first_model, index = pick_model(self.objects[0], self.conveyor, config.timestep)
         self._init_arms(first_model, index, num_envs, config.threads)
@@ -187,7 +198,7 @@ class PickTask(PandaArms):
         if len(ids) == 0:
             return
         rotation = self.object_rotation[ids]
-        if self.config.obs == "pose":
+        if self.config.obs != "bbox":
             pose = np.concatenate([self.com[ids], quaternion(rotation)], axis=1)
         else:
             boxes = [self.boxes[k] for k in self.object_id[ids]]
@@ -210,8 +221,23 @@ class PickTask(PandaArms):
             .clip(-OBS_BOUND, OBS_BOUND)
             .astype(np.float32)
         )
+        if self.config.obs == "rgb":
+            from clothlab.tasks.pick_render import render_pick
 
-    def observation(self, env_ids: np.ndarray | None = None) -> np.ndarray:
+            for env in ids:
+                self._images[env] = render_pick(
+                    self, int(env), self.config.image_size, self.config.camera_offset
+                )
+
+    def observation(self, env_ids: np.ndarray | None = None) -> np.ndarray | dict:
+        ids = np.arange(self.num_envs) if env_ids is None else np.asarray(env_ids)
+        if self.config.obs == "rgb":
+            return {"rgb": self._images[ids].copy(), "proprio": self._obs[ids, PROPRIO].copy()}
+        return self._obs[ids].copy()
+
+    def state_observation(self, env_ids: np.ndarray | None = None) -> np.ndarray:
+        """The ``pose`` observation of ``env_ids`` whatever ``obs`` is, shape (E, 24)
+        (labels for a visual policy's pose head; ``bbox`` tasks: their 41-vector)."""
         ids = np.arange(self.num_envs) if env_ids is None else np.asarray(env_ids)
         return self._obs[ids].copy()
 

@@ -4,7 +4,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-OBSERVATIONS = ("pose", "bbox")
+OBSERVATIONS = ("pose", "bbox", "rgb")
+#: Entries of the hand's state in a state observation (TCP position and quaternion, fingertips,
+#: opening): the ``proprio`` part of an ``rgb`` observation.
+PROPRIO = slice(7, 21)
 ENVIRONMENTS = ("static", "conveyor")
 SPLITS = ("train", "held-out")
 GRIPPERS = ("jaw",)
@@ -27,7 +30,11 @@ class PickConfig:
         objects: Object set (:func:`clothlab.tasks.pick_objects.object_set`).
         split: ``"train"`` or ``"held-out"`` objects of the set.
         obs: ``"pose"`` (object position + quaternion) or ``"bbox"`` (the 8 corners of its
-            oriented bounding box) beside the hand's state.
+            oriented bounding box) beside the hand's state; ``"rgb"``: the seed's front camera
+            image (``image_size`` square, 87 degrees) and the hand's state (``proprio``, 14).
+        image_size: Side of the ``rgb`` image [px] (seed: 224).
+        camera_offset: Displacement of the camera from its calibrated position [m] (the
+            seed's miscalibration test, Tables 3.2/3.3: 2 mm and 1 mm).
         gripper: ``"jaw"`` (the Panda hand). The seed's five-finger hand is not available
             offline.
         belt_speed: Belt speed [m/s] (conveyor; seed: 0.05).
@@ -58,6 +65,8 @@ class PickConfig:
     split: str = "train"
     obs: str = "pose"
     gripper: str = "jaw"
+    image_size: int = 224
+    camera_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
     belt_speed: float = 0.05
     target_height: float = 0.15
     lift_off_height: float = 0.03
@@ -106,6 +115,13 @@ class PickConfig:
             ("orientation_dofs", self.orientation_dofs in (1, 3), "1 or 3"),
             ("start_std", 0.0 <= self.start_std <= 0.1, "[0, 0.1] m"),
             ("threads", 1 <= self.threads <= 64, "[1, 64]"),
+            ("image_size", 32 <= self.image_size <= 512, "[32, 512] px"),
+            (
+                "camera_offset",
+                len(self.camera_offset) == 3
+                and all(abs(float(v)) <= 0.1 for v in self.camera_offset),
+                "3 values within +-0.1 m",
+            ),
         )
         for name, ok, allowed in checks:
             if not ok:

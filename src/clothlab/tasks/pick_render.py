@@ -23,11 +23,13 @@ OBJECT_COLOR, BELT_COLOR, TABLE_COLOR = (0.95, 0.75, 0.1), (0.12, 0.12, 0.12), (
 LINK_COLOR, HAND_COLOR = (0.85, 0.85, 0.88), (0.25, 0.25, 0.28)
 
 
-def pick_camera(size: int = IMAGE_SIZE) -> Camera:
-    """The seed's front camera, looking at the workspace centre from +y, slightly down."""
+def pick_camera(size: int = IMAGE_SIZE, offset=(0.0, 0.0, 0.0)) -> Camera:
+    """The seed's front camera, looking at the workspace centre from +y, slightly down;
+    ``offset`` [m] displaces it (a miscalibrated mount: same orientation)."""
     target = np.array([0.0, 0.0, 0.05])
     position = np.array(CAMERA_POSITION)
     forward = (target - position) / np.linalg.norm(target - position)
+    position = position + np.asarray(offset, dtype=float)
     right = np.cross(forward, [0.0, 0.0, 1.0])
     right /= np.linalg.norm(right)
     down = np.cross(forward, right)
@@ -71,7 +73,7 @@ def _geometry(model) -> tuple[list[int], list[np.ndarray], np.ndarray, np.ndarra
     return geoms, local, np.concatenate(faces), np.concatenate(colors)
 
 
-def render_pick(task, env: int, size: int = IMAGE_SIZE) -> np.ndarray:
+def render_pick(task, env: int, size: int = IMAGE_SIZE, offset=(0.0, 0.0, 0.0)) -> np.ndarray:
     """RGB image of one environment of a picking task, shape (size, size, 3), uint8: the
     rigid tasks' object, or the textile task's cloth (its ``sim``)."""
     model, data = task.models[env], task.datas[env]
@@ -89,5 +91,5 @@ def render_pick(task, env: int, size: int = IMAGE_SIZE) -> np.ndarray:
         mesh = _hidden_patch()
         flat = mesh.rest_positions
         positions = np.concatenate([flat, np.full((len(flat), 1), -0.3)], axis=1)[None]
-    renderer = Renderer(pick_camera(size), mesh)
+    renderer = Renderer(pick_camera(size, offset), mesh)
     return renderer.render(positions, table_heights=-0.3, occluders=occluders).rgb[0]

@@ -316,9 +316,7 @@ class PickTextileTask(PandaArms):
         pad gap."""
         sim = self.sim
         x, thickness = sim.positions, sim.thickness
-        lying = (x[..., 2] - BELT_TOP <= LYING_LAYERS * thickness[:, None]) & (
-            sim.attachments < 0
-        )
+        lying = (x[..., 2] - BELT_TOP <= LYING_LAYERS * thickness[:, None]) & (sim.attachments < 0)
         d_sq = np.sum((x[:, None, :, :2] - centres[:, :, None, :2]) ** 2, axis=3)
         radius_sq = (self._box_halves[:, :2] ** 2).sum(axis=1)[None, :, None]
         under = (d_sq < radius_sq) & lying[:, None, :]

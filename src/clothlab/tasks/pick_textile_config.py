@@ -5,7 +5,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from clothlab.cloth import MaterialRanges
-from clothlab.tasks.pick_config import GRIPPERS, OBSERVATIONS, SPLITS
+from clothlab.tasks.pick_config import GRIPPERS, SPLITS
+
+OBSERVATIONS = ("pose", "bbox")
 
 #: Materials drawn per episode: rags to light towels (density, bending, friction on the belt).
 TEXTILE_MATERIALS = MaterialRanges(

@@ -1,0 +1,163 @@
+"""The visual picking policy (seed ``004_4cf5b7ae640a24f4.txt``, 3.3.2): the front camera's
+RGB image and the hand's state in, an action out, with numpy inference.
+
+A small CNN (trained from scratch by ``clothlab train pick-visual``; the seed's R3M/ResNet-18
+weights are not reachable offline) estimates the object's position and the yaw of its long
+axis from the image and the hand's state; that estimate takes the place of the true pose in
+the shipped state-space PPO policy's observation (an auxiliary-pose-head design: the control
+half is the state policy, so the encoder's error is the only new source of failure and can be
+measured on its own). The yaw is read modulo pi (a lemon turned half a turn looks the same).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from clothlab.policies.base import Policy
+from clothlab.policies.pick import ASSETS, PickNetwork, shipped_policy
+from clothlab.tasks.pick_config import PROPRIO
+
+FORMAT = "clothlab-pick-visual-1"
+#: The encoder's layers: (name, stride, padding) of each convolution (ReLU after each).
+CONVOLUTIONS = (("conv0", 4, 2), ("conv1", 2, 1), ("conv2", 1, 1), ("conv3", 1, 1))
+HEAD = ("fc0", "fc1", "out")
+
+
+def conv2d(x: np.ndarray, weight: np.ndarray, bias: np.ndarray, stride: int, pad: int):
+    """A 2-D convolution as torch's ``conv2d``: x (B, C, H, W), weight (O, C, k, k)."""
+    k = weight.shape[2]
+    x = np.pad(x, ((0, 0), (0, 0), (pad, pad), (pad, pad)))
+    windows = np.lib.stride_tricks.sliding_window_view(x, (k, k), axis=(2, 3))
+    windows = windows[:, :, ::stride, ::stride]  # (B, C, H', W', k, k)
+    out = np.einsum("bchwij,ocij->bohw", windows, weight, optimize=True)
+    return out + bias[None, :, None, None]
+
+
+def spatial_soft_argmax(features: np.ndarray) -> np.ndarray:
+    """Expected image coordinates in [-1, 1] of each channel's softmax, (B, C, H, W) ->
+    (B, 2 C) (x then y per channel), as in Levine et al.'s visuomotor policies."""
+    b, c, h, w = features.shape
+    flat = features.reshape(b, c, h * w)
+    flat = np.exp(flat - flat.max(axis=2, keepdims=True))
+    flat /= flat.sum(axis=2, keepdims=True)
+    ys, xs = np.meshgrid(np.linspace(-1, 1, h), np.linspace(-1, 1, w), indexing="ij")
+    ex = flat @ xs.ravel()
+    ey = flat @ ys.ravel()
+    return np.stack([ex, ey], axis=2).reshape(b, 2 * c)
+
+
+class PoseEncoder:
+    """The exported CNN: images (B, S, S, 3) uint8 and proprio (B, 14) -> object position [m]
+    (B, 3) and long-axis yaw [rad] (B,).
+
+    Args:
+        path: ``pick_visual_<env>_<objects>.npz`` written by ``clothlab train pick-visual``.
+
+    Raises:
+        FileNotFoundError, ValueError: A missing or malformed file (named, with the command
+            that re-creates it).
+    """
+
+    def __init__(self, path: Path | str) -> None:
+        import json
+
+        self.path = Path(path)
+        hint = "re-create it with `clothlab train pick-visual`"
+        if not self.path.is_file():
+            raise FileNotFoundError(f"no visual picking policy at {self.path}; {hint}")
+        try:
+            with np.load(self.path, allow_pickle=False) as data:
+                arrays = {k: data[k] for k in data.files}
+            meta = json.loads(str(arrays.pop("meta")))
+        except Exception as error:  # noqa: BLE001 (any unreadable file gets the same message)
+            raise ValueError(
+                f"{self.path} is not a readable policy file ({error}); {hint}"
+            ) from error
+        if meta.get("format") != FORMAT:
+            raise ValueError(f"{self.path} is not a {FORMAT} file; {hint}")
+        names = [f"{n}.{p}" for n, *_ in CONVOLUTIONS for p in ("weight", "bias")]
+        names += [f"{n}.{p}" for n in HEAD for p in ("weight", "bias")]
+        names += ["proprio_mean", "proprio_std", "target_mean", "target_std"]
+        missing = [n for n in names if n not in arrays]
+        if missing:
+            raise ValueError(f"{self.path} lacks {missing}; {hint}")
+        if not all(np.all(np.isfinite(arrays[n])) for n in names):
+            raise ValueError(f"{self.path} holds NaN or infinite weights; {hint}")
+        self.arrays, self.meta = arrays, meta
+        self.image_size = int(meta["image_size"])
+
+    def __call__(self, images: np.ndarray, proprio: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        a = self.arrays
+        images = np.asarray(images)
+        size = self.image_size
+        if images.ndim != 4 or images.shape[1:] != (size, size, 3):
+            raise ValueError(f"images must have shape (B, {size}, {size}, 3), got {images.shape}")
+        x = images.astype(np.float32).transpose(0, 3, 1, 2) / 255.0 - 0.5
+        for name, stride, pad in CONVOLUTIONS:
+            x = np.maximum(conv2d(x, a[f"{name}.weight"], a[f"{name}.bias"], stride, pad), 0.0)
+        keypoints = spatial_soft_argmax(x)
+        hand = (np.asarray(proprio, np.float32) - a["proprio_mean"]) / a["proprio_std"]
+        h = np.concatenate([keypoints, hand], axis=1)
+        for name in HEAD[:-1]:
+            h = np.maximum(h @ a[f"{name}.weight"].T + a[f"{name}.bias"], 0.0)
+        out = h @ a["out.weight"].T + a["out.bias"]
+        out = out * a["target_std"] + a["target_mean"]
+        position = out[:, :3]
+        yaw = 0.5 * np.arctan2(out[:, 4], out[:, 3])
+        return position.astype(np.float64), yaw.astype(np.float64)
+
+
+def yaw_quaternion(yaw: np.ndarray) -> np.ndarray:
+    """Quaternions (w, x, y, z) of rotations about z by ``yaw`` [rad], (B,) -> (B, 4)."""
+    q = np.zeros((len(yaw), 4))
+    q[:, 0], q[:, 3] = np.cos(yaw / 2), np.sin(yaw / 2)
+    return q
+
+
+def state_from_estimate(position: np.ndarray, yaw: np.ndarray, proprio: np.ndarray) -> np.ndarray:
+    """The state policy's ``pose`` observation (B, 24) from an estimated object position
+    [m] and yaw [rad] and the hand's state (B, 14)."""
+    tcp = proprio[:, :3]
+    return np.concatenate([position, yaw_quaternion(yaw), proprio, position - tcp], axis=1)
+
+
+def shipped_visual(env: str, objects: str) -> Path:
+    """Path of the shipped visual encoder of an environment and object set."""
+    return ASSETS / f"pick_visual_{env}_{objects}.npz"
+
+
+class VisualPickPolicy(Policy):
+    """The CNN's pose estimate fed to the shipped state-space PPO policy (``--obs rgb``);
+    ``weights=`` another encoder file."""
+
+    name = "visual"
+
+    def __init__(self, context, num_envs: int, weights: Path | str | None = None) -> None:
+        super().__init__(context, num_envs)
+        config = context.config
+        if config.obs != "rgb":
+            raise ValueError("the visual policy reads images: make the task with obs='rgb'")
+        self.encoder = PoseEncoder(weights or shipped_visual(config.env, config.objects))
+        if self.encoder.image_size != config.image_size:
+            raise ValueError(
+                f"the encoder reads {self.encoder.image_size} px images, the task renders "
+                f"{config.image_size} px"
+            )
+        controller = shipped_policy(config.env, config.objects, "pose")
+        if not controller.is_file():
+            raise FileNotFoundError(
+                f"no state policy at {controller}; train it with `clothlab train pick "
+                f"--env {config.env} --objects {config.objects}`"
+            )
+        self.network = PickNetwork(controller)
+
+    def act(self, observation, env_ids):
+        ids = np.asarray(env_ids)
+        position, yaw = self.encoder(observation["rgb"][ids], observation["proprio"][ids])
+        proprio = np.asarray(observation["proprio"][ids], dtype=np.float64)
+        return self.network(state_from_estimate(position, yaw, proprio))
+
+
+__all__ = ["PROPRIO", "PoseEncoder", "VisualPickPolicy", "shipped_visual", "state_from_estimate"]
