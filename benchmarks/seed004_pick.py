@@ -5,7 +5,10 @@
     python benchmarks/seed004_pick.py --only pick_static_lemon_pose_train_ppo
 
 File names: ``pick_<env>_<objects>_<obs>_<split>_<policy>.json``; policy ``scratch`` is the
-PPO policy trained without the imitation start (``assets/pick_static_lemon_scratch.npz``).
+PPO policy trained without the imitation start (``assets/pick_static_lemon_scratch.npz``);
+``visual`` is the CNN pose encoder feeding the pose policy on the front camera's images, and
+``visual-miscal`` the same with the camera 1 mm off laterally (x) and 2 mm longitudinally
+(towards the workspace, -y), seed Table 3.3's miscalibration.
 """
 
 from __future__ import annotations
@@ -16,6 +19,8 @@ from pathlib import Path
 
 RESULTS = Path(__file__).resolve().parent / "results"
 EPISODES = 500
+#: Seed Table 3.3's camera miscalibration [m]: 1 mm lateral (x), 2 mm longitudinal (-y).
+MISCALIBRATION = (0.001, -0.002, 0.0)
 
 #: (env, objects, obs, split, policy) of every row.
 ROWS = (
@@ -33,6 +38,11 @@ ROWS = (
     ("conveyor", "bottles", "pose", "held-out", "ppo"),
     *[("textile", "rags", "pose", "train", p) for p in ("ppo", "scripted", "fixed", "random")],
     ("textile", "rags", "pose", "held-out", "ppo"),
+    *[
+        ("static", "lemon", "rgb", split, p)
+        for p in ("visual", "visual-miscal")
+        for split in ("train", "held-out")
+    ],
 )
 
 
@@ -47,9 +57,11 @@ def run(row: tuple[str, ...]) -> dict:
     from clothlab.policies.pick import ASSETS
 
     env, objects, obs, split, policy = row
-    weights = None
+    weights, offset = None, (0.0, 0.0, 0.0)
     if policy == "scratch":  # trained with --no-imitation (the seed's way), shipped beside
         policy, weights = "ppo", ASSETS / f"pick_{env}_{objects}_scratch.npz"
+    if policy == "visual-miscal":
+        policy, offset = "visual", MISCALIBRATION
     args = PickBench(
         env=env,
         objects=objects,
@@ -57,6 +69,7 @@ def run(row: tuple[str, ...]) -> dict:
         split=split,
         policy=policy,
         weights=weights,
+        camera_offset=offset,
         episodes=EPISODES,
     )
     return run_pick_bench(args)
@@ -69,6 +82,11 @@ def copy_histories(folder: Path) -> None:
 
     for history in sorted(folder.glob("*_history.json")):
         name = history.name.removesuffix("_history.json")
+        if name.startswith("pick_visual_"):  # the encoder's history carries its summary
+            target = RESULTS / f"pick_training_visual_{name.removeprefix('pick_visual_')}.json"
+            target.write_text(history.read_text())
+            print(target.name, flush=True)
+            continue
         meta = PickNetwork(folder / f"pick_{name}.npz").meta
         out = {
             "name": name,

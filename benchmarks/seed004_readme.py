@@ -21,6 +21,15 @@ POLICY_NAMES = {
     "fixed": "best fixed plan (blind)",
     "random": "random",
     "scratch": "PPO from scratch (`--no-imitation`)",
+    "visual": "visual: CNN pose encoder + PPO (shipped)",
+    "visual-miscal": "visual, camera 1 mm / 2 mm off",
+}
+#: The seed's visual results (Tables 3.2 and 3.3), by (split, policy).
+VISUAL_SEED = {
+    ("train", "visual"): "97 % lemon (Table 3.2)",
+    ("held-out", "visual"): "92 % peach, 99 % plum",
+    ("train", "visual-miscal"): "5 % lemon (Table 3.3)",
+    ("held-out", "visual-miscal"): "10 % peach, 25 % plum",
 }
 
 
@@ -44,11 +53,18 @@ def pick(load: Callable[[str], dict], revision: Callable[..., str]) -> str:
         if r.get("training"):
             t = r["training"]
             training = f"{t['seconds'] / 60:.1f} min, {t['steps'] / 1e6:.2f} M steps"
+            if "encoder" in t:
+                encoder = t["encoder"]
+                training = (
+                    f"encoder {encoder['training_seconds'] / 60:.1f} min on "
+                    f"{encoder['views']:,} views, + the pose policy's {t['seconds'] / 60:.1f} min"
+                )
         task = "table" if env == "static" else f"belt {100 * r['belt_speed']:.0f} cm/s"
         if env == "textile":
             task += ", crumpled cloth"
         ttl = r["time_to_lift_mean"]
         seed = SEED.get((env, objects, split), "") if policy == "ppo" else ""
+        seed = VISUAL_SEED.get((split, policy), seed)
         lines.append(
             f"| {task} | {objects} ({split}) | {obs} | {POLICY_NAMES[policy]} | {_ci(r)} | "
             f"{r['picks_per_minute']:.1f} | {'-' if ttl is None else f'{ttl:.2f}'} | "

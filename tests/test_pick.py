@@ -248,3 +248,7 @@ def test_demo_stage_pick_writes_the_gif_of_a_successful_pick(tmp_path, capsys):
 
     frames = iio.imread(tmp_path / "pick.gif", index=None)
     assert frames.shape[0] > 10 and frames.shape[1:3] == (224, 224)
+    textile = json.loads((tmp_path / "metrics.json").read_text())["pick_textile"]
+    assert textile["success"] and textile["env"] == "textile"
+    frames = iio.imread(tmp_path / "pick_textile.gif", index=None)
+    assert frames.shape[0] > 10 and frames.shape[1:3] == (224, 224)

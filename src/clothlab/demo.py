@@ -40,7 +40,8 @@ class DemoConfig(CommandConfig):
     stage: str = "flatten"
     """flatten (the flattening episode, and the fling unless --no-fling), unfold-air (one
     unfolding-in-the-air trial with the grasp-point network: unfold_air.gif, metrics.json) or
-    pick (the PPO policy picks a held-out bottle from the moving belt: pick.gif)."""
+    pick (the PPO policies pick a held-out bottle and a crumpled cloth from the moving belt:
+    pick.gif, pick_textile.gif)."""
     item: int = 0
     """--stage unfold-air: the item (0-3 towels, 4-7 T-shirts; 2, 3, 6, 7 unseen in training)."""
     fps: int = 20
@@ -63,7 +64,10 @@ def run_demo(config: DemoConfig) -> dict:
     if config.stage == "pick":
         from clothlab.demo_pick import run_pick_segment
 
-        summary = {"pick": run_pick_segment(config.out, config.seed, config.fps)}
+        summary = {
+            "pick": run_pick_segment(config.out, config.seed, config.fps),
+            "pick_textile": run_pick_segment(config.out, config.seed, config.fps, "textile"),
+        }
         (config.out / "metrics.json").write_text(json.dumps(summary, indent=2))
         return summary
     if config.stage == "unfold-air":

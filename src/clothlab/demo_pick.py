@@ -1,5 +1,6 @@
-"""``clothlab demo --stage pick``: the shipped PPO policy picks a deformed bottle from the belt
-moving at 5 cm/s (seed 004), filmed by the seed's front camera (``pick.gif``)."""
+"""``clothlab demo --stage pick``: the shipped PPO policies pick a deformed bottle and a
+crumpled cloth from the belt moving at 5 cm/s (seed 004), filmed by the seed's front camera
+(``pick.gif``, ``pick_textile.gif``)."""
 
 from __future__ import annotations
 
@@ -12,12 +13,13 @@ from clothlab.policies import make_policy
 
 
 def run_pick_segment(out: Path, seed: int, fps: int, env: str = "conveyor") -> dict:
-    """One episode of the shipped picking policy -> ``pick.gif`` (every policy step, 50 Hz,
-    shown at ``fps``)."""
-    from clothlab.tasks.pick import PickConveyorTask, PickTask
+    """One episode of the shipped picking policy -> ``pick.gif`` (``pick_textile.gif`` for
+    ``env="textile"``; every policy step, 50 Hz, shown at ``fps``)."""
+    from clothlab.tasks.pick import pick_task_class
 
-    cls = PickConveyorTask if env == "conveyor" else PickTask
-    task = cls(cls.Config(objects="bottles", split="held-out", threads=1), 1)
+    cls = pick_task_class(env)
+    objects = "rags" if env == "textile" else "bottles"
+    task = cls(cls.Config(objects=objects, split="held-out", threads=1), 1)
     policy = make_policy(task, "ppo")
     episode_seed = 100_000 * 9000 + seed  # beyond the benchmark's seeds
     ids = np.array([0])
@@ -32,10 +34,13 @@ def run_pick_segment(out: Path, seed: int, fps: int, env: str = "conveyor") -> d
             break
     frames += [frames[-1]] * fps
     out.mkdir(parents=True, exist_ok=True)
-    iio.imwrite(out / "pick.gif", np.stack(frames[::2]), duration=2000 / fps / 2, loop=0)
+    name = "pick_textile.gif" if env == "textile" else "pick.gif"
+    iio.imwrite(out / name, np.stack(frames[::2]), duration=2000 / fps / 2, loop=0)
     info = result.info
+    start = int(info["object"][0])
     return {
-        "object": task.objects[int(info["object"][0])].name,
+        "object": task.objects[start].name if env != "textile" else f"crumpled cloth {start}",
+        "gif": str(out / name),
         "seed": int(episode_seed),
         "env": env,
         "success": bool(info["success"][0]),
@@ -44,10 +49,15 @@ def run_pick_segment(out: Path, seed: int, fps: int, env: str = "conveyor") -> d
     }
 
 
-def pick_lines(trial: dict, out: Path) -> str:
+def pick_lines(trials: list[dict], out: Path) -> str:
     """What ``clothlab demo --stage pick`` prints."""
-    outcome = f"lifted it {trial['lift']:.2f} m" if trial["success"] else "missed it"
-    return (
-        f"the PPO policy on {trial['object']} (belt at 5 cm/s): {outcome} in "
-        f"{trial['seconds']:.2f} s\n  wrote {out / 'pick.gif'}, {out / 'metrics.json'}"
-    )
+    lines = []
+    for trial in trials:
+        outcome = f"lifted it {trial['lift']:.2f} m" if trial["success"] else "missed it"
+        if trial["success"] and trial["env"] == "textile":
+            outcome = f"lifted it clear of the belt (centroid up {trial['lift']:.2f} m)"
+        lines.append(
+            f"the PPO policy on a held-out {trial['object']} (belt at 5 cm/s): {outcome} in "
+            f"{trial['seconds']:.2f} s -> {trial['gif']}"
+        )
+    return "\n".join(lines + [f"  wrote {out / 'metrics.json'}"])

@@ -33,16 +33,21 @@ class PickBench(CommandConfig):
     gripper: str = "jaw"
     """jaw (the Panda hand). The seed's five-finger hand is not available (see README)."""
     obs: str = "pose"
-    """pose (object position + quaternion) or bbox (its 8 bounding-box corners)."""
+    """pose (object position + quaternion), bbox (its 8 bounding-box corners) or rgb (the
+    front camera, 224 px; --policy visual)."""
     objects: str | None = None
     """Object set: lemon, shapes or bottles (default lemon); textile: rags (the only set)."""
     split: str = "train"
     """train or held-out objects of the set."""
     policy: str = "ppo"
     """ppo (the shipped policy of --env/--objects/--obs), scripted (engineered, reads the
-    object state), fixed (one blind plan), random."""
+    object state), fixed (one blind plan), random, visual (--obs rgb: the CNN's pose estimate
+    fed to the shipped pose policy)."""
     weights: Path | None = None
-    """For --policy ppo: a `clothlab train pick` policy (.npz) instead of the shipped one."""
+    """For --policy ppo: a `clothlab train pick` policy (.npz) instead of the shipped one; for
+    --policy visual: a `clothlab train pick-visual` encoder."""
+    camera_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """Camera displacement from its calibrated pose [m] (--obs rgb; seed Tables 3.2/3.3)."""
     belt_speed: float = 0.05
     """Belt speed [m/s] (conveyor)."""
     episodes: int = 500
@@ -73,14 +78,29 @@ class PickBench(CommandConfig):
             "model here",
             self.gripper,
         )
-        require_flag("obs", self.obs in ("pose", "bbox"), "pose or bbox", self.obs)
+        require_flag("obs", self.obs in ("pose", "bbox", "rgb"), "pose, bbox or rgb", self.obs)
+        if self.obs == "rgb":
+            require_flag(
+                "policy",
+                self.policy in ("visual", "random"),
+                "--obs rgb takes --policy visual or random",
+                self.policy,
+            )
+        if self.policy == "visual":
+            require_flag("obs", self.obs == "rgb", "--policy visual needs --obs rgb", self.obs)
+        require_flag(
+            "obs", not (self.env == "textile" and self.obs == "rgb"), "textile: pose or bbox", "rgb"
+        )
         sets = ("rags",) if self.env == "textile" else ("lemon", "shapes", "bottles")
         require_flag("objects", self.objects in sets, " or ".join(sets), self.objects)
         require_flag("split", self.split in ("train", "held-out"), "train or held-out", self.split)
         require_flag("policy", self.policy in names, f"must be one of {names}", self.policy)
         if self.weights is not None:
             require_flag(
-                "policy", self.policy == "ppo", "--weights needs --policy ppo", self.policy
+                "policy",
+                self.policy in ("ppo", "visual"),
+                "--weights needs --policy ppo or visual",
+                self.policy,
             )
         require_flag(
             "belt-speed", 0.0 <= self.belt_speed <= 0.5, "must be in [0, 0.5] m/s", self.belt_speed
@@ -97,10 +117,14 @@ def env_settings(args: PickBench) -> dict:
     kwargs: dict[str, Any] = {"objects": args.objects, "split": args.split, "obs": args.obs}
     if args.env in ("conveyor", "textile"):
         kwargs["belt_speed"] = args.belt_speed
-    if args.policy == "ppo":
+    if args.obs == "rgb":
+        kwargs["camera_offset"] = tuple(args.camera_offset)
+    if args.policy in ("ppo", "visual"):
         from clothlab.policies.pick import PickNetwork, shipped_policy
 
-        path = args.weights or shipped_policy(args.env, args.objects, args.obs)
+        path = shipped_policy(args.env, args.objects, "pose" if args.obs == "rgb" else args.obs)
+        if args.policy == "ppo" and args.weights is not None:
+            path = args.weights
         if Path(path).is_file():
             trained = PickNetwork(path).env_kwargs
             for key in ("target_height", "max_episode_steps", "orientation_dofs"):
@@ -149,7 +173,7 @@ def run_pick_bench(args: PickBench) -> dict:
         for e in result.episodes
     ]
     training = None
-    if args.policy == "ppo":
+    if args.policy in ("ppo", "visual"):
         meta = policy.network.meta
         training = {
             "seconds": meta.get("training_seconds"),
@@ -157,6 +181,8 @@ def run_pick_bench(args: PickBench) -> dict:
             "imitation": meta.get("imitation", {}),
             "env_kwargs": meta.get("env_kwargs", {}),
         }
+        if args.policy == "visual":
+            training["encoder"] = policy.encoder.meta
     if hasattr(task, "objects"):
         names = [obj.name for obj in task.objects]
     else:  # textile: one crumpled start of the split per episode

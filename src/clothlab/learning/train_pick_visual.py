@@ -9,6 +9,11 @@ per environment step — 64 environments at about 6 ms an image on a CPU is 0.4 
 for the million steps the state policy took — while supervised pose labels are free in
 simulation, and the controller is already known to pick (the state rows of the table).
 
+Targets are image-space: the object's pixel (normalized to [-1, 1]) and depth along the
+optical axis, which the calibrated camera turns back into a position — a convolutional encoder
+with a spatial soft-argmax localizes in the image far more easily than it regresses world
+coordinates (a first run that regressed positions directly missed by 16 mm on average).
+
 Data: episodes of the shipped state policy on the training object with DART-style action
 noise (so the views cover the states a slightly wrong estimate leads to), every step's image,
 hand state and true pose. Loss: mean squared error of the standardized position and of
@@ -55,6 +60,8 @@ class TrainPickVisual(CommandConfig):
     """Episodes rendered at once."""
     out_dir: Path = Path("runs/pick_visual")
     """Where the encoder and its history go."""
+    views: Path | None = None
+    """Cache of the collected views (.npz): read if it exists (same settings), else written."""
     progress: bool = True
     """Show progress bars."""
 
@@ -153,22 +160,49 @@ def build_encoder(proprio_dim: int = 14):
     return Encoder()
 
 
+def image_targets(position: np.ndarray, yaw: np.ndarray, size: int) -> np.ndarray:
+    """The encoder's targets (N, 5): normalized pixel (u, v) in [-1, 1] and depth [m] of the
+    object in the calibrated camera, ``cos 2 yaw``, ``sin 2 yaw``."""
+    from clothlab.tasks.pick_render import pick_camera
+
+    pixels, depth = pick_camera(size).project(position)
+    uv = 2.0 * pixels / size - 1.0
+    return np.concatenate(
+        [uv, depth[:, None], np.cos(2 * yaw)[:, None], np.sin(2 * yaw)[:, None]], axis=1
+    )
+
+
+def _views(args: TrainPickVisual) -> dict[str, np.ndarray]:
+    """The collected views, from the cache when it holds these settings."""
+    stamp = json.dumps(
+        [args.env, args.objects, args.episodes, args.noise, args.image_size, args.seed]
+    )
+    if args.views is not None and Path(args.views).is_file():
+        with np.load(args.views) as data:
+            if str(data["stamp"]) == stamp:
+                return {k: data[k] for k in ("images", "proprio", "position", "yaw")}
+    views = collect_views(args)
+    if args.views is not None:
+        np.savez(args.views, stamp=stamp, **views)
+    return views
+
+
 def train_pick_visual(args: TrainPickVisual) -> dict:
     """Collects the views, trains the encoder, writes it; returns a summary."""
     import torch
 
     from clothlab.progress import progress_bar
     from clothlab.serialization import git_revision
+    from clothlab.tasks.pick_render import pick_camera
 
     torch.manual_seed(args.seed)
     torch.set_num_threads(2)
     start = time.perf_counter()
-    views = collect_views(args)
+    views = _views(args)
     collect_seconds = time.perf_counter() - start
     yaw = views["yaw"]
-    target = np.concatenate(
-        [views["position"], np.cos(2 * yaw)[:, None], np.sin(2 * yaw)[:, None]], axis=1
-    )
+    target = image_targets(views["position"], yaw, args.image_size)
+    camera = pick_camera(args.image_size)
     count = len(target)
     rng = np.random.default_rng(args.seed)
     order = rng.permutation(count)
@@ -195,7 +229,9 @@ def train_pick_visual(args: TrainPickVisual) -> dict:
             for chunk in np.array_split(held, max(1, len(held) // 128)):
                 image, hand, _ = tensors(chunk)
                 out = encoder(image, hand).numpy() * target_std + target_mean
-                errors.append(np.linalg.norm(out[:, :3] - views["position"][chunk], axis=1))
+                pixels = (out[:, :2] + 1.0) * args.image_size / 2
+                guess = camera.deproject(pixels, out[:, 2])
+                errors.append(np.linalg.norm(guess - views["position"][chunk], axis=1))
                 guess = 0.5 * np.arctan2(out[:, 4], out[:, 3])
                 diff = np.angle(np.exp(2j * (guess - yaw[chunk]))) / 2
                 yaw_errors.append(np.abs(diff))

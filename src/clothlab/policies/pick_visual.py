@@ -2,8 +2,9 @@
 RGB image and the hand's state in, an action out, with numpy inference.
 
 A small CNN (trained from scratch by ``clothlab train pick-visual``; the seed's R3M/ResNet-18
-weights are not reachable offline) estimates the object's position and the yaw of its long
-axis from the image and the hand's state; that estimate takes the place of the true pose in
+weights are not reachable offline) estimates the object's pixel, depth and the yaw of its long
+axis from the image and the hand's state; the calibrated camera turns pixel and depth into a
+position; that estimate takes the place of the true pose in
 the shipped state-space PPO policy's observation (an auxiliary-pose-head design: the control
 half is the state policy, so the encoder's error is the only new source of failure and can be
 measured on its own). The yaw is read modulo pi (a lemon turned half a turn looks the same).
@@ -104,7 +105,12 @@ class PoseEncoder:
             h = np.maximum(h @ a[f"{name}.weight"].T + a[f"{name}.bias"], 0.0)
         out = h @ a["out.weight"].T + a["out.bias"]
         out = out * a["target_std"] + a["target_mean"]
-        position = out[:, :3]
+        # Image-space estimate -> world, through the camera as calibrated (a displaced camera
+        # is not known to the policy: that is the miscalibration test).
+        from clothlab.tasks.pick_render import pick_camera
+
+        pixels = (out[:, :2] + 1.0) * self.image_size / 2
+        position = pick_camera(self.image_size).deproject(pixels, out[:, 2])
         yaw = 0.5 * np.arctan2(out[:, 4], out[:, 3])
         return position.astype(np.float64), yaw.astype(np.float64)
 
