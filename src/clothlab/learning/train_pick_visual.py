@@ -46,7 +46,7 @@ class TrainPickVisual(CommandConfig):
     """Noisy episodes of the state policy whose every step is a training view."""
     noise: float = 0.3
     """Action noise of those episodes (standard deviation, normalized actions)."""
-    epochs: int = 12
+    epochs: int = 16
     """Passes over the views."""
     batch_size: int = 64
     """Views per gradient step."""
