@@ -44,8 +44,10 @@ from clothlab.tasks.pick_textile_config import PickTextileConfig
 CLOSED_OPENING, OPEN_OPENING = 0.015, 0.03
 #: Bound of every observation entry.
 OBS_BOUND = 10.0
-#: Mean start position of the cloth, upstream on the belt [m].
-START_CENTRE = (-0.12, 0.0)
+#: Mean start position of the cloth, upstream on the belt [m] (with the default spread it
+#: starts between 45 cm upstream of the workspace centre, beyond the arm's reach, and 5 cm
+#: downstream: the policy must wait for it or catch it, not grasp one place at one time).
+START_CENTRE = (-0.2, 0.0)
 #: Half height of the Panda finger pads [m]: the TCP is this high when the pads touch the belt.
 PAD_HALF_HEIGHT = 0.0092
 #: Cloth thicknesses left between a finger pressed on the belt and the belt.

@@ -89,8 +89,8 @@ class PickTextileConfig:
     size_range: tuple[float, float] = (0.8, 1.2)
     materials: MaterialRanges | None = TEXTILE_MATERIALS
     num_starts: int = 64
-    start_spread: tuple[float, float] = (0.1, 0.07)
-    pinch_radius: float = 0.02
+    start_spread: tuple[float, float] = (0.25, 0.08)
+    pinch_radius: float = 0.025
     substeps: int = 8
     threads: int = 2
 
@@ -122,8 +122,8 @@ class PickTextileConfig:
             ("num_starts", 1 <= self.num_starts <= 4096, "[1, 4096]"),
             (
                 "start_spread",
-                0.0 <= self.start_spread[0] <= 0.15 and 0.0 <= self.start_spread[1] <= 0.08,
-                "[0, 0.15] x [0, 0.08] m",
+                0.0 <= self.start_spread[0] <= 0.3 and 0.0 <= self.start_spread[1] <= 0.08,
+                "[0, 0.3] x [0, 0.08] m",
             ),
             ("pinch_radius", 0.005 <= self.pinch_radius <= 0.05, "[0.005, 0.05] m"),
             ("substeps", 1 <= self.substeps <= 64, "[1, 64]"),
