@@ -9,10 +9,12 @@ per environment step — 64 environments at about 6 ms an image on a CPU is 0.4 
 for the million steps the state policy took — while supervised pose labels are free in
 simulation, and the controller is already known to pick (the state rows of the table).
 
-Targets are image-space: the object's pixel (normalized to [-1, 1]) and depth along the
-optical axis, which the calibrated camera turns back into a position — a convolutional encoder
-with a spatial soft-argmax localizes in the image far more easily than it regresses world
-coordinates (a first run that regressed positions directly missed by 16 mm on average).
+Targets are image-space: the object's pixel (normalized to [-1, 1]) and its height; the
+calibrated camera's ray through the pixel at that height is the position. A convolutional
+encoder with a spatial soft-argmax localizes in the image far more easily than it regresses
+world coordinates (a first run that regressed positions directly missed by 16 mm on average,
+one that regressed pixel and depth by 14 mm, 7 of them in depth), and a resting object's
+height is nearly constant.
 
 Data: episodes of the shipped state policy on the training object with DART-style action
 noise (so the views cover the states a slightly wrong estimate leads to), every step's image,
@@ -31,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from clothlab.checks import CommandConfig
-from clothlab.policies.pick_visual import CONVOLUTIONS, FORMAT, HEAD
+from clothlab.policies.pick_visual import CONVOLUTIONS, FORMAT, HEAD, ray_at_height
 
 
 @dataclass
@@ -46,7 +48,7 @@ class TrainPickVisual(CommandConfig):
     """Noisy episodes of the state policy whose every step is a training view."""
     noise: float = 0.3
     """Action noise of those episodes (standard deviation, normalized actions)."""
-    epochs: int = 16
+    epochs: int = 20
     """Passes over the views."""
     batch_size: int = 64
     """Views per gradient step."""
@@ -161,15 +163,14 @@ def build_encoder(proprio_dim: int = 14):
 
 
 def image_targets(position: np.ndarray, yaw: np.ndarray, size: int) -> np.ndarray:
-    """The encoder's targets (N, 5): normalized pixel (u, v) in [-1, 1] and depth [m] of the
-    object in the calibrated camera, ``cos 2 yaw``, ``sin 2 yaw``."""
+    """The encoder's targets (N, 5): normalized pixel (u, v) in [-1, 1] of the object in the
+    calibrated camera, its height [m], ``cos 2 yaw``, ``sin 2 yaw``."""
     from clothlab.tasks.pick_render import pick_camera
 
-    pixels, depth = pick_camera(size).project(position)
+    pixels, _ = pick_camera(size).project(position)
     uv = 2.0 * pixels / size - 1.0
-    return np.concatenate(
-        [uv, depth[:, None], np.cos(2 * yaw)[:, None], np.sin(2 * yaw)[:, None]], axis=1
-    )
+    height = position[:, 2:3]
+    return np.concatenate([uv, height, np.cos(2 * yaw)[:, None], np.sin(2 * yaw)[:, None]], axis=1)
 
 
 def _views(args: TrainPickVisual) -> dict[str, np.ndarray]:
@@ -230,7 +231,7 @@ def train_pick_visual(args: TrainPickVisual) -> dict:
                 image, hand, _ = tensors(chunk)
                 out = encoder(image, hand).numpy() * target_std + target_mean
                 pixels = (out[:, :2] + 1.0) * args.image_size / 2
-                guess = camera.deproject(pixels, out[:, 2])
+                guess = ray_at_height(camera, pixels, out[:, 2])
                 errors.append(np.linalg.norm(guess - views["position"][chunk], axis=1))
                 guess = 0.5 * np.arctan2(out[:, 4], out[:, 3])
                 diff = np.angle(np.exp(2j * (guess - yaw[chunk]))) / 2

@@ -2,9 +2,9 @@
 RGB image and the hand's state in, an action out, with numpy inference.
 
 A small CNN (trained from scratch by ``clothlab train pick-visual``; the seed's R3M/ResNet-18
-weights are not reachable offline) estimates the object's pixel, depth and the yaw of its long
-axis from the image and the hand's state; the calibrated camera turns pixel and depth into a
-position; that estimate takes the place of the true pose in
+weights are not reachable offline) estimates the object's pixel, its height and the yaw of its
+long axis from the image and the hand's state; the calibrated camera's ray through that pixel
+at that height is the position; that estimate takes the place of the true pose in
 the shipped state-space PPO policy's observation (an auxiliary-pose-head design: the control
 half is the state policy, so the encoder's error is the only new source of failure and can be
 measured on its own). The yaw is read modulo pi (a lemon turned half a turn looks the same).
@@ -28,12 +28,15 @@ HEAD = ("fc0", "fc1", "out")
 
 def conv2d(x: np.ndarray, weight: np.ndarray, bias: np.ndarray, stride: int, pad: int):
     """A 2-D convolution as torch's ``conv2d``: x (B, C, H, W), weight (O, C, k, k)."""
-    k = weight.shape[2]
+    out_channels, channels, k = weight.shape[0], weight.shape[1], weight.shape[2]
     x = np.pad(x, ((0, 0), (0, 0), (pad, pad), (pad, pad)))
     windows = np.lib.stride_tricks.sliding_window_view(x, (k, k), axis=(2, 3))
     windows = windows[:, :, ::stride, ::stride]  # (B, C, H', W', k, k)
-    out = np.einsum("bchwij,ocij->bohw", windows, weight, optimize=True)
-    return out + bias[None, :, None, None]
+    b, _, h, w = windows.shape[:4]
+    # im2col: one matrix product (BLAS) instead of a six-index einsum
+    columns = windows.transpose(0, 2, 3, 1, 4, 5).reshape(b * h * w, channels * k * k)
+    out = columns @ weight.reshape(out_channels, -1).T + bias
+    return out.reshape(b, h, w, out_channels).transpose(0, 3, 1, 2)
 
 
 def spatial_soft_argmax(features: np.ndarray) -> np.ndarray:
@@ -110,9 +113,19 @@ class PoseEncoder:
         from clothlab.tasks.pick_render import pick_camera
 
         pixels = (out[:, :2] + 1.0) * self.image_size / 2
-        position = pick_camera(self.image_size).deproject(pixels, out[:, 2])
+        position = ray_at_height(pick_camera(self.image_size), pixels, out[:, 2])
         yaw = 0.5 * np.arctan2(out[:, 4], out[:, 3])
         return position.astype(np.float64), yaw.astype(np.float64)
+
+
+def ray_at_height(camera, pixels: np.ndarray, height: np.ndarray) -> np.ndarray:
+    """Where the rays of ``pixels`` [px] (N, 2) reach the heights ``height`` [m] (N,): world
+    points [m] (N, 3) (the camera looks down, so every ray crosses every height below it)."""
+    origin = np.asarray(camera.position, dtype=float)
+    through = camera.deproject(pixels, np.ones(len(pixels)))  # points at depth 1 m
+    direction = through - origin
+    scale = (height - origin[2]) / direction[:, 2]
+    return origin + scale[:, None] * direction
 
 
 def yaw_quaternion(yaw: np.ndarray) -> np.ndarray:
