@@ -38,11 +38,13 @@ ROWS = (
     ("conveyor", "bottles", "pose", "held-out", "ppo"),
     *[("textile", "rags", "pose", "train", p) for p in ("ppo", "scripted", "fixed", "random")],
     ("textile", "rags", "pose", "held-out", "ppo"),
-    *[
-        ("static", "lemon", "rgb", split, p)
-        for p in ("visual", "visual-miscal")
-        for split in ("train", "held-out")
-    ],
+)
+#: The visual rows (seed Tables 3.2/3.3), run once an encoder is shipped
+#: (``assets/pick_visual_static_lemon.npz``, not yet: see the README).
+VISUAL_ROWS = tuple(
+    ("static", "lemon", "rgb", split, p)
+    for p in ("visual", "visual-miscal")
+    for split in ("train", "held-out")
 )
 
 
@@ -176,9 +178,9 @@ def main() -> None:
     if args.histories is not None:
         copy_histories(args.histories)
         return
-    for row in ROWS:
+    for row in ROWS + VISUAL_ROWS:
         name = stem(row)
-        if args.only and name not in args.only:
+        if (args.only and name not in args.only) or (row in VISUAL_ROWS and not args.only):
             continue
         results = run(row)
         (RESULTS / f"{name}.json").write_text(json.dumps(results, indent=1))

@@ -21,11 +21,12 @@ from clothlab.tasks.pick_control import HAND_QUAT, HAND_TCP, hand_yaw
 
 ASSETS = Path(__file__).resolve().parents[1] / "assets"
 #: The fixed plan's grasp per environment (x, y, z [m], jaw yaw [rad]): the best of the grid
-#: of ``benchmarks/pick_fixed_search.py`` on the training bottles (its JSON has the grid).
+#: of ``benchmarks/pick_fixed_search.py`` on the training bottles (textile: the training
+#: cloths; its JSON has the grid).
 FIXED_GRASPS = {
     "static": (0.0, 0.0, 0.025, 0.0),
     "conveyor": (-0.1, 0.0, 0.035, 0.0),
-    "textile": (-0.05, 0.0, 0.0192, 0.0),
+    "textile": (-0.15, 0.0, 0.0192, 0.0),
 }
 
 
