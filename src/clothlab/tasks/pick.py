@@ -31,7 +31,7 @@ import numpy as np
 from gymnasium import spaces
 
 from clothlab.tasks.base import StepResult, active_mask
-from clothlab.tasks.pick_arm import PandaArms
+from clothlab.tasks.pick_arm import OBS_BOUND, PandaArms
 from clothlab.tasks.pick_config import (
     FINGERTIP_OFFSET,
     LIFT_OFFSET,
@@ -47,8 +47,6 @@ from clothlab.tasks.pick_scene import pick_model, surface_height
 SETTLE_SECONDS = 0.3
 #: Height above its resting height the object is dropped from [m].
 DROP_HEIGHT = 0.003
-#: Bound of every observation entry (an object that falls off the table stays within it).
-OBS_BOUND = 10.0
 #: Mean start position of the object: table centre / upstream on the belt [m].
 START_STATIC, START_CONVEYOR = (0.0, 0.0), (-0.12, 0.0)
 
@@ -206,21 +204,7 @@ class PickTask(PandaArms):
             halves = np.array([b[1] for b in boxes])
             origin = self.object_origin[ids] + np.einsum("nij,nj->ni", rotation, centres)
             pose = bounding_box_corners(origin, rotation, halves).reshape(len(ids), -1)
-        self._obs[ids] = (
-            np.concatenate(
-                [
-                    pose,
-                    self.tcp[ids],
-                    quaternion(self.tcp_rotation[ids]),
-                    self.tips[ids].reshape(len(ids), 6),
-                    self.opening[ids, None],
-                    self.com[ids] - self.tcp[ids],
-                ],
-                axis=1,
-            )
-            .clip(-OBS_BOUND, OBS_BOUND)
-            .astype(np.float32)
-        )
+        self._obs[ids] = self._state_vector(ids, pose, self.com[ids])
         if self.config.obs == "rgb":
             from clothlab.tasks.pick_render import render_pick
 

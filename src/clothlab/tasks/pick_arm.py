@@ -15,8 +15,11 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-from clothlab.tasks.pick_control import desired_pose, ik_step, opening_target
+from clothlab.tasks.pick_control import desired_pose, ik_step, opening_target, quaternion
 from clothlab.tasks.pick_scene import SceneIndex
+
+#: Bound of every state observation entry (an object that falls off the table stays within it).
+OBS_BOUND = 10.0
 
 
 class PandaArms:
@@ -148,6 +151,21 @@ class PandaArms:
         dofs = index.arm_qpos  # hinge joints: qpos and qvel indices coincide
         jac = self._jac[ids][:, :, :, dofs]
         self.jacobian[ids] = jac.reshape(len(ids), 6, len(dofs))
+
+    def _state_vector(self, ids: np.ndarray, pose: np.ndarray, com: np.ndarray) -> np.ndarray:
+        """The state observation of ``ids``, shape (E, len(pose) + 17), float32 within
+        :data:`OBS_BOUND`: the object part ``pose``, then the hand (TCP position and
+        quaternion, fingertips, opening) and ``com`` [m] (E, 3) minus the TCP."""
+        tcp = self.tcp[ids]
+        parts = [
+            pose,
+            tcp,
+            quaternion(self.tcp_rotation[ids]),
+            self.tips[ids].reshape(len(ids), 6),
+            self.opening[ids, None],
+            com - tcp,
+        ]
+        return np.concatenate(parts, axis=1).clip(-OBS_BOUND, OBS_BOUND).astype(np.float32)
 
     def close(self) -> None:
         if self._pool is not None:

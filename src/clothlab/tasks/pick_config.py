@@ -15,8 +15,39 @@ GRIPPERS = ("jaw",)
 FINGERTIP_OFFSET, LIFT_OFFSET = 0.1, 0.02
 
 
+#: The reward weights every picking config carries.
+REWARD_WEIGHTS = ("action_penalty", "fingertips_reward", "lift_off_reward", "success_bonus")
+
+
+def check_settings(config, checks) -> None:
+    """Raises ``ValueError`` naming the first failed ``(name, ok, allowed)`` check of
+    ``config``, then any reward weight outside [0, 1e5]."""
+    for name, ok, allowed in checks:
+        if not ok:
+            raise ValueError(f"{name} must be in {allowed}, got {getattr(config, name)!r}")
+    for name in REWARD_WEIGHTS:
+        value = getattr(config, name)
+        if not 0.0 <= value <= 1e5:
+            raise ValueError(f"{name} must be a weight in [0, 1e5], got {value!r}")
+
+
+class ArmTiming:
+    """The action size and policy period of a picking config (``orientation_dofs``,
+    ``timestep``, ``control_decimation``)."""
+
+    @property
+    def action_dim(self) -> int:
+        """Hand translation (3), rotation (``orientation_dofs``), jaw opening (1)."""
+        return 3 + self.orientation_dofs + 1
+
+    @property
+    def policy_dt(self) -> float:
+        """Simulated time per policy step [s]."""
+        return self.timestep * self.control_decimation
+
+
 @dataclass(frozen=True)
-class PickConfig:
+class PickConfig(ArmTiming):
     """A picking environment: a Panda with its parallel-jaw hand lifts an object from a table
     or a moving belt.
 
@@ -123,23 +154,7 @@ class PickConfig:
                 "3 values within +-0.1 m",
             ),
         )
-        for name, ok, allowed in checks:
-            if not ok:
-                raise ValueError(f"{name} must be in {allowed}, got {getattr(self, name)!r}")
-        for name in ("action_penalty", "fingertips_reward", "lift_off_reward", "success_bonus"):
-            value = getattr(self, name)
-            if not 0.0 <= value <= 1e5:
-                raise ValueError(f"{name} must be a weight in [0, 1e5], got {value!r}")
-
-    @property
-    def action_dim(self) -> int:
-        """Hand translation (3), rotation (``orientation_dofs``), jaw opening (1)."""
-        return 3 + self.orientation_dofs + 1
-
-    @property
-    def policy_dt(self) -> float:
-        """Simulated time per policy step [s]."""
-        return self.timestep * self.control_decimation
+        check_settings(self, checks)
 
 
 @dataclass(frozen=True)

@@ -34,7 +34,7 @@ from clothlab.cloth import square
 from clothlab.scenes.starts import load_starts
 from clothlab.sim import Box, ClothSim, GripperSpec, SimConfig
 from clothlab.tasks.base import StepResult, active_mask
-from clothlab.tasks.pick_arm import PandaArms
+from clothlab.tasks.pick_arm import OBS_BOUND, PandaArms
 from clothlab.tasks.pick_config import FINGERTIP_OFFSET, LIFT_OFFSET
 from clothlab.tasks.pick_control import bounding_box_corners, quaternion, rotation_z
 from clothlab.tasks.pick_scene import BELT_TOP, PREFIX, pick_model
@@ -42,8 +42,6 @@ from clothlab.tasks.pick_textile_config import PickTextileConfig
 
 #: Jaw openings [m] below which the pinch closes and above which it opens again.
 CLOSED_OPENING, OPEN_OPENING = 0.015, 0.03
-#: Bound of every observation entry.
-OBS_BOUND = 10.0
 #: Mean start position of the cloth, upstream on the belt [m] (with the default spread it
 #: starts between 45 cm upstream of the workspace centre, beyond the arm's reach, and 5 cm
 #: downstream: the policy must wait for it or catch it, not grasp one place at one time).
@@ -345,21 +343,7 @@ class PickTextileTask(PandaArms):
         else:
             corners = bounding_box_corners(self.box_centre[ids], rotation, self.box_half[ids])
             pose = corners.reshape(len(ids), -1)
-        self._obs[ids] = (
-            np.concatenate(
-                [
-                    pose,
-                    self.tcp[ids],
-                    quaternion(self.tcp_rotation[ids]),
-                    self.tips[ids].reshape(len(ids), 6),
-                    self.opening[ids, None],
-                    self.centroid[ids] - self.tcp[ids],
-                ],
-                axis=1,
-            )
-            .clip(-OBS_BOUND, OBS_BOUND)
-            .astype(np.float32)
-        )
+        self._obs[ids] = self._state_vector(ids, pose, self.centroid[ids])
 
     def observation(self, env_ids: np.ndarray | None = None) -> np.ndarray:
         ids = np.arange(self.num_envs) if env_ids is None else np.asarray(env_ids)

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from clothlab.cloth import MaterialRanges
-from clothlab.tasks.pick_config import GRIPPERS, SPLITS
+from clothlab.tasks.pick_config import GRIPPERS, SPLITS, ArmTiming, check_settings
 
 OBSERVATIONS = ("pose", "bbox")
 
@@ -21,7 +21,7 @@ TEXTILE_MATERIALS = MaterialRanges(
 
 
 @dataclass(frozen=True)
-class PickTextileConfig:
+class PickTextileConfig(ArmTiming):
     """A Panda with its parallel-jaw hand picks a crumpled cloth off a moving belt.
 
     The action, observation and reward design of ``clothlab/PickConveyor-v0`` (seed
@@ -129,20 +129,4 @@ class PickTextileConfig:
             ("substeps", 1 <= self.substeps <= 64, "[1, 64]"),
             ("threads", 1 <= self.threads <= 64, "[1, 64]"),
         )
-        for name, ok, allowed in checks:
-            if not ok:
-                raise ValueError(f"{name} must be in {allowed}, got {getattr(self, name)!r}")
-        for name in ("action_penalty", "fingertips_reward", "lift_off_reward", "success_bonus"):
-            value = getattr(self, name)
-            if not 0.0 <= value <= 1e5:
-                raise ValueError(f"{name} must be a weight in [0, 1e5], got {value!r}")
-
-    @property
-    def action_dim(self) -> int:
-        """Hand translation (3), rotation (``orientation_dofs``), jaw opening (1)."""
-        return 3 + self.orientation_dofs + 1
-
-    @property
-    def policy_dt(self) -> float:
-        """Simulated time per policy step [s]."""
-        return self.timestep * self.control_decimation
+        check_settings(self, checks)
