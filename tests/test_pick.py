@@ -140,8 +140,8 @@ def test_a_diverged_simulation_is_flagged_and_its_observation_kept():
 
 
 def test_settings_and_actions_are_checked():
-    with pytest.raises(ValueError, match="five-finger"):
-        PickConfig(gripper="hand")
+    with pytest.raises(ValueError, match="gripper"):
+        PickConfig(gripper="claw")
     with pytest.raises(ValueError, match="objects"):
         PickConfig(objects="ycb")
     with pytest.raises(ValueError, match="target_height"):

@@ -31,7 +31,8 @@ class PickBench(CommandConfig):
     """static (table), conveyor (belt at --belt-speed) or textile (a crumpled cloth on the
     belt)."""
     gripper: str = "jaw"
-    """jaw (the Panda hand). The seed's five-finger hand is not available (see README)."""
+    """jaw (the Panda's parallel jaw) or hand (clothlab's five-finger hand after the seed's
+    Schunk SIH, 5 servos; static and conveyor)."""
     obs: str = "pose"
     """pose (object position + quaternion), bbox (its 8 bounding-box corners) or rgb (the
     front camera, 224 px; --policy visual)."""
@@ -71,12 +72,18 @@ class PickBench(CommandConfig):
         )
         if self.objects is None:
             self.objects = "rags" if self.env == "textile" else "lemon"
+        require_flag("gripper", self.gripper in ("jaw", "hand"), "jaw or hand", self.gripper)
         require_flag(
             "gripper",
-            self.gripper == "jaw",
-            "only jaw (the Panda hand) exists; the seed's five-finger hand has no offline "
-            "model here",
+            not (self.env == "textile" and self.gripper == "hand"),
+            "textile: jaw only (the cloth is pinched at the jaw)",
             self.gripper,
+        )
+        require_flag(
+            "obs",
+            not (self.gripper == "hand" and self.obs == "rgb"),
+            "--gripper hand: pose or bbox (the visual policy drives the jaw)",
+            self.obs,
         )
         require_flag("obs", self.obs in ("pose", "bbox", "rgb"), "pose, bbox or rgb", self.obs)
         if self.obs == "rgb":
@@ -115,6 +122,8 @@ def env_settings(args: PickBench) -> dict:
     """The environment's settings for a bench run (a learned policy's own training settings
     for the reward and heights, the bench's object set, split and belt)."""
     kwargs: dict[str, Any] = {"objects": args.objects, "split": args.split, "obs": args.obs}
+    if args.gripper != "jaw":
+        kwargs["gripper"] = args.gripper
     if args.env in ("conveyor", "textile"):
         kwargs["belt_speed"] = args.belt_speed
     if args.obs == "rgb":
@@ -122,7 +131,9 @@ def env_settings(args: PickBench) -> dict:
     if args.policy in ("ppo", "visual"):
         from clothlab.policies.pick import PickNetwork, shipped_policy
 
-        path = shipped_policy(args.env, args.objects, "pose" if args.obs == "rgb" else args.obs)
+        path = shipped_policy(
+            args.env, args.objects, "pose" if args.obs == "rgb" else args.obs, args.gripper
+        )
         if args.policy == "ppo" and args.weights is not None:
             path = args.weights
         if Path(path).is_file():
@@ -228,7 +239,8 @@ def pick_table(args: PickBench, results: dict) -> Any:
     from rich.table import Table
 
     title = (
-        f"pick {args.env} ({args.objects}, {args.split}, {args.obs}): {args.policy}, "
+        f"pick {args.env} ({args.objects}, {args.split}, {args.obs}, {args.gripper}): "
+        f"{args.policy}, "
         f"{args.episodes} episodes from seed {args.seed}"
     )
     table = Table(title=title)

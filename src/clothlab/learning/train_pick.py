@@ -36,6 +36,8 @@ class TrainPick(CommandConfig):
     """Object set: lemon, shapes or bottles (default lemon); textile: rags."""
     obs: str = "pose"
     """pose (object position + quaternion) or bbox (its 8 box corners)."""
+    gripper: str = "jaw"
+    """jaw (the Panda's parallel jaw) or hand (the five-finger hand; static and conveyor)."""
     num_envs: int = 64
     """Environments simulated at once."""
     total_steps: int = 1_000_000
@@ -89,6 +91,7 @@ class TrainPick(CommandConfig):
     @property
     def run_name(self) -> str:
         base = f"{self.env}_{self.objects}" + ("" if self.obs == "pose" else f"_{self.obs}")
+        base += "" if self.gripper == "jaw" else f"_{self.gripper}"
         return self.name or base
 
     def env_kwargs(self) -> dict:
@@ -96,6 +99,8 @@ class TrainPick(CommandConfig):
         from clothlab.tasks.pick import pick_task_class
 
         kwargs = {"objects": self.objects, "obs": self.obs, "threads": self.threads}
+        if self.gripper != "jaw":
+            kwargs["gripper"] = self.gripper
         kwargs.update(self.overrides)
         if "max_episode_steps" in kwargs:
             kwargs["max_episode_steps"] = int(kwargs["max_episode_steps"])

@@ -17,7 +17,8 @@ import numpy as np
 
 from clothlab.policies.base import Policy
 from clothlab.policies.networks import StoredNetwork, forward
-from clothlab.tasks.pick_control import HAND_QUAT, HAND_TCP, hand_yaw
+from clothlab.tasks.pick_control import hand_slices, hand_yaw
+from clothlab.tasks.pick_scene import GRIP_COMMANDS, surface_height
 
 ASSETS = Path(__file__).resolve().parents[1] / "assets"
 #: The fixed plan's grasp per environment (x, y, z [m], jaw yaw [rad]): the best of the grid
@@ -30,6 +31,14 @@ FIXED_GRASPS = {
 }
 
 
+#: Lowest TCP height of the scripted hand grasp above the surface [m]: the fingertips of the
+#: open hand (7 mm below the TCP) dip about 5 mm as the fingers swing in, and a fingertip
+#: dragged on the table stalls its finger.
+HAND_GRASP_HEIGHT = 0.02
+#: Widest object the scripted hand closes on along its longer horizontal axis [m].
+HAND_SPAN = 0.08
+
+
 @dataclass
 class ScriptedPick:
     """Approach, descend, close, lift, per environment, from the task's policy context.
@@ -39,21 +48,33 @@ class ScriptedPick:
         max_rotation: The task's rotation per unit action [rad].
         policy_dt: Simulated time per policy step [s].
         orientation_dofs: The task's rotational action dimensions (1 or 3).
+        gripper: ``"jaw"`` or ``"hand"`` (all five servos closed or opened together: the
+            hand closes its fingers towards the thumb across the hand's x axis, as the jaw).
+        surface: Height of the surface the object lies on [m].
     """
 
     max_translation: float
     max_rotation: float
     policy_dt: float
     orientation_dofs: int = 1
+    gripper: str = "jaw"
+    surface: float = 0.0
 
     @classmethod
     def for_config(cls, config) -> ScriptedPick:
         """The script for a task's :class:`clothlab.tasks.pick_config.PickConfig`."""
         return cls(
-            config.max_translation, config.max_rotation, config.policy_dt, config.orientation_dofs
+            config.max_translation,
+            config.max_rotation,
+            config.policy_dt,
+            config.orientation_dofs,
+            getattr(config, "gripper", "jaw"),
+            surface_height(config.env != "static"),
         )
 
     def __post_init__(self) -> None:
+        self._tcp, self._quat = hand_slices(self.gripper)
+        self._grips = GRIP_COMMANDS[self.gripper]
         self._phase: np.ndarray | None = None
         self._timer: np.ndarray | None = None
         self._last_com: np.ndarray | None = None
@@ -64,6 +85,7 @@ class ScriptedPick:
             self._phase = np.zeros(num_envs, np.int64)
             self._timer = np.zeros(num_envs, np.int64)
             self._last_com = np.full((num_envs, 3), np.nan)
+            self._hold = np.zeros((num_envs, 3))
         ids = np.arange(num_envs) if envs is None else np.asarray(envs)
         self._phase[ids], self._timer[ids] = 0, 0
         self._last_com[ids] = np.nan
@@ -72,7 +94,7 @@ class ScriptedPick:
         n = len(observation)
         if self._phase is None or len(self._phase) != n:
             self.reset(n)
-        actions = np.zeros((n, 3 + self.orientation_dofs + 1))
+        actions = np.zeros((n, 3 + self.orientation_dofs + self._grips))
         for env in range(n):
             actions[env] = self.act_one(env, observation[env], context)
         return actions
@@ -81,17 +103,22 @@ class ScriptedPick:
         """The action of environment ``env`` from its observation and the batch's object
         ``state`` (:meth:`clothlab.tasks.pick.PickTask.object_state`)."""
         com, rotation, half = state["com"][env], state["rotation"][env], state["half"][env]
-        tcp = obs[HAND_TCP]
-        tcp_quat = obs[HAND_QUAT]
+        tcp = obs[self._tcp]
+        tcp_quat = obs[self._quat]
         velocity = np.zeros(3)
         if np.all(np.isfinite(self._last_com[env])):
             velocity = (com - self._last_com[env]) / self.policy_dt
             velocity[2] = 0.0
         self._last_com[env] = com
         phase = self._phase[env]
-        # Jaw across the narrower horizontal axis of the object.
+        # Jaw across the narrower horizontal axis of the object. The hand closes across the
+        # longer one where it fits in the hand: a round cross-section (a lemon's about its
+        # long axis) rolls out of a claw squeezing it.
         axes = rotation[:, :2]
-        narrow = axes[:, 0] if half[0] < half[1] else axes[:, 1]
+        narrow_first = half[0] < half[1]
+        if self.gripper == "hand" and 2 * max(half[0], half[1]) < HAND_SPAN:
+            narrow_first = not narrow_first
+        narrow = axes[:, 0] if narrow_first else axes[:, 1]
         jaw_yaw = np.arctan2(narrow[1], narrow[0])
         import mujoco
 
@@ -108,23 +135,38 @@ class ScriptedPick:
             target = np.array([grasp[0], grasp[1], com[2] + 0.12])
             if np.linalg.norm(target[:2] - tcp[:2]) < 0.01 and abs(error) < 0.1:
                 self._phase[env] = 1
-        elif phase == 1:  # down to the centre
-            target = np.array([grasp[0], grasp[1], com[2]])
-            if tcp[2] - com[2] < 0.008:
+        elif phase == 1:  # down to the centre (the hand: its fingertips just above the table)
+            floor = self.surface + HAND_GRASP_HEIGHT
+            depth = com[2] if self.gripper == "jaw" else max(com[2], floor)
+            target = np.array([grasp[0], grasp[1], depth])
+            centred = self.gripper == "jaw" or np.linalg.norm(target[:2] - tcp[:2]) < 0.005
+            if tcp[2] - depth < 0.008 and centred:
                 self._phase[env], self._timer[env] = 2, 0
+                self._hold[env] = target
         elif phase == 2:  # close
             target = np.array([grasp[0], grasp[1], com[2]])
+            if self.gripper == "hand":
+                # The fingers push the object as they close; chasing it would push it on:
+                # the hand holds where it started closing.
+                target = self._hold[env].copy()
             close = -1.0
             self._timer[env] += 1
-            if self._timer[env] >= 10:
+            if self._timer[env] >= (10 if self.gripper == "jaw" else 25):
                 self._phase[env] = 3
         else:  # lift
             target = np.array([tcp[0], tcp[1], tcp[2] + 0.05])
             close = -1.0
         move = np.clip((target - tcp) / self.max_translation, -1.0, 1.0)
+        if self.gripper == "hand" and phase == 1 and tcp[2] - target[2] < 0.06:
+            # Stopping a fast descent swings the TCP sideways by centimetres (servo lag):
+            # the last 6 cm slowly.
+            move[2] = max(move[2], -0.3)
         turn = np.zeros(self.orientation_dofs)
         turn[-1] = np.clip(error / max(self.max_rotation, 1e-9), -1.0, 1.0)
-        return np.concatenate([move, turn, [close]])
+        grip = np.full(self._grips, close)
+        if self.gripper == "hand":
+            grip[0] = 1.0  # thumb opposition neutral: the thumb faces the fingers across x
+        return np.concatenate([move, turn, grip])
 
 
 def elu(x: np.ndarray) -> np.ndarray:
@@ -186,9 +228,10 @@ class PickNetwork:
         return np.clip(forward(x, self.layers, self.activation) + self.offset, -1.0, 1.0)
 
 
-def shipped_policy(env: str, objects: str, obs: str = "pose") -> Path:
-    """Path of the shipped policy of an environment, object set and observation."""
-    suffix = "" if obs == "pose" else f"_{obs}"
+def shipped_policy(env: str, objects: str, obs: str = "pose", gripper: str = "jaw") -> Path:
+    """Path of the shipped policy of an environment, object set, observation and gripper
+    (``pick_<env>_<objects>[_<obs>][_hand].npz``)."""
+    suffix = ("" if obs == "pose" else f"_{obs}") + ("" if gripper == "jaw" else f"_{gripper}")
     return ASSETS / f"pick_{env}_{objects}{suffix}.npz"
 
 
@@ -201,11 +244,13 @@ class PPOPickPolicy(Policy):
     def __init__(self, context, num_envs: int, weights: Path | str | None = None) -> None:
         super().__init__(context, num_envs)
         config = context.config
-        path = weights or shipped_policy(config.env, config.objects, config.obs)
+        gripper = getattr(config, "gripper", "jaw")
+        path = weights or shipped_policy(config.env, config.objects, config.obs, gripper)
         if not Path(path).is_file():
             raise FileNotFoundError(
                 f"no picking policy at {path}; train one with `clothlab train pick --env "
-                f"{config.env} --objects {config.objects} --obs {config.obs}`"
+                f"{config.env} --objects {config.objects} --obs {config.obs} --gripper "
+                f"{gripper}`"
             )
         self.network = PickNetwork(path)
 

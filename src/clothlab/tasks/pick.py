@@ -35,11 +35,11 @@ from clothlab.tasks.pick_arm import OBS_BOUND, PandaArms
 from clothlab.tasks.pick_config import (
     FINGERTIP_OFFSET,
     LIFT_OFFSET,
-    PROPRIO,
     PickConfig,
     PickConveyorConfig,
+    proprio_slice,
 )
-from clothlab.tasks.pick_control import bounding_box_corners, quaternion
+from clothlab.tasks.pick_control import bounding_box_corners, hand_state_size, quaternion
 from clothlab.tasks.pick_objects import PickObject, bottle_slabs, object_set
 from clothlab.tasks.pick_scene import pick_model, surface_height
 
@@ -73,7 +73,8 @@ class PickTask(PandaArms):
         self.conveyor = config.env == "conveyor"
         self.surface = surface_height(self.conveyor)
         self.boxes = [local_box(obj) for obj in self.objects]
-        obs_dim = 41 if config.obs == "bbox" else 24
+        obs_dim = (24 if config.obs == "bbox" else 7) + hand_state_size(config.gripper)
+        self._proprio = proprio_slice(config.gripper)
         # Positions [m], unit quaternions and the opening [m]: all within +-OBS_BOUND.
         state_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (obs_dim,), np.float32)
         self.observation_space = state_space
@@ -82,12 +83,19 @@ class PickTask(PandaArms):
             self.observation_space = spaces.Dict(
                 {
                     "rgb": spaces.Box(0, 255, (size, size, 3), np.uint8),
-                    "proprio": spaces.Box(-OBS_BOUND, OBS_BOUND, (14,), np.float32),
+                    "proprio": spaces.Box(
+                        -OBS_BOUND,
+                        OBS_BOUND,
+                        (self._proprio.stop - self._proprio.start,),
+                        np.float32,
+                    ),
                 }
             )
             self._images = np.zeros((num_envs, size, size, 3), np.uint8)
         self.action_space = spaces.Box(-1.0, 1.0, (config.action_dim,), np.float32)
-        first_model, index = pick_model(self.objects[0], self.conveyor, config.timestep)
+        first_model, index = pick_model(
+            self.objects[0], self.conveyor, config.timestep, config.gripper
+        )
         self._init_arms(first_model, index, num_envs, config.threads)
         n = self.num_envs
         self.object_id = np.zeros(n, np.int64)
@@ -104,7 +112,7 @@ class PickTask(PandaArms):
         for env, seed in zip(np.asarray(env_ids), np.asarray(seeds), strict=True):
             rng = np.random.default_rng(int(seed))
             k = int(rng.integers(len(self.objects))) if len(self.objects) > 1 else 0
-            model, _ = pick_model(self.objects[k], self.conveyor, config.timestep)
+            model, _ = pick_model(self.objects[k], self.conveyor, config.timestep, config.gripper)
             if model is not self.models[env]:
                 self.models[env], self.datas[env] = model, mujoco.MjData(model)
             self._home(env)
@@ -216,12 +224,13 @@ class PickTask(PandaArms):
     def observation(self, env_ids: np.ndarray | None = None) -> np.ndarray | dict:
         ids = np.arange(self.num_envs) if env_ids is None else np.asarray(env_ids)
         if self.config.obs == "rgb":
-            return {"rgb": self._images[ids].copy(), "proprio": self._obs[ids, PROPRIO].copy()}
+            proprio = self._obs[ids, self._proprio].copy()
+            return {"rgb": self._images[ids].copy(), "proprio": proprio}
         return self._obs[ids].copy()
 
     def state_observation(self, env_ids: np.ndarray | None = None) -> np.ndarray:
-        """The ``pose`` observation of ``env_ids`` whatever ``obs`` is, shape (E, 24)
-        (labels for a visual policy's pose head; ``bbox`` tasks: their 41-vector)."""
+        """The ``pose`` observation of ``env_ids`` whatever ``obs`` is, shape (E, 24) for the
+        jaw (labels for a visual policy's pose head; ``bbox`` tasks: their 41-vector)."""
         ids = np.arange(self.num_envs) if env_ids is None else np.asarray(env_ids)
         return self._obs[ids].copy()
 

@@ -1,10 +1,12 @@
-"""The arm half of the picking environments: Panda arms with parallel-jaw hands, one MuJoCo
-``MjData`` per environment, stepped by a pool of threads (MuJoCo releases the GIL).
+"""The arm half of the picking environments: Panda arms with the parallel-jaw hand or the
+five-finger hand, one MuJoCo ``MjData`` per environment, stepped by a pool of threads (MuJoCo
+releases the GIL).
 
 :class:`PandaArms` is what :class:`clothlab.tasks.pick.PickTask` (rigid objects) and
 :class:`clothlab.tasks.pick_textile.PickTextileTask` (cloth on the belt) share: the seed's
 controller (desired pose = current pose + action deltas, one damped-least-squares IK step to
-joint servo targets, the jaw action as the opening target), the physics stepping, and the
+joint servo targets, the grip actions as the jaw's opening target or the hand's five servo
+targets), the physics stepping, and the
 measurements every step reads (hand, joints, TCP Jacobian, and the object when the scene has
 one).
 """
@@ -15,7 +17,13 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-from clothlab.tasks.pick_control import desired_pose, ik_step, opening_target, quaternion
+from clothlab.tasks.pick_control import (
+    desired_pose,
+    hand_targets,
+    ik_step,
+    opening_target,
+    quaternion,
+)
 from clothlab.tasks.pick_scene import SceneIndex
 
 #: Bound of every state observation entry (an object that falls off the table stays within it).
@@ -32,8 +40,10 @@ class PandaArms:
     Attributes:
         models, datas: MuJoCo model and data of each environment.
         tcp: TCP positions [m], shape (num_envs, 3); tcp_rotation (num_envs, 3, 3).
-        tips: Fingertip positions [m], shape (num_envs, 2, 3).
-        opening: Jaw opening [m], shape (num_envs,).
+        tips: Fingertip positions [m], shape (num_envs, F, 3) (F: 2 jaw, 5 hand).
+        grip: The gripper's state, shape (num_envs, G): the jaw's opening [m] (G = 1), the
+            hand's five actuated coordinates [rad] (G = 5).
+        opening: The jaw's opening [m], shape (num_envs,) (jaw only).
         arm_q: Arm joints [rad], shape (num_envs, 7); jacobian (num_envs, 6, 7).
         com, object_rotation, object_origin: The object's COM [m], body rotation and body
             origin [m] (scenes with an object).
@@ -49,11 +59,13 @@ class PandaArms:
         self.models = [model] * n
         self.datas = [mujoco.MjData(model) for _ in range(n)]
         self.tcp, self.tcp_rotation = np.zeros((n, 3)), np.zeros((n, 3, 3))
-        self.tips, self.opening = np.zeros((n, 2, 3)), np.zeros(n)
+        self.tips = np.zeros((n, len(index.tip_sites), 3))
+        self.grip = np.zeros((n, len(index.grip_matrix)))
         self.arm_q, self.jacobian = np.zeros((n, 7)), np.zeros((n, 6, 7))
         self.com, self.object_rotation = np.zeros((n, 3)), np.zeros((n, 3, 3))
         self.object_origin, self.healthy = np.zeros((n, 3)), np.ones(n, bool)
-        self._ctrl_arm, self._ctrl_fingers = np.zeros((n, 7)), np.zeros(n)
+        self._ctrl_arm = np.zeros((n, 7))
+        self._ctrl_fingers = np.zeros((n, len(index.finger_ctrl)))
         self._jac = np.zeros((n, 2, 3, model.nv))
         self._nq_robot = int(max(index.arm_qpos.max(), index.finger_qpos.max()) + 1)
         self._qpos = np.zeros((n, self._nq_robot))
@@ -64,13 +76,18 @@ class PandaArms:
         ]
         self._pool = ThreadPoolExecutor(threads) if threads > 1 else None
 
+    @property
+    def opening(self) -> np.ndarray:
+        """The jaw's opening [m], shape (num_envs,)."""
+        return self.grip[:, 0]
+
     def _home(self, env: int) -> None:
         """Resets the data of ``env``: arm at home, hand open, servos holding there."""
         model, data, index = self.models[env], self.datas[env], self.index
         self._mujoco.mj_resetData(model, data)
         data.qpos[:] = index.home
         data.ctrl[index.arm_ctrl] = index.home[index.arm_qpos]
-        data.ctrl[index.finger_ctrl] = index.home[index.finger_qpos]
+        data.ctrl[index.finger_ctrl] = index.finger_home
 
     def _command(self, ids: np.ndarray, actions: np.ndarray, surface: float) -> None:
         """Joint and finger targets of the environments ``ids`` from their actions."""
@@ -91,7 +108,10 @@ class PandaArms:
         )
         index = self.index
         self._ctrl_arm[ids] = np.clip(self.arm_q[ids] + step, index.lower, index.upper)
-        self._ctrl_fingers[ids] = opening_target(actions[:, -1]) / 2
+        if index.gripper == "jaw":
+            self._ctrl_fingers[ids] = (opening_target(actions[:, -1]) / 2)[:, None]
+        else:
+            self._ctrl_fingers[ids] = hand_targets(actions[:, -len(index.finger_ctrl) :])
 
     def _step_arms(self, ids: np.ndarray) -> None:
         """One policy step of physics for ``ids`` (in threads), then their batched state."""
@@ -146,23 +166,28 @@ class PandaArms:
         index = self.index
         self.tcp[ids] = self._sites[ids, index.tcp_site]
         self.tips[ids] = self._sites[ids][:, list(index.tip_sites)]
-        self.opening[ids] = self._qpos[ids][:, index.finger_qpos].sum(axis=1)
+        fingers = self._qpos[ids][:, index.finger_qpos]
+        if index.gripper == "jaw":
+            self.grip[ids, 0] = fingers.sum(axis=1)
+        else:
+            self.grip[ids] = fingers @ index.grip_matrix.T
         self.arm_q[ids] = self._qpos[ids][:, index.arm_qpos]
         dofs = index.arm_qpos  # hinge joints: qpos and qvel indices coincide
         jac = self._jac[ids][:, :, :, dofs]
         self.jacobian[ids] = jac.reshape(len(ids), 6, len(dofs))
 
     def _state_vector(self, ids: np.ndarray, pose: np.ndarray, com: np.ndarray) -> np.ndarray:
-        """The state observation of ``ids``, shape (E, len(pose) + 17), float32 within
+        """The state observation of ``ids``, shape (E, len(pose) + H), float32 within
         :data:`OBS_BOUND`: the object part ``pose``, then the hand (TCP position and
-        quaternion, fingertips, opening) and ``com`` [m] (E, 3) minus the TCP."""
+        quaternion, fingertips, grip state) and ``com`` [m] (E, 3) minus the TCP
+        (H: :func:`clothlab.tasks.pick_control.hand_state_size`, 17 for the jaw)."""
         tcp = self.tcp[ids]
         parts = [
             pose,
             tcp,
             quaternion(self.tcp_rotation[ids]),
-            self.tips[ids].reshape(len(ids), 6),
-            self.opening[ids, None],
+            self.tips[ids].reshape(len(ids), -1),
+            self.grip[ids],
             com - tcp,
         ]
         return np.concatenate(parts, axis=1).clip(-OBS_BOUND, OBS_BOUND).astype(np.float32)

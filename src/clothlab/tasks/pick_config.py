@@ -4,13 +4,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from clothlab.tasks.pick_scene import FINGERTIPS, GRIP_COMMANDS, GRIPPERS
+
 OBSERVATIONS = ("pose", "bbox", "rgb")
-#: Entries of the hand's state in a state observation (TCP position and quaternion, fingertips,
-#: opening): the ``proprio`` part of an ``rgb`` observation.
+#: Entries of the hand's state in a jaw's state observation (TCP position and quaternion,
+#: fingertips, opening): the ``proprio`` part of an ``rgb`` observation.
 PROPRIO = slice(7, 21)
 ENVIRONMENTS = ("static", "conveyor")
 SPLITS = ("train", "held-out")
-GRIPPERS = ("jaw",)
 #: Offsets of the seed's reward terms (Table 3.1) [m].
 FINGERTIP_OFFSET, LIFT_OFFSET = 0.1, 0.02
 
@@ -31,14 +32,21 @@ def check_settings(config, checks) -> None:
             raise ValueError(f"{name} must be a weight in [0, 1e5], got {value!r}")
 
 
+def proprio_slice(gripper: str) -> slice:
+    """The hand's state in a state observation of ``gripper`` (after the 7 pose entries):
+    TCP position and quaternion, fingertips, grip state (jaw: :data:`PROPRIO`)."""
+    return slice(7, 7 + 3 + 4 + 3 * FINGERTIPS[gripper] + GRIP_COMMANDS[gripper])
+
+
 class ArmTiming:
     """The action size and policy period of a picking config (``orientation_dofs``,
-    ``timestep``, ``control_decimation``)."""
+    ``timestep``, ``control_decimation``, ``gripper``)."""
 
     @property
     def action_dim(self) -> int:
-        """Hand translation (3), rotation (``orientation_dofs``), jaw opening (1)."""
-        return 3 + self.orientation_dofs + 1
+        """Hand translation (3), rotation (``orientation_dofs``), grip commands (jaw: the
+        opening, 1; five-finger hand: its 5 servos)."""
+        return 3 + self.orientation_dofs + GRIP_COMMANDS[self.gripper]
 
     @property
     def policy_dt(self) -> float:
@@ -66,8 +74,8 @@ class PickConfig(ArmTiming):
         image_size: Side of the ``rgb`` image [px] (seed: 224).
         camera_offset: Displacement of the camera from its calibrated position [m] (the
             seed's miscalibration test, Tables 3.2/3.3: 2 mm and 1 mm).
-        gripper: ``"jaw"`` (the Panda hand). The seed's five-finger hand is not available
-            offline.
+        gripper: ``"jaw"`` (the Panda hand) or ``"hand"`` (the five-finger hand of
+            :mod:`clothlab.robots.hand`, built after the seed's Schunk SIH: 5 servos).
         belt_speed: Belt speed [m/s] (conveyor; seed: 0.05).
         target_height: Lift above the starting height that counts as success [m]
             (seed: about 0.15 static, 0.10 on the belt).
@@ -123,13 +131,7 @@ class PickConfig(ArmTiming):
         ):
             value = getattr(self, field)
             if value not in allowed:
-                extra = ""
-                if field == "gripper" and value == "hand":
-                    extra = (
-                        " (the seed's Schunk five-finger hand has no offline model here; "
-                        "the multi-finger variant is not built yet)"
-                    )
-                raise ValueError(f"{field} must be one of {allowed}, got {value!r}{extra}")
+                raise ValueError(f"{field} must be one of {allowed}, got {value!r}")
         if self.objects not in ("lemon", "shapes", "bottles"):
             raise ValueError(
                 f"objects must be 'lemon', 'shapes' or 'bottles', got {self.objects!r}"

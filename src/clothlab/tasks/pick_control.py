@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from clothlab.tasks.pick_scene import MAX_OPENING
+from clothlab.tasks.pick_scene import FINGERTIPS, GRIP_COMMANDS, MAX_OPENING
 
 #: Damping of the least-squares IK step [m or rad] (Isaac Gym's default 0.05).
 DLS_DAMPING = 0.05
@@ -21,9 +21,24 @@ MAX_JOINT_STEP = 0.2
 #: The hand's reachable box (x, y: around the workspace centre; z: above the surface) [m].
 WORKSPACE_LOW = np.array([-0.35, -0.3, 0.0])
 WORKSPACE_HIGH = np.array([0.35, 0.3, 0.45])
-#: Where the hand's state lies in an observation (the object part comes first, its length
+#: Where the hand's state lies in a jaw observation (the object part comes first, its length
 #: depends on the observation mode): TCP position [m], TCP quaternion (w, x, y, z).
 HAND_TCP, HAND_QUAT = slice(-17, -14), slice(-14, -10)
+
+
+def hand_state_size(gripper: str) -> int:
+    """Length of the hand's part of a state observation: TCP position (3) and quaternion
+    (4), fingertips (3 each), grip state, object minus TCP (3)."""
+    return 3 + 4 + 3 * FINGERTIPS[gripper] + GRIP_COMMANDS[gripper] + 3
+
+
+def hand_slices(gripper: str) -> tuple[slice, slice]:
+    """Where the TCP position and quaternion lie in a state observation of ``gripper``
+    (counted from the end; the jaw's are :data:`HAND_TCP`, :data:`HAND_QUAT`)."""
+    start = -hand_state_size(gripper)
+    return slice(start, start + 3), slice(start + 3, start + 7)
+
+
 #: The hand's orientation pointing down with zero yaw (TCP z axis along -z).
 DOWN = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
 
@@ -124,6 +139,15 @@ def opening_target(command: np.ndarray) -> np.ndarray:
     return (np.asarray(command, dtype=float) + 1.0) / 2.0 * MAX_OPENING
 
 
+def hand_targets(commands: np.ndarray) -> np.ndarray:
+    """Servo targets of the five-finger hand from normalized commands in [-1, 1] [rad],
+    shape (N, 5) -> (N, 5): -1 closed, +1 open (:mod:`clothlab.robots.hand`)."""
+    from clothlab.robots.hand import CLOSED_TARGETS, OPEN_TARGETS
+
+    fraction = (np.asarray(commands, dtype=float) + 1.0) / 2.0
+    return CLOSED_TARGETS + fraction * (OPEN_TARGETS - CLOSED_TARGETS)
+
+
 def bounding_box_corners(
     position: np.ndarray, rotation: np.ndarray, half_extents: np.ndarray
 ) -> np.ndarray:
@@ -147,6 +171,8 @@ __all__ = [
     "MAX_OPENING",
     "bounding_box_corners",
     "desired_pose",
+    "hand_slices",
+    "hand_targets",
     "ik_step",
     "opening_target",
     "quaternion",

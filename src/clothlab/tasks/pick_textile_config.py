@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from clothlab.cloth import MaterialRanges
-from clothlab.tasks.pick_config import GRIPPERS, SPLITS, ArmTiming, check_settings
+from clothlab.tasks.pick_config import SPLITS, ArmTiming, check_settings
 
 OBSERVATIONS = ("pose", "bbox")
 
@@ -36,7 +36,7 @@ class PickTextileConfig(ArmTiming):
         objects: Always ``"rags"``: a square cloth of ``cloth_side``, scaled per episode.
         split: ``"train"`` or ``"held-out"``: crumpled starts of another seed.
         obs: ``"pose"`` or ``"bbox"`` beside the hand's state.
-        gripper: ``"jaw"`` (the Panda hand).
+        gripper: ``"jaw"`` (the Panda hand; the only gripper of this task).
         belt_speed: Belt speed along +x [m/s] (seed: 0.05).
         target_height: Centroid rise the lift-off term aims for [m].
         clearance: Height above the belt of the cloth's lowest particle that counts as lifted
@@ -100,7 +100,8 @@ class PickTextileConfig(ArmTiming):
             ("objects", ("rags",)),
             ("split", SPLITS),
             ("obs", OBSERVATIONS),
-            ("gripper", GRIPPERS),
+            # The cloth is pinched at the jaw's TCP; the five-finger hand is for rigid objects.
+            ("gripper", ("jaw",)),
         ):
             if getattr(self, field) not in allowed:
                 raise ValueError(f"{field} must be one of {allowed}, got {getattr(self, field)!r}")
