@@ -4,6 +4,9 @@ crumpled cloths of the textile task.
 
     python benchmarks/pick_fixed_search.py --json benchmarks/results/pick_fixed_search.json
     python benchmarks/pick_fixed_search.py --envs textile --json ...   # update one entry
+    python benchmarks/pick_fixed_search.py --envs static conveyor --gripper hand --json ...
+
+Entries are named by the environment (the jaw) or ``<env>-hand`` (the five-finger hand).
 
 Each candidate runs 40 episodes (seeds 900000 + i, not the benchmark's); the grid: x from
 -0.15 to 0.15 m in 5 cm steps (textile: -0.2 to 0.15 m), y 0, the bottles' centre height
@@ -28,10 +31,11 @@ from clothlab.tasks.rollout import run_episodes
 EPISODES = 40
 
 
-def search(env: str) -> dict:
+def search(env: str, gripper: str = "jaw") -> dict:
     cls = pick_task_class(env)
     textile = env == "textile"
-    task = cls(cls.Config(objects="rags" if textile else "bottles"), 40)
+    extra = {} if gripper == "jaw" else {"gripper": gripper}
+    task = cls(cls.Config(objects="rags" if textile else "bottles", **extra), 40)
     if textile:
         from clothlab.tasks.pick_textile import PAD_HALF_HEIGHT
 
@@ -57,11 +61,13 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", type=Path, default=None)
     parser.add_argument("--envs", nargs="*", default=["static", "conveyor", "textile"])
+    parser.add_argument("--gripper", default="jaw", choices=("jaw", "hand"))
     args = parser.parse_args()
     results = {}
     if args.json is not None and args.json.is_file():
         results = json.loads(args.json.read_text())  # keep the entries not searched again
-    results.update({env: search(env) for env in args.envs})
+    suffix = "" if args.gripper == "jaw" else f"-{args.gripper}"
+    results.update({env + suffix: search(env, args.gripper) for env in args.envs})
     results.update({"episodes": EPISODES, "git_revision": git_revision(), "machine": machine()})
     text = json.dumps(results, indent=1)
     if args.json is None:

@@ -4,7 +4,9 @@
     python benchmarks/seed004_pick.py            # all rows
     python benchmarks/seed004_pick.py --only pick_static_lemon_pose_train_ppo
 
-File names: ``pick_<env>_<objects>_<obs>_<split>_<policy>.json``; policy ``scratch`` is the
+File names: ``pick_<env>_<objects>_<obs>_<split>_<policy>.json`` for the parallel jaw and
+``pick_<env>_<objects>_<obs>_<split>_hand_<policy>.json`` for the five-finger hand; policy
+``scratch`` is the
 PPO policy trained without the imitation start (``assets/pick_static_lemon_scratch.npz``);
 ``visual`` is the CNN pose encoder feeding the pose policy on the front camera's images, and
 ``visual-miscal`` the same with the camera 1 mm off laterally (x) and 2 mm longitudinally
@@ -22,7 +24,7 @@ EPISODES = 500
 #: Seed Table 3.3's camera miscalibration [m]: 1 mm lateral (x), 2 mm longitudinal (-y).
 MISCALIBRATION = (0.001, -0.002, 0.0)
 
-#: (env, objects, obs, split, policy) of every row.
+#: (env, objects, obs, split, policy[, gripper]) of every row (no gripper: the jaw).
 ROWS = (
     *[("static", "lemon", "pose", "train", p) for p in ("ppo", "scripted", "fixed", "random")],
     ("static", "lemon", "pose", "train", "scratch"),
@@ -38,6 +40,21 @@ ROWS = (
     ("conveyor", "bottles", "pose", "held-out", "ppo"),
     *[("textile", "rags", "pose", "train", p) for p in ("ppo", "scripted", "fixed", "random")],
     ("textile", "rags", "pose", "held-out", "ppo"),
+    # The five-finger hand (seed Figs. 3.3, 3.5, 3.7).
+    *[
+        ("static", "lemon", "pose", "train", p, "hand")
+        for p in ("ppo", "scripted", "fixed", "random")
+    ],
+    *[
+        ("static", "bottles", "pose", "train", p, "hand")
+        for p in ("ppo", "scripted", "fixed", "random")
+    ],
+    ("static", "bottles", "pose", "held-out", "ppo", "hand"),
+    *[
+        ("conveyor", "bottles", "pose", "train", p, "hand")
+        for p in ("ppo", "scripted", "fixed", "random")
+    ],
+    ("conveyor", "bottles", "pose", "held-out", "ppo", "hand"),
 )
 #: The visual rows (seed Tables 3.2/3.3), run once an encoder is shipped
 #: (``assets/pick_visual_static_lemon.npz``, not yet: see the README).
@@ -48,17 +65,23 @@ VISUAL_ROWS = tuple(
 )
 
 
+def gripper_of(row: tuple[str, ...]) -> str:
+    """The gripper of a row: its sixth entry, the jaw without one."""
+    return row[5] if len(row) > 5 else "jaw"
+
+
 def stem(row: tuple[str, ...]) -> str:
     """The results file name (without ``.json``) of a row."""
-    env, objects, obs, split, policy = row
-    return f"pick_{env}_{objects}_{obs}_{split.replace('-', '')}_{policy}"
+    env, objects, obs, split, policy = row[:5]
+    hand = "" if gripper_of(row) == "jaw" else f"{gripper_of(row)}_"
+    return f"pick_{env}_{objects}_{obs}_{split.replace('-', '')}_{hand}{policy}"
 
 
 def run(row: tuple[str, ...]) -> dict:
     from clothlab.bench.pick import PickBench, run_pick_bench
     from clothlab.policies.pick import ASSETS
 
-    env, objects, obs, split, policy = row
+    env, objects, obs, split, policy = row[:5]
     weights, offset = None, (0.0, 0.0, 0.0)
     if policy == "scratch":  # trained with --no-imitation (the seed's way), shipped beside
         policy, weights = "ppo", ASSETS / f"pick_{env}_{objects}_scratch.npz"
@@ -72,6 +95,7 @@ def run(row: tuple[str, ...]) -> dict:
         policy=policy,
         weights=weights,
         camera_offset=offset,
+        gripper=gripper_of(row),
         episodes=EPISODES,
     )
     return run_pick_bench(args)
@@ -106,9 +130,10 @@ def copy_histories(folder: Path) -> None:
         print(f"pick_training_{name}.json", flush=True)
 
 
-def figure(path: Path) -> None:
-    """Four frames of the shipped conveyor policy picking a held-out bottle (front camera),
-    and the success rate of the finished training episodes of every shipped policy."""
+def figure(path: Path, gripper: str = "jaw") -> None:
+    """Four frames of the shipped conveyor policy of ``gripper`` picking a held-out bottle
+    (front camera), and the success rate of the finished training episodes of every shipped
+    policy (the hand's only, for the hand)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -118,7 +143,9 @@ def figure(path: Path) -> None:
     from clothlab.policies import make_policy
     from clothlab.tasks.pick import PickConveyorTask
 
-    task = PickConveyorTask(PickConveyorTask.Config(objects="bottles", split="held-out"), 1)
+    extra = {} if gripper == "jaw" else {"gripper": gripper}
+    config = PickConveyorTask.Config(objects="bottles", split="held-out", **extra)
+    task = PickConveyorTask(config, 1)
     policy = make_policy(task, "ppo")
     ids, seed = np.array([0]), np.array([900_000_000])
     task.reset(ids, seed)
@@ -139,7 +166,8 @@ def figure(path: Path) -> None:
         ax.set_title(f"t = {times[index]:.2f} s", fontsize=8)
         ax.axis("off")
     ax = fig.add_subplot(1, 5, 5)
-    for history in sorted(RESULTS.glob("pick_training_*.json")):
+    pattern = "pick_training_*.json" if gripper == "jaw" else f"pick_training_*_{gripper}.json"
+    for history in sorted(RESULTS.glob(pattern)):
         run = json.loads(history.read_text())
         points = [(h["steps"], h["success_rate"]) for h in run["history"] if "success_rate" in h]
         if points:
@@ -150,7 +178,8 @@ def figure(path: Path) -> None:
     ax.set_ylabel("training success (10-update mean)", fontsize=7)
     ax.tick_params(labelsize=6)
     ax.legend(fontsize=5)
-    fig.suptitle("clothlab/PickConveyor-v0: shipped PPO policy, held-out bottle, belt 5 cm/s")
+    by = "" if gripper == "jaw" else ", five-finger hand"
+    fig.suptitle(f"clothlab/PickConveyor-v0: shipped PPO policy{by}, held-out bottle, belt 5 cm/s")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -171,9 +200,12 @@ def main() -> None:
         default=None,
         help="instead: draw the shipped conveyor policy's pick and the training curves here",
     )
+    parser.add_argument(
+        "--gripper", default="jaw", choices=("jaw", "hand"), help="the --figure's gripper"
+    )
     args = parser.parse_args()
     if args.figure is not None:
-        figure(args.figure)
+        figure(args.figure, args.gripper)
         return
     if args.histories is not None:
         copy_histories(args.histories)

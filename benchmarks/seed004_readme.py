@@ -5,15 +5,18 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from seed004_pick import ROWS, stem
+from seed004_pick import ROWS, gripper_of, stem
 
 #: The seed's figure for the closest experiment (Chapter 3), by (env, objects, split).
 SEED = {
-    ("static", "lemon", "train"): "98 % jaw, 97 % hand (lemon)",
-    ("static", "shapes", "train"): "per YCB object, 0-100 % (Fig. 3.4)",
-    ("static", "bottles", "train"): "25 % jaw, 80 % hand",
-    ("conveyor", "bottles", "train"): "87 % hand (10 cm target)",
-    ("textile", "rags", "train"): "not in the seed (issue goal 90 %)",
+    ("static", "lemon", "train", "jaw"): "98 % (lemon)",
+    ("static", "lemon", "train", "hand"): "97 % (lemon, Schunk SIH)",
+    ("static", "shapes", "train", "jaw"): "per YCB object, 0-100 % (Fig. 3.4)",
+    ("static", "bottles", "train", "jaw"): "25 %",
+    ("static", "bottles", "train", "hand"): "80 % (Schunk SIH)",
+    ("conveyor", "bottles", "train", "jaw"): "(hand only: 87 %)",
+    ("conveyor", "bottles", "train", "hand"): "87 % (Schunk SIH, 10 cm target)",
+    ("textile", "rags", "train", "jaw"): "not in the seed (issue goal 90 %)",
 }
 POLICY_NAMES = {
     "ppo": "PPO (shipped)",
@@ -40,13 +43,14 @@ def _ci(r: dict) -> str:
 
 def pick(load: Callable[[str], dict], revision: Callable[..., str]) -> str:
     lines = [
-        "| task | objects | obs | policy | success % (95 % CI) | picks/min (sim.) "
+        "| task | objects | gripper | obs | policy | success % (95 % CI) | picks/min (sim.) "
         "| time to lift [s] | training | seed 004 |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     results = []
     for row in ROWS:
-        env, objects, obs, split, policy = row
+        env, objects, obs, split, policy = row[:5]
+        gripper = gripper_of(row)
         r = load(stem(row))
         results.append(r)
         training = "-"
@@ -63,10 +67,11 @@ def pick(load: Callable[[str], dict], revision: Callable[..., str]) -> str:
         if env == "textile":
             task += ", crumpled cloth"
         ttl = r["time_to_lift_mean"]
-        seed = SEED.get((env, objects, split), "") if policy == "ppo" else ""
+        seed = SEED.get((env, objects, split, gripper), "") if policy == "ppo" else ""
         seed = VISUAL_SEED.get((split, policy), seed)
         lines.append(
-            f"| {task} | {objects} ({split}) | {obs} | {POLICY_NAMES[policy]} | {_ci(r)} | "
+            f"| {task} | {objects} ({split}) | {gripper} | {obs} | {POLICY_NAMES[policy]} | "
+            f"{_ci(r)} | "
             f"{r['picks_per_minute']:.1f} | {'-' if ttl is None else f'{ttl:.2f}'} | "
             f"{training} | {seed} |"
         )

@@ -252,3 +252,6 @@ def test_demo_stage_pick_writes_the_gif_of_a_successful_pick(tmp_path, capsys):
     assert textile["success"] and textile["env"] == "textile"
     frames = iio.imread(tmp_path / "pick_textile.gif", index=None)
     assert frames.shape[0] > 10 and frames.shape[1:3] == (224, 224)
+    hand = json.loads((tmp_path / "metrics.json").read_text())["pick_hand"]
+    assert hand["success"] and hand["gripper"] == "hand" and hand["lift"] >= 0.10
+    assert iio.imread(tmp_path / "pick_hand.gif", index=None).shape[0] > 10

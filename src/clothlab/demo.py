@@ -40,8 +40,8 @@ class DemoConfig(CommandConfig):
     stage: str = "flatten"
     """flatten (the flattening episode, and the fling unless --no-fling), unfold-air (one
     unfolding-in-the-air trial with the grasp-point network: unfold_air.gif, metrics.json) or
-    pick (the PPO policies pick a held-out bottle and a crumpled cloth from the moving belt:
-    pick.gif, pick_textile.gif)."""
+    pick (the PPO policies pick a held-out bottle, with the jaw and the five-finger hand, and a
+    crumpled cloth from the moving belt: pick.gif, pick_hand.gif, pick_textile.gif)."""
     item: int = 0
     """--stage unfold-air: the item (0-3 towels, 4-7 T-shirts; 2, 3, 6, 7 unseen in training)."""
     fps: int = 20
@@ -66,6 +66,7 @@ def run_demo(config: DemoConfig) -> dict:
 
         summary = {
             "pick": run_pick_segment(config.out, config.seed, config.fps),
+            "pick_hand": run_pick_segment(config.out, config.seed, config.fps, gripper="hand"),
             "pick_textile": run_pick_segment(config.out, config.seed, config.fps, "textile"),
         }
         (config.out / "metrics.json").write_text(json.dumps(summary, indent=2))

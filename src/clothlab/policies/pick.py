@@ -296,13 +296,15 @@ class FixedPickPolicy(ScriptedPickPolicy):
     """The best fixed plan, blind to the object: the same grasp every episode (over a fixed
     point, down, close, lift), servoed on the hand's own position only. ``grasp=`` sets the
     grasp point (x, y, z) [m] and jaw yaw [rad]; the default is the environment's entry of
-    :data:`FIXED_GRASPS`."""
+    :data:`FIXED_GRASPS` (``<env>-hand`` for the five-finger hand)."""
 
     name = "fixed"
 
     def __init__(self, context, num_envs: int, grasp=None) -> None:
         super().__init__(context, num_envs)
-        default = FIXED_GRASPS[context.config.env]
+        config = context.config
+        gripper = getattr(config, "gripper", "jaw")
+        default = FIXED_GRASPS[config.env + ("" if gripper == "jaw" else f"-{gripper}")]
         chosen = np.asarray(default if grasp is None else grasp, dtype=float)
         if chosen.shape != (4,) or not np.all(np.isfinite(chosen)):
             raise ValueError(f"a fixed grasp is (x, y, z, yaw), got {chosen}")
