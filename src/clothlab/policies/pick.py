@@ -23,11 +23,14 @@ from clothlab.tasks.pick_scene import GRIP_COMMANDS, surface_height
 ASSETS = Path(__file__).resolve().parents[1] / "assets"
 #: The fixed plan's grasp per environment (x, y, z [m], jaw yaw [rad]): the best of the grid
 #: of ``benchmarks/pick_fixed_search.py`` on the training bottles (textile: the training
-#: cloths; its JSON has the grid).
+#: cloths; ``<env>-hand``: the five-finger hand; its JSON has the grids).
 FIXED_GRASPS = {
     "static": (0.0, 0.0, 0.025, 0.0),
     "conveyor": (-0.1, 0.0, 0.035, 0.0),
     "textile": (-0.15, 0.0, 0.0192, 0.0),
+    # The five-finger hand (``--gripper hand``), its own grid.
+    "static-hand": (0.0, 0.0, 0.025, np.pi / 2),
+    "conveyor-hand": (-0.1, 0.0, 0.035, np.pi / 2),
 }
 
 
@@ -304,8 +307,9 @@ class FixedPickPolicy(ScriptedPickPolicy):
         super().__init__(context, num_envs)
         config = context.config
         gripper = getattr(config, "gripper", "jaw")
-        default = FIXED_GRASPS[config.env + ("" if gripper == "jaw" else f"-{gripper}")]
-        chosen = np.asarray(default if grasp is None else grasp, dtype=float)
+        if grasp is None:
+            grasp = FIXED_GRASPS[config.env + ("" if gripper == "jaw" else f"-{gripper}")]
+        chosen = np.asarray(grasp, dtype=float)
         if chosen.shape != (4,) or not np.all(np.isfinite(chosen)):
             raise ValueError(f"a fixed grasp is (x, y, z, yaw), got {chosen}")
         self.grasp = chosen
