@@ -1,5 +1,6 @@
 """Seed 004's picking results in simulation: every row of the README's ``pick`` table, each a
-``clothlab bench pick`` run (500 episodes, seed 0) written to ``benchmarks/results``.
+``clothlab bench pick`` run (500 episodes, 100 for the visual rows, seed 0) written to
+``benchmarks/results``.
 
     python benchmarks/seed004_pick.py            # all rows
     python benchmarks/seed004_pick.py --only pick_static_lemon_pose_train_ppo
@@ -21,6 +22,9 @@ from pathlib import Path
 
 RESULTS = Path(__file__).resolve().parent / "results"
 EPISODES = 500
+#: Episodes of the visual rows: each step renders the front camera and runs the CNN on the CPU
+#: (about 20 ms per environment step), so they run a fifth of the others.
+VISUAL_EPISODES = 100
 #: Seed Table 3.3's camera miscalibration [m]: 1 mm lateral (x), 2 mm longitudinal (-y).
 MISCALIBRATION = (0.001, -0.002, 0.0)
 
@@ -56,13 +60,13 @@ ROWS = (
     ],
     ("conveyor", "bottles", "pose", "held-out", "ppo", "hand"),
 )
-#: The visual rows (seed Tables 3.2/3.3), run once an encoder is shipped
-#: (``assets/pick_visual_static_lemon.npz``, not yet: see the README).
+#: The visual rows (seed Tables 3.2/3.3: the encoder ``assets/pick_visual_static_lemon.npz``).
 VISUAL_ROWS = tuple(
     ("static", "lemon", "rgb", split, p)
     for p in ("visual", "visual-miscal")
     for split in ("train", "held-out")
 )
+ROWS = ROWS + VISUAL_ROWS
 
 
 def gripper_of(row: tuple[str, ...]) -> str:
@@ -96,7 +100,7 @@ def run(row: tuple[str, ...]) -> dict:
         weights=weights,
         camera_offset=offset,
         gripper=gripper_of(row),
-        episodes=EPISODES,
+        episodes=VISUAL_EPISODES if obs == "rgb" else EPISODES,
     )
     return run_pick_bench(args)
 
@@ -210,9 +214,9 @@ def main() -> None:
     if args.histories is not None:
         copy_histories(args.histories)
         return
-    for row in ROWS + VISUAL_ROWS:
+    for row in ROWS:
         name = stem(row)
-        if (args.only and name not in args.only) or (row in VISUAL_ROWS and not args.only):
+        if args.only and name not in args.only:
             continue
         results = run(row)
         (RESULTS / f"{name}.json").write_text(json.dumps(results, indent=1))

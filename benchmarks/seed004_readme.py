@@ -77,6 +77,7 @@ def pick(load: Callable[[str], dict], revision: Callable[..., str]) -> str:
         )
     lines += [
         "",
-        f"Measured at commit {revision(*results)}, {results[0]['episodes']} episodes each.",
+        f"Measured at commit {revision(*results)}, {results[0]['episodes']} episodes each "
+        f"(visual rows: {results[-1]['episodes']}).",
     ]
     return "\n".join(lines)

@@ -123,3 +123,19 @@ def test_hand_is_refused_where_it_does_not_apply():
         PickTextileConfig(gripper="hand")
     with pytest.raises(ValueError, match="gripper"):
         PickConfig(gripper="schunk")
+
+
+def test_hand_baselines_act_in_the_hand_action_space():
+    from clothlab.policies import make_policy
+    from clothlab.policies.pick import FIXED_GRASPS
+
+    task = _hand_task("bottles")
+    task.reset(np.array([0]), np.array([0]))
+    fixed = make_policy(task, "fixed")
+    np.testing.assert_array_equal(fixed.grasp, FIXED_GRASPS["static-hand"])
+    for name in ("fixed", "random", "scripted", "ppo"):
+        policy = make_policy(task, name)
+        policy.reset(np.array([0]), np.array([0]))
+        action = policy.act(task.observation(), np.array([0]))
+        assert action.shape == (1, 9) and np.all(np.abs(action) <= 1.0)
+    task.close()
