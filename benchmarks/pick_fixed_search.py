@@ -17,12 +17,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
 
-from clothlab.bench import git_revision
+from clothlab.bench import git_revision, write_json
 from clothlab.policies.pick import FixedPickPolicy
 from clothlab.serialization import machine
 from clothlab.tasks.pick import pick_task_class
@@ -69,11 +68,7 @@ def main() -> None:
     suffix = "" if args.gripper == "jaw" else f"-{args.gripper}"
     results.update({env + suffix: search(env, args.gripper) for env in args.envs})
     results.update({"episodes": EPISODES, "git_revision": git_revision(), "machine": machine()})
-    text = json.dumps(results, indent=1)
-    if args.json is None:
-        sys.stdout.write(text + "\n")
-    else:
-        args.json.write_text(text)
+    write_json(results, args.json)
 
 
 if __name__ == "__main__":

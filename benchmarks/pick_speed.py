@@ -11,14 +11,12 @@ belt.
 from __future__ import annotations
 
 import argparse
-import json
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-from clothlab.bench import git_revision
+from clothlab.bench import git_revision, write_json
 from clothlab.serialization import machine
 from clothlab.tasks.pick import PickConveyorTask, PickTask
 
@@ -68,11 +66,7 @@ def main() -> None:
             "machine": machine(),
         }
     )
-    text = json.dumps(results, indent=1)
-    if args.json is None:
-        sys.stdout.write(text + "\n")
-    else:
-        args.json.write_text(text)
+    write_json(results, args.json)
 
 
 if __name__ == "__main__":

@@ -15,13 +15,11 @@ the hand) are left out; the first ``--count`` views are used.
 from __future__ import annotations
 
 import argparse
-import json
-import sys
 from pathlib import Path
 
 import numpy as np
 
-from clothlab.bench import git_revision
+from clothlab.bench import git_revision, write_json
 from clothlab.policies.pick_visual import ray_at_height
 from clothlab.tasks.pick_render import pick_camera
 
@@ -73,11 +71,7 @@ def main() -> None:
         f"{results['position_error_p95_mm']:.1f} mm 95th percentile",
         flush=True,
     )
-    text = json.dumps(results, indent=1)
-    if args.json is None:
-        sys.stdout.write(text + "\n")
-    else:
-        args.json.write_text(text)
+    write_json(results, args.json)
 
 
 if __name__ == "__main__":

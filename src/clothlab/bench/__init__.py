@@ -8,13 +8,26 @@ returns JSON-ready results, and the function that formats those results as a tab
 from __future__ import annotations
 
 import importlib
+import json
+import sys
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 from clothlab.serialization import git_revision
 
-__all__ = ["SUITES", "Suite", "git_revision", "load_suites"]
+__all__ = ["SUITES", "Suite", "git_revision", "load_suites", "write_json"]
+
+
+def write_json(results: dict, path: Path | None) -> None:
+    """Writes a benchmark script's results as indented JSON to ``path``, or to standard output
+    when ``path`` is ``None``."""
+    text = json.dumps(results, indent=1)
+    if path is None:
+        sys.stdout.write(text + "\n")
+    else:
+        Path(path).write_text(text)
 
 
 @dataclass(frozen=True)
