@@ -1,10 +1,12 @@
 """``clothlab/PickStatic-v0`` and ``clothlab/PickConveyor-v0``: learning to pick an object from a
 table or a moving belt with per-step delta-pose actions (seed ``004_4cf5b7ae640a24f4.txt``).
 
-A Panda (robots layer) with its parallel-jaw hand; MuJoCo simulates arm, object and belt, one
+A Panda (robots layer) with its parallel-jaw hand or (``gripper="hand"``) the five-finger hand
+of :mod:`clothlab.robots.hand`; MuJoCo simulates arm, object and belt, one
 ``MjData`` per environment, stepped by a pool of threads (MuJoCo releases the GIL). Each policy
 step: the desired hand pose (current pose + action deltas) becomes joint targets by one
-damped-least-squares IK step, the jaw action sets the opening target, then
+damped-least-squares IK step, the grip actions set the jaw's opening or the hand's five servo
+targets, then
 ``control_decimation`` physics steps. Reward terms (seed Table 3.1), each in
 ``info["reward/<term>"]``:
 
