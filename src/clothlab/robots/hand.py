@@ -48,7 +48,8 @@ THUMB_PROXIMAL = 0.035
 #: Proximal flexion range [rad] (negative spreads the finger outwards) and distal range [rad].
 PROXIMAL_RANGE = (-0.35, 1.4)
 DISTAL_RANGE = (0.0, 1.3)
-#: Thumb opposition range [rad] (about x: the thumb tilts towards +y / the index finger).
+#: Thumb opposition range [rad] (about x: the thumb tilts along the row of fingers; +: towards
+#: the little finger).
 OPPOSITION_RANGE = (-0.5, 0.5)
 #: Targets of a command of +1 (open) and -1 (closed) per actuator [rad].
 OPEN_TARGETS = np.array([0.0, -0.35, -0.35, -0.35, -0.35])
