@@ -241,7 +241,8 @@ def test_demo_stage_pick_writes_the_gif_of_a_successful_pick(tmp_path, capsys):
     from clothlab.cli import main
 
     main(["demo", "--stage", "pick", "--out", str(tmp_path)])
-    assert "lifted it" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert "lifted it" in printed and "five-finger hand" in printed
     summary = json.loads((tmp_path / "metrics.json").read_text())["pick"]
     assert summary["success"] and summary["lift"] >= 0.10
     import imageio.v3 as iio

@@ -65,7 +65,7 @@ def _demo(config) -> None:
     summary = run_demo(config)
     console = Console()
     if "pick" in summary:
-        console.print(pick_lines([summary["pick"], summary["pick_textile"]], config.out))
+        console.print(pick_lines(list(summary.values()), config.out))
         return
     if "unfold_air" in summary:
         trial = summary["unfold_air"]
