@@ -33,8 +33,7 @@ EPISODES = 40
 def search(env: str, gripper: str = "jaw") -> dict:
     cls = pick_task_class(env)
     textile = env == "textile"
-    extra = {} if gripper == "jaw" else {"gripper": gripper}
-    task = cls(cls.Config(objects="rags" if textile else "bottles", **extra), 40)
+    task = cls(cls.Config(objects="rags" if textile else "bottles", gripper=gripper), 40)
     if textile:
         from clothlab.tasks.pick_textile import PAD_HALF_HEIGHT
 

@@ -147,8 +147,7 @@ def figure(path: Path, gripper: str = "jaw") -> None:
     from clothlab.policies import make_policy
     from clothlab.tasks.pick import PickConveyorTask
 
-    extra = {} if gripper == "jaw" else {"gripper": gripper}
-    config = PickConveyorTask.Config(objects="bottles", split="held-out", **extra)
+    config = PickConveyorTask.Config(objects="bottles", split="held-out", gripper=gripper)
     task = PickConveyorTask(config, 1)
     policy = make_policy(task, "ppo")
     ids, seed = np.array([0]), np.array([900_000_000])

@@ -23,8 +23,7 @@ def run_pick_segment(
 
     cls = pick_task_class(env)
     objects = "rags" if env == "textile" else "bottles"
-    extra = {} if gripper == "jaw" else {"gripper": gripper}
-    task = cls(cls.Config(objects=objects, split="held-out", threads=1, **extra), 1)
+    task = cls(cls.Config(objects=objects, split="held-out", threads=1, gripper=gripper), 1)
     policy = make_policy(task, "ppo")
     episode_seed = 100_000 * 9000 + seed  # beyond the benchmark's seeds
     ids = np.array([0])

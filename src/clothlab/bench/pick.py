@@ -121,9 +121,12 @@ class PickBench(CommandConfig):
 def env_settings(args: PickBench) -> dict:
     """The environment's settings for a bench run (a learned policy's own training settings
     for the reward and heights, the bench's object set, split and belt)."""
-    kwargs: dict[str, Any] = {"objects": args.objects, "split": args.split, "obs": args.obs}
-    if args.gripper != "jaw":
-        kwargs["gripper"] = args.gripper
+    kwargs: dict[str, Any] = {
+        "objects": args.objects,
+        "split": args.split,
+        "obs": args.obs,
+        "gripper": args.gripper,
+    }
     if args.env in ("conveyor", "textile"):
         kwargs["belt_speed"] = args.belt_speed
     if args.obs == "rgb":

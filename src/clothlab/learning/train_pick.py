@@ -98,9 +98,12 @@ class TrainPick(CommandConfig):
         """Keyword arguments of the environment."""
         from clothlab.tasks.pick import pick_task_class
 
-        kwargs = {"objects": self.objects, "obs": self.obs, "threads": self.threads}
-        if self.gripper != "jaw":
-            kwargs["gripper"] = self.gripper
+        kwargs = {
+            "objects": self.objects,
+            "obs": self.obs,
+            "gripper": self.gripper,
+            "threads": self.threads,
+        }
         kwargs.update(self.overrides)
         if "max_episode_steps" in kwargs:
             kwargs["max_episode_steps"] = int(kwargs["max_episode_steps"])

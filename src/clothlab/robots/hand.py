@@ -79,7 +79,7 @@ def _flex_axis(finger: str) -> list[float]:
     return [0.0, 1.0, 0.0] if finger == "thumb" else [0.0, -1.0, 0.0]
 
 
-def add_five_finger_hand(world, flange: str, name: str = "hand5") -> dict[str, list[str]]:
+def add_five_finger_hand(world, flange: str, name: str = "hand5") -> None:
     """Adds the hand to body ``flange`` of the (uncompiled) spec ``world``.
 
     The hand frame is the flange frame turned by 90 degrees about z (z: approach axis; the
@@ -93,9 +93,10 @@ def add_five_finger_hand(world, flange: str, name: str = "hand5") -> dict[str, l
         flange: Name of the body the hand is mounted on.
         name: Prefix of the hand's element names.
 
-    Returns:
-        Names: ``"actuators"`` (in :data:`ACTUATORS` order), ``"tips"`` (fingertip sites in
-        :data:`FINGERS` order), ``"tcp"`` (one site), ``"bodies"``, ``"joints"``.
+    Elements (``name`` = "hand5"): servos ``hand5_<actuator>_servo`` (:data:`ACTUATORS`),
+    fingertip sites ``hand5_<finger>_tip`` (:data:`FINGERS`), joints and tendons prefixed
+    ``hand5_``. The TCP (between the open hand's fingertips) is :data:`TCP_DEPTH` along the
+    approach from the flange; the caller places its TCP site there.
     """
     import mujoco
 
@@ -114,7 +115,7 @@ def add_five_finger_hand(world, flange: str, name: str = "hand5") -> dict[str, l
         rgba=[0.25, 0.25, 0.28, 1.0],
         **collide,
     )
-    bodies, joints, tips = [f"{name}_palm"], [], []
+    bodies = [f"{name}_palm"]
     tendons: dict[str, list[str]] = {}
     for finger in FINGERS:
         x, y = FINGER_ROOTS[finger]
@@ -133,7 +134,6 @@ def add_five_finger_hand(world, flange: str, name: str = "hand5") -> dict[str, l
             root.add_geom(
                 type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.009, 0, 0], mass=0.02, **collide
             )
-            joints.append(f"{name}_thumb_opposition")
             bodies.append(f"{name}_thumb_base")
             parent, origin = root, [0.0, 0.0, 0.0]
         else:
@@ -164,22 +164,18 @@ def add_five_finger_hand(world, flange: str, name: str = "hand5") -> dict[str, l
                 rgba=[0.35, 0.35, 0.4, 1.0],
                 **collide,
             )
-            joints.append(joint)
             bodies.append(f"{name}_{finger}_{link}")
             links.append(joint)
             parent, origin = body, [0.0, 0.0, length]
         parent.add_site(name=f"{name}_{finger}_tip", pos=[0.0, 0.0, DISTAL])
-        tips.append(f"{name}_{finger}_tip")
         group = "ring_little" if finger in ("ring", "little") else finger
         tendons.setdefault(group, []).extend(links)
-    actuators = []
     opposition = world.add_actuator(
         name=f"{name}_thumb_opposition_servo",
         target=f"{name}_thumb_opposition",
         trntype=mujoco.mjtTrn.mjTRN_JOINT,
     )
     opposition.set_to_position(kp=OPPOSITION_STIFFNESS, kv=0.1)
-    actuators.append(opposition.name)
     for group in ("thumb", "index", "middle", "ring_little"):
         tendon = world.add_tendon(name=f"{name}_{group}_tendon")
         links = tendons[group]
@@ -196,19 +192,10 @@ def add_five_finger_hand(world, flange: str, name: str = "hand5") -> dict[str, l
         servo.set_to_position(kp=FLEX_STIFFNESS * strength, kv=FLEX_DAMPING * strength)
         servo.forcelimited = True
         servo.forcerange = [-MAX_TORQUE * strength, MAX_TORQUE * strength]
-        actuators.append(servo.name)
-    base.add_site(name=f"{name}_tcp", pos=[0.0, 0.0, TCP_DEPTH])
     for i, first in enumerate(bodies):
         for second in bodies[i + 1 :]:
             world.add_exclude(bodyname1=first, bodyname2=second)
     del mujoco
-    return {
-        "actuators": actuators,
-        "tips": tips,
-        "tcp": [f"{name}_tcp"],
-        "bodies": bodies,
-        "joints": joints,
-    }
 
 
 __all__ = ["ACTUATORS", "CLOSED_TARGETS", "FINGERS", "OPEN_TARGETS", "add_five_finger_hand"]

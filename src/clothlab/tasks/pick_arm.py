@@ -166,11 +166,7 @@ class PandaArms:
         index = self.index
         self.tcp[ids] = self._sites[ids, index.tcp_site]
         self.tips[ids] = self._sites[ids][:, list(index.tip_sites)]
-        fingers = self._qpos[ids][:, index.finger_qpos]
-        if index.gripper == "jaw":
-            self.grip[ids, 0] = fingers.sum(axis=1)
-        else:
-            self.grip[ids] = fingers @ index.grip_matrix.T
+        self.grip[ids] = self._qpos[ids][:, index.finger_qpos] @ index.grip_matrix.T
         self.arm_q[ids] = self._qpos[ids][:, index.arm_qpos]
         dofs = index.arm_qpos  # hinge joints: qpos and qvel indices coincide
         jac = self._jac[ids][:, :, :, dofs]

@@ -7,9 +7,6 @@ from dataclasses import dataclass
 from clothlab.tasks.pick_scene import FINGERTIPS, GRIP_COMMANDS, GRIPPERS
 
 OBSERVATIONS = ("pose", "bbox", "rgb")
-#: Entries of the hand's state in a jaw's state observation (TCP position and quaternion,
-#: fingertips, opening): the ``proprio`` part of an ``rgb`` observation.
-PROPRIO = slice(7, 21)
 ENVIRONMENTS = ("static", "conveyor")
 SPLITS = ("train", "held-out")
 #: Offsets of the seed's reward terms (Table 3.1) [m].
@@ -36,6 +33,11 @@ def proprio_slice(gripper: str) -> slice:
     """The hand's state in a state observation of ``gripper`` (after the 7 pose entries):
     TCP position and quaternion, fingertips, grip state (jaw: :data:`PROPRIO`)."""
     return slice(7, 7 + 3 + 4 + 3 * FINGERTIPS[gripper] + GRIP_COMMANDS[gripper])
+
+
+#: Entries of the hand's state in a jaw's state observation (TCP position and quaternion,
+#: fingertips, opening): the ``proprio`` part of an ``rgb`` observation.
+PROPRIO = proprio_slice("jaw")
 
 
 class ArmTiming:

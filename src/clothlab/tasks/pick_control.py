@@ -21,9 +21,6 @@ MAX_JOINT_STEP = 0.2
 #: The hand's reachable box (x, y: around the workspace centre; z: above the surface) [m].
 WORKSPACE_LOW = np.array([-0.35, -0.3, 0.0])
 WORKSPACE_HIGH = np.array([0.35, 0.3, 0.45])
-#: Where the hand's state lies in a jaw observation (the object part comes first, its length
-#: depends on the observation mode): TCP position [m], TCP quaternion (w, x, y, z).
-HAND_TCP, HAND_QUAT = slice(-17, -14), slice(-14, -10)
 
 
 def hand_state_size(gripper: str) -> int:
@@ -33,8 +30,8 @@ def hand_state_size(gripper: str) -> int:
 
 
 def hand_slices(gripper: str) -> tuple[slice, slice]:
-    """Where the TCP position and quaternion lie in a state observation of ``gripper``
-    (counted from the end; the jaw's are :data:`HAND_TCP`, :data:`HAND_QUAT`)."""
+    """Where the TCP position [m] and quaternion (w, x, y, z) lie in a state observation of
+    ``gripper`` (counted from the end: the object part before them depends on ``obs``)."""
     start = -hand_state_size(gripper)
     return slice(start, start + 3), slice(start + 3, start + 7)
 
