@@ -275,6 +275,8 @@ def _train(args: list[str]) -> None:
         from clothlab.learning.train_fling import TrainFling
         from clothlab.learning.train_fold import TrainFold
         from clothlab.learning.train_grasp_net import TrainGraspNet
+        from clothlab.learning.train_motion_net import TrainMotionNet
+        from clothlab.learning.train_motion_net import report as report_motion_net
         from clothlab.learning.train_pick import TrainPick, report
         from clothlab.learning.train_pick_visual import TrainPickVisual
         from clothlab.learning.train_pick_visual import report as report_visual
@@ -286,6 +288,7 @@ def _train(args: list[str]) -> None:
     commands = {
         "bc": (TrainBC, _train_bc),
         "motion": (TrainMotion, _train_motion),
+        "motion-net": (TrainMotionNet, report_motion_net),
         "fling": (TrainFling, _train_fling),
         "fold": (TrainFold, _train_fold),
         "grasp-net": (TrainGraspNet, _train_grasp_net),

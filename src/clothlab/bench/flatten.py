@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 from clothlab.bench import Suite, git_revision
+from clothlab.bench.fling import bootstrap_ci
 from clothlab.checks import CommandConfig, require_flag, require_writable
 from clothlab.policies import POLICIES
 from clothlab.serialization import jsonable, machine
@@ -45,6 +46,9 @@ class FlattenBench(CommandConfig):
     material: str | None = None
     """Material preset replacing the cloth's own (cotton-towel, cotton-shirt, denim,
     polyester); default: the cloth's."""
+    weights: str | None = None
+    """Weights of a learned policy (bc: an MDN file; motion-net: a network file); default:
+    the shipped ones."""
     json: str | None = None
     """Write the results as JSON to this path, or '-' for standard output."""
     progress: bool = True
@@ -65,6 +69,13 @@ class FlattenBench(CommandConfig):
             require_flag(
                 "material", self.material in MATERIALS, f"must be one of {names}", self.material
             )
+        if self.weights is not None:
+            from pathlib import Path
+
+            learned = ("bc", "bc-single", "bc-straight", "motion-net")
+            ok = self.policy in learned
+            require_flag("weights", ok, f"only for the learned policies {learned}", self.weights)
+            require_flag("weights", Path(self.weights).is_file(), "no such file", self.weights)
         require_writable("json", self.json)
 
 
@@ -102,7 +113,7 @@ def run_flatten_bench(args: FlattenBench, env_config=None) -> dict:
     task = (FlattenMotionTask if motion else FlattenTask)(config, min(args.num_envs, args.episodes))
     seeds = list(range(args.seed, args.seed + args.episodes))
     task.prepare_starts(seeds)  # generate or load the starts before timing
-    policy = make_policy(task, args.policy)
+    policy = make_policy(task, args.policy, **({"weights": args.weights} if args.weights else {}))
     wrong = np.zeros(len(seeds), dtype=np.int64)
     previous = np.zeros(len(seeds))
 
@@ -151,9 +162,12 @@ def _summary(args, config, results, steps, wall, revision) -> dict:
         "policy": args.policy,
         "coverage_mean": float(coverage.mean()),
         "coverage_std": float(coverage.std()),
+        "coverage_ci95": bootstrap_ci(coverage, np.mean),
         "actions_mean": float(actions.mean()),
         "actions_std": float(actions.std()),
+        "actions_ci95": bootstrap_ci(actions, np.mean),
         "success_rate": float(np.mean([r["success"] for r in results])),
+        "success_ci95": bootstrap_ci(np.array([r["success"] for r in results]), np.mean),
         "strategy_success_rate": float(
             np.mean([r["success"] and r["wrong_steps"] == 0 for r in results])
         ),

@@ -34,8 +34,9 @@ class RecordConfig(CommandConfig):
     weights: Path | None = None
     """Weights of a learned actor (default: the shipped ones)."""
     labeler: str | None = None
-    """A policy that labels the visited states instead of the actor (DAgger); default: the
-    actor's own actions are the labels."""
+    """A policy that labels the visited states instead of the actor (DAgger; or motion-demo:
+    grab-drop DMP motions for the image-to-motion network); default: the actor's own actions
+    are the labels."""
     cloth: str = "pentagon-0.35"
     """Registered cloth."""
     init: str = "wrapped"
@@ -62,6 +63,14 @@ class RecordConfig(CommandConfig):
         require_flag("start-seed", self.start_seed >= 0, "must be >= 0", self.start_seed)
 
 
+def _labeler_class(name: str):
+    """A flatten policy, or a ``FlattenMotion-v0`` one (``motion-demo`` labels the visited
+    states with grab-drop DMP motions, the image-to-motion network's targets)."""
+    from clothlab.policies import POLICIES, policy_class
+
+    return policy_class("flatten-motion" if name in POLICIES["flatten-motion"] else "flatten", name)
+
+
 def _file_sha256(path: Path | None) -> str | None:
     return None if path is None else hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
@@ -80,8 +89,7 @@ def record(config: RecordConfig) -> dict:
     from clothlab.tasks.rollout import run_episodes
 
     actor_type = policy_class("flatten", config.policy)
-    if config.labeler is not None:
-        policy_class("flatten", config.labeler)
+    labeler_type = _labeler_class(config.labeler) if config.labeler is not None else None
     if config.weights is not None and not Path(config.weights).is_file():
         raise FileNotFoundError(f"--weights {config.weights} does not exist")
     env_config = FlattenConfig(
@@ -128,7 +136,9 @@ def record(config: RecordConfig) -> dict:
 
     weights = {"weights": config.weights} if config.weights else {}
     actor = make_policy(task, config.policy, **weights)
-    labeler = make_policy(task, config.labeler) if config.labeler is not None else None
+    labeler = None
+    if labeler_type is not None:
+        labeler = labeler_type(task.policy_context(), task.num_envs)
     recorder = EpisodeRecorder(
         task,
         writer,

@@ -45,20 +45,27 @@ class ResNet18(nn.Module):
     Args:
         outputs: Size of the head.
         in_channels: Input channels (3: RGB; 4: RGB-D).
+        width: Channels of the first stage (the others are 2, 4 and 8 times it); 64 is
+            torchvision's ResNet-18, a smaller width keeps the depth and layout at a fraction
+            of the cost (the CPU-trained image-to-motion network uses 16).
     """
 
-    def __init__(self, outputs: int, in_channels: int = 3) -> None:
+    def __init__(self, outputs: int, in_channels: int = 3, width: int = STAGES[0]) -> None:
         super().__init__()
-        if outputs < 1 or in_channels < 1:
-            raise ValueError(f"outputs and in_channels must be >= 1, got {outputs}, {in_channels}")
+        if outputs < 1 or in_channels < 1 or width < 1:
+            raise ValueError(
+                f"outputs, in_channels and width must be >= 1, got {outputs}, {in_channels}, "
+                f"{width}"
+            )
+        stages = tuple(width * s // STAGES[0] for s in STAGES)
         self.stem = nn.Sequential(
-            nn.Conv2d(in_channels, STAGES[0], 7, 2, 3, bias=False),
-            nn.BatchNorm2d(STAGES[0]),
+            nn.Conv2d(in_channels, stages[0], 7, 2, 3, bias=False),
+            nn.BatchNorm2d(stages[0]),
             nn.ReLU(inplace=True),
             nn.MaxPool2d(3, 2, 1),
         )
-        layers, channels = [], STAGES[0]
-        for k, width in enumerate(STAGES):
+        layers, channels = [], stages[0]
+        for k, width in enumerate(stages):
             stride = 1 if k == 0 else 2
             layers += [BasicBlock(channels, width, stride), BasicBlock(width, width, 1)]
             channels = width

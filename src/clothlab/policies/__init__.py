@@ -35,6 +35,8 @@ POLICIES: dict[str, dict[str, str]] = {
     "flatten-motion": {
         "motion-demo": "clothlab.policies.flatten_motion:DemoMotionPolicy",
         "motion-random": "clothlab.policies.flatten_motion:RandomMotionPolicy",
+        "motion-net": "clothlab.policies.motion_net:MotionNetPolicy",
+        "motion-fixed": "clothlab.policies.flatten_motion:FixedMotionPolicy",
     },
     "fling": {
         "full": "clothlab.policies.fling:FlingPPOPolicy",

@@ -3,7 +3,9 @@
 ``motion-demo`` is the seed's "hard-coded demo": the flattening oracle's grab and drop points with
 ``Flatten-v0``'s straight lift-travel-lower motion between them, fitted as the DMP of the
 encoding (:mod:`clothlab.dmp.grab_drop`); the demonstrations the image-to-motion network
-learns from. ``motion-random`` draws every one of the 80 values uniformly.
+learns from. ``motion-random`` draws every one of the 80 values uniformly; ``motion-fixed``
+makes one demo motion between fixed grab and drop points in every state (the best of the grid
+in ``benchmarks/flatten_motion_fixed_search.py``): what an image-blind policy can do.
 """
 
 from __future__ import annotations
@@ -16,6 +18,9 @@ from clothlab.primitives import PickPlaceConfig
 
 #: Sample period of the demonstrated path the DMP is fitted to [s].
 DEMO_DT = 0.01
+#: ``motion-fixed``'s grab and drop points (normalized pixels): the best of
+#: ``benchmarks/flatten_motion_fixed_search.py`` (results/flatten_motion_fixed_search.json).
+FIXED_PICK_PLACE = (0.0, 0.0, 0.3, 0.0)
 
 
 def demo_encoding(context, env: int, pick_place: np.ndarray) -> np.ndarray:
@@ -48,4 +53,25 @@ class RandomMotionPolicy(FlattenPolicy):
         return self.rng(env).uniform(-1.0, 1.0, ACTION_DIM)
 
 
-__all__ = ["DemoMotionPolicy", "RandomMotionPolicy", "demo_encoding"]
+class FixedMotionPolicy(FlattenPolicy):
+    """The same demo motion, between fixed grab and drop points, in every state.
+
+    Args:
+        context: The task's policy context.
+        num_envs: Batch size.
+        pick_place: Grab and drop points (normalized pixels), shape (4,).
+    """
+
+    name = "motion-fixed"
+
+    def __init__(self, context, num_envs: int, pick_place=FIXED_PICK_PLACE) -> None:
+        super().__init__(context, num_envs)
+        self.pick_place = np.asarray(pick_place, dtype=float)
+        if self.pick_place.shape != (4,) or np.any(np.abs(self.pick_place) > 1):
+            raise ValueError(f"pick_place must be 4 values in [-1, 1], got {pick_place}")
+
+    def act_one(self, env, observation):
+        return demo_encoding(self.context, env, self.pick_place)
+
+
+__all__ = ["DemoMotionPolicy", "FixedMotionPolicy", "RandomMotionPolicy", "demo_encoding"]

@@ -1,0 +1,156 @@
+"""The image-to-motion policy of seed ``000_d62a6d0bedc103ee.txt`` ("Autonomous flattening",
+after Pahič et al. 2020 and Nimac & Gams 2023): a ResNet-18 maps the top-down RGB image to the
+80 parameters of one grab-move-drop DMP motion (:mod:`clothlab.dmp.grab_drop`), run in numpy.
+
+``clothlab train motion-net`` (:mod:`clothlab.learning.train_motion_net`) trains it in torch
+and exports it with every batch norm folded into the convolution before it (inference
+statistics), so the numpy forward pass here is convolutions, ReLUs, one max pool, the global
+average pool and the linear head. Outputs are rounded to 1e-4 (0.05 mm of grab point, far
+below the 1 cm a pixel covers): the last bits of a BLAS product depend on the CPU's vector
+width, and a rollout must not.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from clothlab.dmp.grab_drop import ACTION_DIM
+from clothlab.learning.motion_augment import imagenet_normalize
+from clothlab.policies.base import Policy
+from clothlab.policies.pick_visual import conv2d
+
+FORMAT = "clothlab-motion-net-1"
+ASSETS = Path(__file__).resolve().parent.parent / "assets"
+SHIPPED = ASSETS / "motion_net.npz"
+COMMAND = "clothlab train motion-net"
+#: Rounding of the network's outputs (see the module docstring).
+OUTPUT_QUANTUM = 1e-4
+
+
+def block_names() -> list[str]:
+    """The exported layers' names in forward order: ``stem``, then ``stage{s}.{b}.conv1``,
+    ``...conv2`` and ``...shortcut`` (a projection, only where the block changes shape)."""
+    names = ["stem"]
+    for stage in range(4):
+        for block in range(2):
+            names += [f"stage{stage}.{block}.conv1", f"stage{stage}.{block}.conv2"]
+            if block == 0 and stage > 0:
+                names.append(f"stage{stage}.{block}.shortcut")
+    return names
+
+
+def max_pool_3x3_s2(x: np.ndarray) -> np.ndarray:
+    """torch's ``MaxPool2d(3, 2, 1)`` on (B, C, H, W) (padding never wins a maximum)."""
+    padded = np.pad(x, ((0, 0), (0, 0), (1, 1), (1, 1)), constant_values=-np.inf)
+    windows = np.lib.stride_tricks.sliding_window_view(padded, (3, 3), axis=(2, 3))
+    return windows[:, :, ::2, ::2].max(axis=(4, 5))
+
+
+def network_inputs(images: np.ndarray, size: int) -> np.ndarray:
+    """Network inputs (B, 3, S, S) float32 of images (B, H, H, 3) uint8: resized to the trained
+    side ``size`` (area averaging), ImageNet-normalized."""
+    images = np.asarray(images)
+    if images.ndim != 4 or images.shape[3] != 3 or images.shape[1] != images.shape[2]:
+        raise ValueError(f"images must have shape (B, H, H, 3), got {images.shape}")
+    resized = [
+        image
+        if image.shape[0] == size
+        else cv2.resize(np.ascontiguousarray(image), (size, size), interpolation=cv2.INTER_AREA)
+        for image in images.astype(np.uint8)
+    ]
+    return imagenet_normalize(np.stack(resized))
+
+
+class MotionNet:
+    """A trained image-to-motion network: images (B, H, W, 3) uint8 -> encodings
+    (B, ACTION_DIM) in [-1, 1].
+
+    Args:
+        path: ``motion_net.npz`` written by ``clothlab train motion-net``.
+
+    Raises:
+        FileNotFoundError: No file at ``path``.
+        ValueError: A file that is not a valid network of this format (named, with the
+            command that re-creates it).
+    """
+
+    def __init__(self, path: Path | str = SHIPPED) -> None:
+        self.path = Path(path)
+        hint = f"re-create it with `{COMMAND}`"
+        if not self.path.is_file():
+            raise FileNotFoundError(f"no image-to-motion network at {self.path}; {hint}")
+        try:
+            with np.load(self.path, allow_pickle=False) as data:
+                self.meta = json.loads(str(data["meta"]))
+                arrays = {k: np.array(data[k], np.float32) for k in data.files if k != "meta"}
+        except Exception as error:  # zip, key and JSON errors all mean "not a network file"
+            raise ValueError(
+                f"{self.path} is not a clothlab network file ({error}); {hint}"
+            ) from error
+        if self.meta.get("format") != FORMAT:
+            raise ValueError(f"{self.path} has format {self.meta.get('format')!r}; {hint}")
+        names = [f"{n}.{p}" for n in block_names() for p in ("weight", "bias")]
+        missing = [n for n in [*names, "head.weight", "head.bias"] if n not in arrays]
+        if missing:
+            raise ValueError(f"{self.path} lacks {missing[:3]}; {hint}")
+        if not all(np.all(np.isfinite(v)) for v in arrays.values()):
+            raise ValueError(f"{self.path} holds NaN or infinite weights; {hint}")
+        if arrays["head.weight"].shape[0] != ACTION_DIM:
+            raise ValueError(f"{self.path}: the head has not {ACTION_DIM} outputs; {hint}")
+        self.arrays = arrays
+        self.input_size = int(self.meta["input_size"])
+
+    def _conv(self, x: np.ndarray, name: str, stride: int) -> np.ndarray:
+        weight, bias = self.arrays[f"{name}.weight"], self.arrays[f"{name}.bias"]
+        return conv2d(x, weight, bias, stride, weight.shape[2] // 2)
+
+    def __call__(self, images: np.ndarray) -> np.ndarray:
+        x = max_pool_3x3_s2(
+            np.maximum(self._conv(network_inputs(images, self.input_size), "stem", 2), 0.0)
+        )
+        for stage in range(4):
+            for block in range(2):
+                name = f"stage{stage}.{block}"
+                stride = 2 if stage > 0 and block == 0 else 1
+                out = np.maximum(self._conv(x, f"{name}.conv1", stride), 0.0)
+                out = self._conv(out, f"{name}.conv2", 1)
+                shortcut = x
+                if f"{name}.shortcut.weight" in self.arrays:
+                    shortcut = self._conv(x, f"{name}.shortcut", stride)
+                x = np.maximum(out + shortcut, 0.0)
+        pooled = x.mean(axis=(2, 3))
+        out = pooled @ self.arrays["head.weight"].T + self.arrays["head.bias"]
+        return np.clip(np.round(out / OUTPUT_QUANTUM) * OUTPUT_QUANTUM, -1.0, 1.0)
+
+
+class MotionNetPolicy(Policy):
+    """``motion-net``: the shipped (or a given) network's motion for each env's RGB image.
+
+    Args:
+        context: ``FlattenMotionTask.policy_context()``.
+        num_envs: Batch size.
+        weights: A network file; default: the shipped ``assets/motion_net.npz``.
+    """
+
+    name = "motion-net"
+
+    def __init__(self, context, num_envs: int, weights: Path | str | None = None) -> None:
+        super().__init__(context, num_envs)
+        self.network = MotionNet(weights or SHIPPED)
+
+    def act(self, observation, env_ids):
+        return self.network(np.asarray(observation["rgb"])[np.asarray(env_ids)])
+
+
+__all__ = [
+    "FORMAT",
+    "MotionNet",
+    "MotionNetPolicy",
+    "block_names",
+    "max_pool_3x3_s2",
+    "network_inputs",
+]

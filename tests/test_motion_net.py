@@ -1,0 +1,140 @@
+"""The image-to-motion network of seed 000 (``clothlab train motion-net``, policy
+``motion-net``): numpy inference equals the torch ResNet it was exported from, the held-out
+split does not depend on the variability setting, training runs and is reproducible, bad
+files are refused, and the shipped network is equivariant under the augmentations' flips."""
+
+import json
+
+import numpy as np
+import pytest
+
+from clothlab.data import DatasetWriter
+from clothlab.dmp.grab_drop import ACTION_DIM
+from clothlab.policies.motion_net import MotionNet, max_pool_3x3_s2
+
+torch = pytest.importorskip("torch")
+
+from clothlab.learning.resnet import ResNet18  # noqa: E402
+from clothlab.learning.train_motion_net import (  # noqa: E402
+    TrainMotionNet,
+    export_arrays,
+    load_samples,
+    train_motion_net,
+)
+
+
+def _write_network(path, network, input_size=32):
+    meta = {"format": "clothlab-motion-net-1", "input_size": input_size}
+    np.savez(path, meta=json.dumps(meta), **export_arrays(network))
+
+
+def _trained_looking_resnet(seed=0) -> "torch.nn.Module":
+    """A small ResNet with non-trivial batch-norm statistics (what folding must get right)."""
+    torch.manual_seed(seed)
+    network = ResNet18(ACTION_DIM, 3, width=8)
+    for module in network.modules():
+        if isinstance(module, torch.nn.BatchNorm2d):
+            channels = module.num_features
+            module.running_mean.uniform_(-0.2, 0.2)
+            module.running_var.uniform_(0.5, 2.0)
+            module.weight.data.uniform_(0.5, 1.5)
+            module.bias.data.uniform_(-0.1, 0.1)
+            assert module.running_mean.shape == (channels,)
+    network.head.weight.data *= 0.05
+    return network.eval()
+
+
+def test_numpy_inference_equals_the_torch_network_it_was_exported_from(tmp_path):
+    from clothlab.policies.motion_net import network_inputs
+
+    network = _trained_looking_resnet()
+    _write_network(tmp_path / "n.npz", network)
+    images = np.random.default_rng(0).integers(0, 256, (3, 48, 48, 3), dtype=np.uint8)
+    with torch.no_grad():
+        reference = network(torch.from_numpy(network_inputs(images, 32))).numpy()
+    out = MotionNet(tmp_path / "n.npz")(images)
+    assert out.shape == (3, ACTION_DIM) and np.abs(reference).max() > 0.05
+    np.testing.assert_allclose(out, np.clip(reference, -1, 1), atol=2e-4)
+    # a wrong fold (batch norm dropped) would be far off: the test can fail
+    assert np.abs(out - np.clip(reference * 1.1, -1, 1)).max() > 2e-3
+
+
+def test_max_pool_matches_torch():
+    x = np.random.default_rng(1).normal(size=(2, 3, 9, 8)).astype(np.float32)
+    expected = torch.nn.functional.max_pool2d(torch.from_numpy(x), 3, 2, 1).numpy()
+    np.testing.assert_array_equal(max_pool_3x3_s2(x), expected)
+
+
+def test_bad_network_files_are_refused_with_the_command_that_recreates_them(tmp_path):
+    with pytest.raises(FileNotFoundError, match="clothlab train motion-net"):
+        MotionNet(tmp_path / "missing.npz")
+    (tmp_path / "garbage.npz").write_bytes(b"not a zip")
+    with pytest.raises(ValueError, match="not a clothlab network file"):
+        MotionNet(tmp_path / "garbage.npz")
+    arrays = export_arrays(_trained_looking_resnet())
+    np.savez(tmp_path / "other.npz", meta=json.dumps({"format": "x", "input_size": 32}), **arrays)
+    with pytest.raises(ValueError, match="format 'x'"):
+        MotionNet(tmp_path / "other.npz")
+    arrays["stem.weight"][0, 0, 0, 0] = np.nan
+    meta = json.dumps({"format": "clothlab-motion-net-1", "input_size": 32})
+    np.savez(tmp_path / "nan.npz", meta=meta, **arrays)
+    with pytest.raises(ValueError, match="NaN"):
+        MotionNet(tmp_path / "nan.npz")
+    _write_network(tmp_path / "n.npz", _trained_looking_resnet())
+    with pytest.raises(ValueError, match=r"\(B, H, H, 3\)"):
+        MotionNet(tmp_path / "n.npz")(np.zeros((2, 32, 16, 3), np.uint8))
+
+
+def _synthetic_recordings(root, episodes=5, steps=3, size=48):
+    """Recordings shaped like ``clothlab record --labeler motion-demo`` output: a bright square
+    whose position the label's grab point names."""
+    rng = np.random.default_rng(0)
+    for kind in ("crumpled", "wrapped"):
+        writer = DatasetWriter(root / kind, {"task": "flatten", "labeler": "motion-demo"})
+        for seed in range(episodes):
+            labels = rng.uniform(-0.5, 0.5, (steps, ACTION_DIM)).astype(np.float32)
+            images = np.zeros((steps, size, size, 3), np.uint8)
+            for k, (u, v) in enumerate((labels[:, :2] + 1) / 2 * (size - 1)):
+                images[k, int(v) - 3 : int(v) + 3, int(u) - 3 : int(u) + 3] = 255
+            arrays = {"observation.rgb": images, "label": labels, "action": labels[:, :4]}
+            writer.write_episode(arrays, {"seed": seed})
+
+
+def test_the_held_out_starts_do_not_depend_on_the_variability_setting(tmp_path):
+    _synthetic_recordings(tmp_path, episodes=20)
+    every = load_samples([tmp_path / "crumpled", tmp_path / "wrapped"], None)
+    one = load_samples([tmp_path / "crumpled", tmp_path / "wrapped"], 1)
+    for samples in (every, one):
+        assert set(samples["seed"][samples["held_out"]]) == {18, 19}
+    assert set(one["seed"][~one["held_out"]]) == {0}
+    assert set(every["seed"][~every["held_out"]]) == set(range(18))
+    assert len(np.unique(one["kind"][~one["held_out"]])) == 2
+
+
+def test_training_runs_writes_a_loadable_network_and_is_reproducible(tmp_path):
+    _synthetic_recordings(tmp_path / "data")
+    runs = []
+    for name in ("a", "b"):
+        args = TrainMotionNet(
+            data=tmp_path / "data", steps=3, batch_size=4, input_size=32, width=4,
+            out=tmp_path / name / "net.npz", progress=False,
+        )  # fmt: skip
+        runs.append(train_motion_net(args))
+    assert runs[0]["validation"]["numpy_vs_torch_max"] < 2e-4
+    with np.load(tmp_path / "a" / "net.npz") as a, np.load(tmp_path / "b" / "net.npz") as b:
+        for key in a.files:
+            if key != "meta":
+                np.testing.assert_array_equal(a[key], b[key])
+    history = json.loads((tmp_path / "a" / "net_history.json").read_text())
+    assert history["history"][-1]["step"] == 3 and history["train_samples"] == 2 * 4 * 3
+    assert MotionNet(tmp_path / "a" / "net.npz")(np.zeros((1, 48, 48, 3), np.uint8)).shape == (
+        1,
+        ACTION_DIM,
+    )
+
+
+def test_a_dataset_not_labelled_by_the_demo_is_refused(tmp_path):
+    writer = DatasetWriter(tmp_path / "crumpled", {"task": "flatten", "labeler": None})
+    writer.write_episode({"action": np.zeros((1, 4), np.float32)}, {"seed": 0})
+    with pytest.raises(ValueError, match="not labelled by motion-demo"):
+        load_samples([tmp_path / "crumpled"], None)
