@@ -20,7 +20,7 @@ from clothlab.primitives import PickPlaceConfig
 DEMO_DT = 0.01
 #: ``motion-fixed``'s grab and drop points (normalized pixels): the best of
 #: ``benchmarks/flatten_motion_fixed_search.py`` (results/flatten_motion_fixed_search.json).
-FIXED_PICK_PLACE = (0.0, 0.0, 0.3, 0.0)
+FIXED_PICK_PLACE = (0.15, 0.0, 0.3, 0.0)
 
 
 def demo_encoding(context, env: int, pick_place: np.ndarray) -> np.ndarray:
