@@ -55,7 +55,7 @@ class TrainMotionNet(CommandConfig):
     starts: int | None = None
     """Train on the episodes of the first N starts of each kind only (the variability study:
     high = all, poor = 6, no = 1); default: all training starts."""
-    steps: int = 5000
+    steps: int = 3000
     """Gradient steps."""
     batch_size: int = 32
     """Images per step."""
