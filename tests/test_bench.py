@@ -118,3 +118,22 @@ def test_a_material_preset_replaces_the_cloths_own_and_names_its_own_start_set()
     assert towel.start_cache().path != shirt.start_cache().path
     with pytest.raises(ValueError, match="unknown material 'silk'"):
         FlattenConfig(material="silk")
+
+
+def test_the_motion_policies_run_in_the_bench_and_do_not_depend_on_their_batch():
+    """motion-net (the shipped network, numpy) and motion-fixed on FlattenMotion-v0: the same
+    per-episode results alone and batched, with 95 % intervals around the means."""
+    for policy in ("motion-net", "motion-fixed"):
+        kwargs = dict(policy=policy, episodes=2, progress=False)
+        alone = run_flatten_bench(FlattenBench(**kwargs), SMALL)
+        batched = run_flatten_bench(FlattenBench(**kwargs, num_envs=2), SMALL)
+        assert alone["episodes"] == batched["episodes"], policy
+        low, high = alone["coverage_ci95"]
+        assert low <= alone["coverage_mean"] <= high
+
+
+def test_weights_are_only_taken_by_learned_policies(tmp_path):
+    with pytest.raises(ValueError, match="--weights .*only for the learned policies"):
+        FlattenBench(policy="kp", weights=str(tmp_path))
+    with pytest.raises(ValueError, match="--weights .*no such file"):
+        FlattenBench(policy="motion-net", weights=str(tmp_path / "missing.npz"))

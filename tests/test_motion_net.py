@@ -10,7 +10,7 @@ import pytest
 
 from clothlab.data import DatasetWriter
 from clothlab.dmp.grab_drop import ACTION_DIM
-from clothlab.policies.motion_net import MotionNet, max_pool_3x3_s2
+from clothlab.policies.motion_net import SHIPPED, MotionNet, max_pool_3x3_s2
 
 torch = pytest.importorskip("torch")
 
@@ -18,6 +18,8 @@ from clothlab.learning.resnet import ResNet18  # noqa: E402
 from clothlab.learning.train_motion_net import (  # noqa: E402
     TrainMotionNet,
     export_arrays,
+    grab_drop_errors_cm,
+    image_world_axes,
     load_samples,
     train_motion_net,
 )
@@ -138,3 +140,30 @@ def test_a_dataset_not_labelled_by_the_demo_is_refused(tmp_path):
     writer.write_episode({"action": np.zeros((1, 4), np.float32)}, {"seed": 0})
     with pytest.raises(ValueError, match="not labelled by motion-demo"):
         load_samples([tmp_path / "crumpled"], None)
+
+
+def test_the_shipped_network_predicts_the_flipped_motion_for_a_flipped_image():
+    """Augmentation consistency on the trained model: for a cloth image flipped left-right
+    (or up-down), the predicted grab and drop points are the flipped points of the original
+    prediction (within 5 cm on average), while the unflipped prediction is not (3x farther).
+    The images are the first views of held-out starts 54-57 (crumpled and wrapped) of the
+    training recording, never trained on."""
+    from pathlib import Path
+
+    from clothlab.learning.motion_augment import transform_motion
+    from clothlab.tasks.flatten import FlattenConfig
+    from clothlab.tasks.flatten_motion import FlattenMotionTask
+
+    with np.load(Path(__file__).parent / "data" / "motion_net_images.npz") as data:
+        images = data["rgb"]
+    context = FlattenMotionTask(FlattenConfig(markers=True, start_pool=None), 1).policy_context()
+    axes = image_world_axes(context)
+    assert axes == (1, -1)  # world x along u, world y against v
+    network = MotionNet(SHIPPED)
+    predicted = network(images)
+    for flip, axis in ((np.diag([-1.0, 1.0, 1.0]), 2), (np.diag([1.0, -1.0, 1.0]), 1)):
+        expected = np.stack([transform_motion(p, flip, axes) for p in predicted])
+        error_cm = grab_drop_errors_cm(context, network(np.flip(images, axis=axis)), expected)
+        unflipped_cm = grab_drop_errors_cm(context, predicted, expected)
+        assert error_cm.mean() < 5.0, error_cm
+        assert unflipped_cm.mean() > 3 * error_cm.mean(), (unflipped_cm, error_cm)
