@@ -25,6 +25,7 @@ RESULTS = ROOT / "benchmarks" / "results"
 README = ROOT / "README.md"
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+from seed000_motion_readme import flatten_motion, motion_networks  # noqa: E402
 from seed000_readme import fling_v1  # noqa: E402
 from seed000_unfold_readme import unfold_air  # noqa: E402
 from seed001_readme import fold_table1, tiago_fold  # noqa: E402
@@ -295,6 +296,8 @@ TABLES: dict[str, Callable[[], str]] = {
     "flatten-table2": flatten_table2,
     "flatten-table1": flatten_table1,
     "flatten-more": flatten_more,
+    "flatten-motion": lambda: flatten_motion(load, _revision),
+    "motion-networks": lambda: motion_networks(load, _revision),
     "fling": fling,
     "fling-v1": lambda: fling_v1(load, _revision),
     "bc-sweep": bc_sweep,

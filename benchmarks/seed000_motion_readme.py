@@ -9,19 +9,21 @@ from collections.abc import Callable
 #: (row label, policy file suffix) in table order: flatten_motion_<init>_<suffix>.json.
 BENCH_ROWS = (
     ("random (Flatten-v0: a corner or edge pixel to a random place)", "random"),
-    ("motion-random (80 uniform DMP values)", "motion-random"),
-    ("motion-fixed (best image-blind motion)", "motion-fixed"),
+    ("motion-fixed (the best image-blind motion; 20 episodes)", "motion-fixed"),
     ("kp (keypoint template)", "kp"),
     ("motion-net (image -> DMP, shipped)", "motion-net"),
-    ("motion-demo (the hard-coded demo it learns from)", "motion-demo"),
-    ("oracle (privileged particle state)", "oracle"),
+    ("oracle (privileged state; the demonstrator motion-net learns from)", "oracle"),
 )
-#: (row label, training results file) of the networks.
+#: (row label, training results file, network file) of the networks.
 NETWORKS = (
-    ("high variability (all 54 training starts per kind): shipped", "motion_net_training"),
-    ("poor variability (6 starts per kind)", "motion_net_training_poor"),
-    ("no variability (1 start per kind)", "motion_net_training_no"),
-    ("high variability, no augmentation (ablation)", "motion_net_training_noaug"),
+    ("high variability (54 starts per kind): shipped", "motion_net_training", "motion_net.npz"),
+    ("poor variability (6 starts per kind)", "motion_net_training_poor", "motion_net_poor.npz"),
+    ("no variability (1 start per kind)", "motion_net_training_no", "motion_net_no.npz"),
+    (
+        "high variability, no augmentation (ablation)",
+        "motion_net_training_noaug",
+        "motion_net_noaug.npz",
+    ),
 )
 
 
@@ -57,26 +59,30 @@ def flatten_motion(load: Callable[[str], dict], revision: Callable[..., str]) ->
 
 
 def motion_networks(load: Callable[[str], dict], revision: Callable[..., str]) -> str:
-    """Grab and drop errors [cm] on the held-out starts, per training set."""
+    """Grab and drop errors [cm] on the held-out starts and on each network's own training
+    views, per training set, beside the training views' mean motion."""
+    errors = load("motion_net_errors")
     lines = [
-        "| network | training starts | training images | grab error cm (median) "
-        "| drop error cm (median) | training min |",
-        "|---|---|---|---|---|---|",
+        "| network | training starts | training images | held-out grab / drop error cm "
+        "| own training views: grab / drop cm |",
+        "|---|---|---|---|---|",
     ]
-    results = []
-    for label, name in NETWORKS:
+    results = [errors]
+    for label, name, file in NETWORKS:
         r = load(name)
         results.append(r)
-        v = r["validation"]
+        held, train = errors["networks"][file]["held_out"], errors["networks"][file]["train"]
         lines.append(
             f"| {label} | {r['train_starts']} | {r['train_samples']} | "
-            f"{v['grab_error_cm_mean']:.1f} ({v['grab_error_cm_median']:.1f}) | "
-            f"{v['drop_error_cm_mean']:.1f} ({v['drop_error_cm_median']:.1f}) | "
-            f"{r['training_seconds'] / 60:.0f} |"
+            f"{held['grab_error_cm_mean']:.1f} / {held['drop_error_cm_mean']:.1f} | "
+            f"{train['grab_error_cm_mean']:.1f} / {train['drop_error_cm_mean']:.1f} |"
         )
+    mean = errors["mean_motion_held_out"]
     lines += [
+        f"| no network: the training views' mean motion | - | - | "
+        f"{mean['grab_error_cm_mean']:.1f} / {mean['drop_error_cm_mean']:.1f} | - |",
         "",
-        f"{results[0]['held_out_samples']} held-out images (the last 6 starts of each kind); "
-        f"trained at commit {revision(*results)}.",
+        f"{mean['views']} held-out views (the last 6 starts of each kind); trained and scored "
+        f"at commit {revision(*results)}.",
     ]
     return "\n".join(lines)
