@@ -26,10 +26,7 @@ import cv2
 import numpy as np
 
 from clothlab.dmp.grab_drop import ACTION_DIM, NUM_BASIS
-
-#: ImageNet's channel means and standard deviations (RGB), the seed's normalization.
-IMAGENET_MEAN = np.array([0.485, 0.456, 0.406], np.float32)
-IMAGENET_STD = np.array([0.229, 0.224, 0.225], np.float32)
+from clothlab.policies.motion_net import imagenet_normalize  # the network's input, re-exported
 
 
 @dataclass(frozen=True)
@@ -190,12 +187,6 @@ def augment_motion(
         flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE,
     )  # fmt: skip
     return _colour(warped, rng, config), transform_motion(action, matrix, world_axes)
-
-
-def imagenet_normalize(images: np.ndarray) -> np.ndarray:
-    """uint8 images (N, H, W, 3) -> float32 (N, 3, H, W) with ImageNet's statistics."""
-    x = np.asarray(images, np.float32) / 255.0
-    return ((x - IMAGENET_MEAN) / IMAGENET_STD).transpose(0, 3, 1, 2)
 
 
 __all__ = [

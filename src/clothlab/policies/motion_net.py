@@ -19,7 +19,6 @@ import cv2
 import numpy as np
 
 from clothlab.dmp.grab_drop import ACTION_DIM
-from clothlab.learning.motion_augment import imagenet_normalize
 from clothlab.policies.base import Policy
 from clothlab.policies.pick_visual import conv2d
 
@@ -29,6 +28,15 @@ SHIPPED = ASSETS / "motion_net.npz"
 COMMAND = "clothlab train motion-net"
 #: Rounding of the network's outputs (see the module docstring).
 OUTPUT_QUANTUM = 1e-4
+#: ImageNet's channel statistics (RGB), the seed's input normalization.
+IMAGENET_MEAN = np.array([0.485, 0.456, 0.406], np.float32)
+IMAGENET_STD = np.array([0.229, 0.224, 0.225], np.float32)
+
+
+def imagenet_normalize(images: np.ndarray) -> np.ndarray:
+    """uint8 images (N, H, W, 3) -> float32 (N, 3, H, W) with ImageNet's statistics."""
+    x = np.asarray(images, np.float32) / 255.0
+    return ((x - IMAGENET_MEAN) / IMAGENET_STD).transpose(0, 3, 1, 2)
 
 
 def block_names() -> list[str]:
@@ -151,6 +159,7 @@ __all__ = [
     "MotionNet",
     "MotionNetPolicy",
     "block_names",
+    "imagenet_normalize",
     "max_pool_3x3_s2",
     "network_inputs",
 ]
