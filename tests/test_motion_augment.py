@@ -98,3 +98,76 @@ def test_imagenet_normalization_and_bad_input():
         augment_motion(np.zeros((4, 5, 3), np.uint8), np.zeros(ACTION_DIM), rng, AXES)
     with pytest.raises(ValueError, match="action"):
         augment_motion(np.zeros((4, 4, 3), np.uint8), np.full(ACTION_DIM, np.nan), rng, AXES)
+
+
+def _marked_towel_view():
+    """A rendered view of a crumpled, marked square towel, its ``motion-kp`` label and the
+    normalized template places of its corners."""
+    from clothlab.policies import make_policy
+    from clothlab.tasks.flatten import FlattenConfig
+    from clothlab.tasks.flatten_motion import FlattenMotionTask
+
+    config = FlattenConfig(cloth="square-0.5", markers=True, start_pool=2, obs_mode="rgbd+state")
+    task = FlattenMotionTask(config, 1)
+    task.reset(np.arange(1), np.array([1]))
+    policy = make_policy(task, "motion-kp")
+    policy.reset(np.arange(1), np.array([1]))
+    observation = task.observation()
+    label = policy.act(observation, np.arange(1))[0]
+    context = task.policy_context()
+    rest = context.rest_positions[0][context.corner_indices]
+    table = np.full(len(rest), context.table_heights[0])
+    places = np.stack(
+        [context.pixels_to_action(p) for p in context.world_to_pixels(np.c_[rest, table])]
+    )  # fmt: skip
+    return observation["rgb"][0], label, places
+
+
+def _corner_colour_at(image: np.ndarray, uv: np.ndarray) -> int:
+    """The corner whose marker hue dominates the saturated pixels near a normalized point."""
+    import cv2
+
+    from clothlab.render.markers import CORNER_HUES
+
+    size = image.shape[0]
+    u, v = np.rint((uv + 1) / 2 * (size - 1)).astype(int)
+    patch = cv2.cvtColor(np.ascontiguousarray(image[v - 3 : v + 4, u - 3 : u + 4]),
+                         cv2.COLOR_RGB2HSV).reshape(-1, 3)  # fmt: skip
+    hues = patch[patch[:, 1] >= 90, 0].astype(float) * 2.0
+    gaps = np.abs((hues[:, None] - np.array(CORNER_HUES[:4]) + 180.0) % 360.0 - 180.0)
+    return int(np.bincount(np.argmin(gaps, axis=1), minlength=4).argmax())
+
+
+def test_repainted_marks_keep_the_keypoint_rule_under_flips_and_quarter_turns():
+    """With a view-fixed template (``motion-kp``: corner k goes to its place P_k), every
+    augmented sample still says "the corner of colour j at the grab point goes to P_j": the
+    marks are repainted to follow the places. Without repainting a flip breaks the rule."""
+    image, label, places = _marked_towel_view()
+    corner = _corner_colour_at(image, label[:2])
+    assert np.allclose(label[2:4], places[corner], atol=0.02)  # the rule on the rendered view
+    config = MotionAugmentConfig.fixed_places(output_size=96)
+    config = MotionAugmentConfig(**{**config.__dict__, "color": 0.0, "planckian": 0.0})
+    seen = set()
+    for seed in range(24):
+        rng = np.random.default_rng(seed)
+        augmented, moved = augment_motion(image, label, rng, AXES, config, corner_places=places)
+        corner = _corner_colour_at(augmented, moved[:2])
+        assert np.allclose(moved[2:4], places[corner], atol=0.02), seed
+        seen.add(tuple(np.round(moved[2:4], 2)))
+        plain, moved = augment_motion(image, label, np.random.default_rng(seed), AXES, config)
+        if not np.allclose(moved[2:4], label[2:4], atol=0.02):  # the map moved the place
+            assert not np.allclose(moved[2:4], places[_corner_colour_at(plain, moved[:2])],
+                                   atol=0.02)  # fmt: skip
+    assert len(seen) == 4  # the drop went to every place
+
+
+def test_a_map_that_does_not_permute_the_places_is_refused():
+    from clothlab.learning.motion_augment import place_permutation
+
+    places = np.array([[-0.5, 0.5], [0.5, 0.5], [0.5, -0.5], [-0.5, -0.5]])
+    flip = np.diag([-1.0, 1.0, 1.0])
+    assert place_permutation(flip, places).tolist() == [1, 0, 3, 2]
+    shift = np.eye(3)
+    shift[0, 2] = 0.1
+    with pytest.raises(ValueError, match="permute"):
+        place_permutation(shift, places)

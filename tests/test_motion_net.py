@@ -87,12 +87,12 @@ def test_bad_network_files_are_refused_with_the_command_that_recreates_them(tmp_
         MotionNet(tmp_path / "n.npz")(np.zeros((2, 32, 16, 3), np.uint8))
 
 
-def _synthetic_recordings(root, episodes=5, steps=3, size=48):
+def _synthetic_recordings(root, episodes=5, steps=3, size=48, labeler="motion-demo"):
     """Recordings shaped like ``clothlab record --labeler motion-demo`` output: a bright square
     whose position the label's grab point names."""
     rng = np.random.default_rng(0)
     for kind in ("crumpled", "wrapped"):
-        writer = DatasetWriter(root / kind, {"task": "flatten", "labeler": "motion-demo"})
+        writer = DatasetWriter(root / kind, {"task": "flatten", "labeler": labeler})
         for seed in range(episodes):
             labels = rng.uniform(-0.5, 0.5, (steps, ACTION_DIM)).astype(np.float32)
             images = np.zeros((steps, size, size, 3), np.uint8)
@@ -113,13 +113,16 @@ def test_the_held_out_starts_do_not_depend_on_the_variability_setting(tmp_path):
     assert len(np.unique(one["kind"][~one["held_out"]])) == 2
 
 
-def test_training_runs_writes_a_loadable_network_and_is_reproducible(tmp_path):
-    _synthetic_recordings(tmp_path / "data")
+@pytest.mark.parametrize(
+    ("teacher", "labeler"), [("kp-far", "motion-kp"), ("oracle", "motion-demo")]
+)
+def test_training_runs_writes_a_loadable_network_and_is_reproducible(tmp_path, teacher, labeler):
+    _synthetic_recordings(tmp_path / "data" / teacher, labeler=labeler)
     runs = []
     for name in ("a", "b"):
         args = TrainMotionNet(
-            data=tmp_path / "data", steps=3, batch_size=4, input_size=32, width=4,
-            out=tmp_path / name / "net.npz", progress=False,
+            teacher=teacher, data=tmp_path / "data", steps=3, batch_size=4, input_size=32,
+            width=4, out=tmp_path / name / "net.npz", progress=False,
         )  # fmt: skip
         runs.append(train_motion_net(args))
     assert runs[0]["validation"]["numpy_vs_torch_max"] < 2e-4
@@ -129,6 +132,7 @@ def test_training_runs_writes_a_loadable_network_and_is_reproducible(tmp_path):
                 np.testing.assert_array_equal(a[key], b[key])
     history = json.loads((tmp_path / "a" / "net_history.json").read_text())
     assert history["history"][-1]["step"] == 3 and history["train_samples"] == 2 * 4 * 3
+    assert history["teacher"] == teacher
     assert MotionNet(tmp_path / "a" / "net.npz")(np.zeros((1, 48, 48, 3), np.uint8)).shape == (
         1,
         ACTION_DIM,
@@ -140,6 +144,8 @@ def test_a_dataset_not_labelled_by_the_demo_is_refused(tmp_path):
     writer.write_episode({"action": np.zeros((1, 4), np.float32)}, {"seed": 0})
     with pytest.raises(ValueError, match="not labelled by motion-demo"):
         load_samples([tmp_path / "crumpled"], None)
+    with pytest.raises(ValueError, match="not labelled by motion-kp"):
+        load_samples([tmp_path / "crumpled"], None, "motion-kp")
 
 
 def test_the_shipped_network_predicts_the_flipped_motion_for_a_flipped_image():

@@ -16,6 +16,15 @@ v): the DMP is linear in (position, goal, weights), so the augmented motion's pa
 the transformed path of the original. Duration and the z weights are unchanged. A spatial
 draw that would put the grab or drop point out of view is drawn again (up to 10 times, then
 the image is only resized).
+
+Labels that put a marked corner at a place fixed in the view (the ``kp-far`` teacher: corner k to
+its template place P_k) are equivariant only under the maps that permute the template's places
+(for a square template centred in the view: the flips and quarter turns), and only if the marks
+move with the places: :func:`augment_motion` given ``corner_places`` repaints the mark of corner
+k with the colour of corner j where the map sends P_k to P_j, so a flipped image again shows
+"corner j's colour goes to P_j". ``MotionAugmentConfig.fixed_places()`` is that set: flips,
+quarter turns, colour and illumination jitter (no shift, scale, free rotation or crop, which
+would move the places off the template).
 """
 
 from __future__ import annotations
@@ -27,6 +36,7 @@ import numpy as np
 
 from clothlab.dmp.grab_drop import ACTION_DIM, NUM_BASIS
 from clothlab.policies.motion_net import imagenet_normalize  # the network's input, re-exported
+from clothlab.render.markers import CORNER_HUES
 
 
 @dataclass(frozen=True)
@@ -48,6 +58,8 @@ class MotionAugmentConfig:
         saturation, value: Ranges of the saturation and value factors.
         planckian: Chance of the illumination jitter.
         temperature_k: Range of the black-body illuminant's temperature [K].
+        quarter_turns: Rotate by a random multiple of 90 degrees (at ``affine``'s chance)
+            instead of a free angle with shift and scale.
     """
 
     flip: float = 0.5
@@ -65,6 +77,12 @@ class MotionAugmentConfig:
     value: tuple[float, float] = (0.8, 1.2)
     planckian: float = 0.5
     temperature_k: tuple[float, float] = (3000.0, 15000.0)
+    quarter_turns: bool = False
+
+    @classmethod
+    def fixed_places(cls, output_size: int = 256) -> MotionAugmentConfig:
+        """The augmentations that keep a view-fixed template's places (see the module)."""
+        return cls(crop=0.0, quarter_turns=True, output_size=output_size)
 
 
 def random_spatial_map(rng: np.random.Generator, config: MotionAugmentConfig) -> np.ndarray:
@@ -76,11 +94,15 @@ def random_spatial_map(rng: np.random.Generator, config: MotionAugmentConfig) ->
     if rng.random() < config.flip:
         matrix = np.diag([1.0, -1.0, 1.0]) @ matrix
     if rng.random() < config.affine:
-        angle = np.radians(rng.uniform(-config.rotation_deg, config.rotation_deg))
-        scale = rng.uniform(1.0 - config.scale, 1.0 + config.scale)
-        shift = rng.uniform(-config.shift, config.shift, 2) * 2.0  # the side is 2 wide
-        c, s = np.cos(angle), np.sin(angle)
-        step = np.array([[scale * c, -scale * s, shift[0]], [scale * s, scale * c, shift[1]]])
+        if config.quarter_turns:
+            cos, sin = ((0.0, 1.0), (-1.0, 0.0), (0.0, -1.0))[int(rng.integers(3))]
+            step = np.array([[cos, -sin, 0.0], [sin, cos, 0.0]])  # 90, 180 or 270 degrees
+        else:
+            angle = np.radians(rng.uniform(-config.rotation_deg, config.rotation_deg))
+            scale = rng.uniform(1.0 - config.scale, 1.0 + config.scale)
+            shift = rng.uniform(-config.shift, config.shift, 2) * 2.0  # the side is 2 wide
+            c, s = scale * np.cos(angle), scale * np.sin(angle)
+            step = np.array([[c, -s, shift[0]], [s, c, shift[1]]])
         matrix = np.vstack([step, [0.0, 0.0, 1.0]]) @ matrix
     if rng.random() < config.crop:
         area = rng.uniform(*config.crop_area)
@@ -147,12 +169,53 @@ def _colour(image: np.ndarray, rng: np.random.Generator, config: MotionAugmentCo
     return out
 
 
+def place_permutation(matrix: np.ndarray, places: np.ndarray, tolerance: float = 0.02):
+    """Where a normalized-coordinate map (3 x 3) sends each place: ``j[k]`` with the map
+    taking ``places[k]`` to ``places[j[k]]``, shape (K,) int.
+
+    Raises:
+        ValueError: If some place is not sent onto a place (within ``tolerance``).
+    """
+    places = np.asarray(places, dtype=float)
+    moved = places @ matrix[:2, :2].T + matrix[:2, 2]
+    gaps = np.linalg.norm(moved[:, None] - places[None], axis=2)
+    permutation = np.argmin(gaps, axis=1)
+    if np.any(gaps[np.arange(len(places)), permutation] > tolerance) or len(
+        set(permutation.tolist())
+    ) != len(places):
+        raise ValueError("the spatial map does not permute the template's places")
+    return permutation
+
+
+def repaint_marks(image: np.ndarray, permutation: np.ndarray) -> np.ndarray:
+    """The image with the mark of corner k repainted in corner ``permutation[k]``'s hue.
+
+    A mark is a saturated pixel within 12 degrees of its corner's hue (the marker hues are at
+    least 57 degrees apart; shading and blending with the white fabric or the black outline
+    change saturation and value, not hue).
+    """
+    if np.array_equal(permutation, np.arange(len(permutation))):
+        return image
+    hsv = cv2.cvtColor(image, cv2.COLOR_RGB2HSV)
+    hue = hsv[..., 0].astype(np.float64) * 2.0  # [deg]
+    marked = (hsv[..., 1] >= 90) & (hsv[..., 2] >= 40)
+    masks = []
+    for k in range(len(permutation)):
+        gap = np.abs((hue - CORNER_HUES[k] + 180.0) % 360.0 - 180.0)
+        masks.append(marked & (gap <= 12.0))
+    out = hsv.copy()
+    for k, mask in enumerate(masks):
+        out[..., 0][mask] = int(round(CORNER_HUES[int(permutation[k])] / 2.0)) % 180
+    return cv2.cvtColor(out, cv2.COLOR_HSV2RGB)
+
+
 def augment_motion(
     image: np.ndarray,
     action: np.ndarray,
     rng: np.random.Generator,
     world_axes: tuple[int, int],
     config: MotionAugmentConfig | None = None,
+    corner_places: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """A randomly augmented copy of one sample.
 
@@ -162,6 +225,9 @@ def augment_motion(
         rng: Random generator.
         world_axes: Signs of the world x and y axes along the image's u and v (+1 or -1).
         config: Probabilities and ranges.
+        corner_places: Normalized image points (K, 2) where the label puts marked corner k
+            (a view-fixed template); given, the marks are repainted to follow the places
+            (``config`` must then only permute them: ``MotionAugmentConfig.fixed_places``).
 
     Returns:
         The image, shape (S, S, 3) uint8 with S = ``config.output_size``, and its encoding.
@@ -186,6 +252,8 @@ def augment_motion(
         np.ascontiguousarray(image, dtype=np.uint8), pixels, (size, size),
         flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE,
     )  # fmt: skip
+    if corner_places is not None:
+        warped = repaint_marks(warped, place_permutation(matrix, corner_places))
     return _colour(warped, rng, config), transform_motion(action, matrix, world_axes)
 
 
@@ -193,7 +261,9 @@ __all__ = [
     "MotionAugmentConfig",
     "augment_motion",
     "imagenet_normalize",
+    "place_permutation",
     "planckian_rgb",
     "random_spatial_map",
+    "repaint_marks",
     "transform_motion",
 ]

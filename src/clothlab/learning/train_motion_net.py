@@ -2,10 +2,14 @@
 ``000_d62a6d0bedc103ee.txt`` ("Autonomous flattening"), trained from scratch on simulated
 images (no pretrained weights are reachable offline).
 
-Data: the flattening oracle acts on ``Flatten-v0`` (``square-0.5``, colour-marked as in the
-benchmark, held-out start set 1) and ``motion-demo`` labels every visited state with the
-hard-coded demo motion in the grab-drop DMP encoding (``clothlab record --policy oracle
---labeler motion-demo``; recorded here when the dataset is missing). ``--starts N`` keeps the
+Data: a teacher acts on ``Flatten-v0`` (``square-0.5``, colour-marked as in the benchmark,
+held-out start set 1) and labels every visited state with the hard-coded demo motion between
+its pick and place points in the grab-drop DMP encoding (recorded here when the dataset is
+missing). ``--teacher kp-far`` (the default and the shipped network): the farthest visible
+marked corner to its place on the view-fixed template, ``clothlab record --policy kp-far
+--labeler motion-kp``: a choice the image shows (each corner has its own colour). ``--teacher
+oracle``: the aligned-shape expert, ``--policy oracle --labeler motion-demo``: the first
+network, whose choice the image barely shows (the README's miss). ``--starts N`` keeps the
 episodes of the first N starts of each start kind: the seed's study of datasets with high,
 poor and no variability; the held-out episodes (the last tenth of the starts) are the same
 for every N.
@@ -20,7 +24,10 @@ grasped and dropped.
 Deviations from the seed, for a CPU: the ResNet-18 is a quarter as wide (16-32-64-128
 channels, 0.71 M parameters: same depth and layout) and sees 96 x 96 px (the random resized
 crop resizes to 96, not 256). Every augmentation of the seed is applied, to image and label
-consistently (:mod:`clothlab.learning.motion_augment`); ``--no-augment`` is the ablation.
+consistently (:mod:`clothlab.learning.motion_augment`) for the oracle's labels, which move with
+the cloth; the kp-far labels put corners at places fixed in the view, so they get only the maps
+that permute those places (flips and quarter turns, the marks repainted to follow them) and the
+colour jitters (``MotionAugmentConfig.fixed_places``). ``--no-augment`` is the ablation.
 Writes the network (numpy inference, :mod:`clothlab.policies.motion_net`) and
 ``<name>_history.json``.
 """
@@ -31,6 +38,7 @@ import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 
@@ -42,15 +50,20 @@ from clothlab.policies.motion_net import FORMAT, block_names, network_inputs
 START_KINDS = ("crumpled", "wrapped")
 #: Slices of the encoding weighted as one group each in the loss.
 LOSS_GROUPS = (slice(0, 4), slice(4, 5), slice(5, ACTION_DIM))
+#: Each teacher's acting policy and the motion labeler that turns its points into the demo.
+TEACHERS = {"kp-far": ("kp-far", "motion-kp"), "oracle": ("oracle", "motion-demo")}
 
 
 @dataclass
 class TrainMotionNet(CommandConfig):
     """Train the image-to-motion ResNet-18 of seed 000 (image -> grab-move-drop DMP)."""
 
+    teacher: Literal["kp-far", "oracle"] = "kp-far"
+    """Whose pick and place points the demo motions join (see the module)."""
     data: Path = Path("data/motion-demos")
-    """Dataset root: one recording per start kind (crumpled/, wrapped/), recorded if missing."""
-    record_episodes: int = 60
+    """Dataset root: one recording per teacher and start kind (<teacher>/crumpled/,
+    <teacher>/wrapped/), recorded if missing."""
+    record_episodes: int = 150
     """Episodes recorded per start kind when a recording is missing."""
     starts: int | None = None
     """Train on the episodes of the first N starts of each kind only (the variability study:
@@ -92,13 +105,14 @@ def ensure_recordings(args: TrainMotionNet) -> list[Path]:
     """The recording of each start kind, recorded first where missing."""
     from clothlab.data.record import RecordConfig, record
 
+    policy, labeler = TEACHERS[args.teacher]
     roots = []
     for kind in START_KINDS:
-        root = args.data / kind
+        root = args.data / args.teacher / kind
         if not (root / "meta.json").is_file():
             record(
                 RecordConfig(
-                    out=root, policy="oracle", labeler="motion-demo", cloth="square-0.5",
+                    out=root, policy=policy, labeler=labeler, cloth="square-0.5",
                     init=kind, episodes=args.record_episodes, start_seed=1,
                     num_envs=10, progress=args.progress,
                 )
@@ -107,7 +121,9 @@ def ensure_recordings(args: TrainMotionNet) -> list[Path]:
     return roots
 
 
-def load_samples(roots: list[Path], starts: int | None) -> dict[str, np.ndarray]:
+def load_samples(
+    roots: list[Path], starts: int | None, labeler: str = "motion-demo"
+) -> dict[str, np.ndarray]:
     """Images (N, H, W, 3) uint8, labels (N, ACTION_DIM), the episode's start kind and seed,
     and whether it is held out (the last tenth of each recording's starts)."""
     from clothlab.data import Dataset
@@ -115,8 +131,8 @@ def load_samples(roots: list[Path], starts: int | None) -> dict[str, np.ndarray]
     images, labels, kinds, seeds, held = [], [], [], [], []
     for kind, root in enumerate(roots):
         dataset = Dataset(root)
-        if dataset.meta.get("labeler") != "motion-demo":
-            raise ValueError(f"{root} is not labelled by motion-demo; delete it to re-record")
+        if dataset.meta.get("labeler") != labeler:
+            raise ValueError(f"{root} is not labelled by {labeler}; delete it to re-record")
         episodes = sorted(
             (dataset.episode_meta(i)["seed"], i) for i in range(len(dataset))
         )  # fmt: skip
@@ -161,6 +177,14 @@ def image_world_axes(context) -> tuple[int, int]:
     return int(np.sign(du[0])), int(np.sign(dv[1]))
 
 
+def template_corner_places(context) -> np.ndarray:
+    """Normalized image points (K, 2) of the corners of env 0's view-fixed flat template."""
+    rest = context.rest_positions[0][context.corner_indices]
+    table = np.full(len(rest), context.table_heights[0])
+    pixels = context.world_to_pixels(np.c_[rest, table])
+    return np.stack([context.pixels_to_action(p) for p in pixels])
+
+
 def export_arrays(network) -> dict[str, np.ndarray]:
     """The torch ResNet's weights with each batch norm folded into its convolution."""
 
@@ -203,15 +227,19 @@ def train_motion_net(args: TrainMotionNet) -> dict:
     torch.manual_seed(args.seed)
     torch.set_num_threads(2)
     start = time.perf_counter()
-    samples = load_samples(ensure_recordings(args), args.starts)
+    samples = load_samples(ensure_recordings(args), args.starts, TEACHERS[args.teacher][1])
     task = FlattenMotionTask(FlattenConfig(cloth="square-0.5", markers=True, start_pool=None), 1)
     context = task.policy_context()
     axes = image_world_axes(context)
+    corner_places = None
+    augment = MotionAugmentConfig(output_size=args.input_size)
+    if args.teacher == "kp-far":
+        corner_places = template_corner_places(context)
+        augment = MotionAugmentConfig.fixed_places(output_size=args.input_size)
     train = np.flatnonzero(~samples["held_out"])
     held = np.flatnonzero(samples["held_out"])
     images, labels = samples["images"], samples["labels"]
     held_inputs = torch.from_numpy(network_inputs(images[held], args.input_size))
-    augment = MotionAugmentConfig(output_size=args.input_size)
     rng = np.random.default_rng(args.seed)
     network = ResNet18(ACTION_DIM, 3, args.width)
     optimizer = torch.optim.Adam(network.parameters(), lr=args.learning_rate)
@@ -219,7 +247,10 @@ def train_motion_net(args: TrainMotionNet) -> dict:
 
     def batch(index: np.ndarray) -> tuple[torch.Tensor, torch.Tensor]:
         if args.augment:
-            pairs = [augment_motion(images[i], labels[i], rng, axes, augment) for i in index]
+            pairs = [
+                augment_motion(images[i], labels[i], rng, axes, augment, corner_places)
+                for i in index
+            ]
             x = imagenet_normalize(np.stack([p[0] for p in pairs]))
             y = np.stack([p[1] for p in pairs])
         else:
@@ -260,6 +291,7 @@ def train_motion_net(args: TrainMotionNet) -> dict:
     network.eval()
     summary = {
         "format": FORMAT,
+        "teacher": args.teacher,
         "input_size": args.input_size,
         "width": args.width,
         "augment": args.augment,

@@ -26,6 +26,7 @@ POLICIES: dict[str, dict[str, str]] = {
     "flatten": {
         "random": "clothlab.policies.flatten:RandomPolicy",
         "kp": "clothlab.policies.flatten:KeypointPolicy",
+        "kp-far": "clothlab.policies.flatten:FarthestKeypointPolicy",
         "oracle": "clothlab.policies.flatten:OraclePolicy",
         "demonstrator": "clothlab.policies.flatten:DemonstratorPolicy",
         "bc": "clothlab.policies.bc:BCPolicy",
@@ -34,6 +35,7 @@ POLICIES: dict[str, dict[str, str]] = {
     },
     "flatten-motion": {
         "motion-demo": "clothlab.policies.flatten_motion:DemoMotionPolicy",
+        "motion-kp": "clothlab.policies.flatten_motion:KeypointDemoMotionPolicy",
         "motion-random": "clothlab.policies.flatten_motion:RandomMotionPolicy",
         "motion-net": "clothlab.policies.motion_net:MotionNetPolicy",
         "motion-fixed": "clothlab.policies.flatten_motion:FixedMotionPolicy",

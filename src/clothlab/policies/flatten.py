@@ -4,6 +4,9 @@
   inside the view (the seed's Random baseline, from the image alone);
 - ``kp``: keypoint template: a randomly chosen visible corner, identified by a (here perfect)
   keypoint classifier, is moved to its place on a flat template centred in the view;
+- ``kp-far``: the keypoint template made deterministic: the visible corner farthest from its
+  template place is moved there, a choice the marked image shows (each corner has its own
+  colour and the template is fixed in the view); the teacher of the image-to-motion network;
 - ``oracle``: an expert with privileged particle state that stands in for HUMAN teleoperation:
   it aligns the flat shape to the cloth, picks the visible corner (else particle) farthest
   from where it belongs and puts it there;
@@ -91,6 +94,29 @@ class KeypointPolicy(FlattenPolicy):
         k = int(rng.choice(choices)) if len(choices) else int(rng.integers(len(corners)))
         template = context.rest_positions[env][context.corner_indices[k]]
         target = np.array([template[0], template[1], context.table_heights[env]])
+        return np.concatenate(
+            [
+                context.pixels_to_action(pixels[k]),
+                context.pixels_to_action(context.world_to_pixels(target)),
+            ]
+        )
+
+
+class FarthestKeypointPolicy(FlattenPolicy):
+    """The keypoint template with a deterministic choice: of the visible corners, the one
+    farthest from its place on the template (all corners when none is visible)."""
+
+    name = "kp-far"
+    needs_state = True
+
+    def act_one(self, env, observation):
+        context = self.context
+        corners = observation["state"][context.corner_indices].astype(float)
+        pixels, visible = _visible(context, env, corners, observation["depth"])
+        template = context.rest_positions[env][context.corner_indices]
+        distance = np.linalg.norm(corners[:, :2] - template, axis=1)
+        k = int(np.argmax(np.where(visible, distance, -1.0) if visible.any() else distance))
+        target = np.array([*template[k], context.table_heights[env]])
         return np.concatenate(
             [
                 context.pixels_to_action(pixels[k]),

@@ -2,10 +2,12 @@
 
 ``motion-demo`` is the seed's "hard-coded demo": the flattening oracle's grab and drop points with
 ``Flatten-v0``'s straight lift-travel-lower motion between them, fitted as the DMP of the
-encoding (:mod:`clothlab.dmp.grab_drop`); the demonstrations the image-to-motion network
-learns from. ``motion-random`` draws every one of the 80 values uniformly; ``motion-fixed``
-makes one demo motion between fixed grab and drop points in every state (the best of the grid
-in ``benchmarks/flatten_motion_fixed_search.py``): what an image-blind policy can do.
+encoding (:mod:`clothlab.dmp.grab_drop`). ``motion-kp`` is the same demo between the points of
+``kp-far`` (the farthest visible marked corner to its template place), a choice the image shows;
+the demonstrations the shipped image-to-motion network learns from. ``motion-random`` draws
+every one of the 80 values uniformly; ``motion-fixed`` makes one demo motion between fixed grab
+and drop points in every state (the best of the grid in
+``benchmarks/flatten_motion_fixed_search.py``): what an image-blind policy can do.
 """
 
 from __future__ import annotations
@@ -13,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from clothlab.dmp.grab_drop import ACTION_DIM, fit_motion, lift_travel_lower
-from clothlab.policies.flatten import FlattenPolicy, OraclePolicy
+from clothlab.policies.flatten import FarthestKeypointPolicy, FlattenPolicy, OraclePolicy
 from clothlab.primitives import PickPlaceConfig
 
 #: Sample period of the demonstrated path the DMP is fitted to [s].
@@ -39,6 +41,15 @@ class DemoMotionPolicy(OraclePolicy):
     """The hard-coded demo: the oracle's points, the straight primitive's path as a DMP."""
 
     name = "motion-demo"
+
+    def act_one(self, env, observation):
+        return demo_encoding(self.context, env, super().act_one(env, observation))
+
+
+class KeypointDemoMotionPolicy(FarthestKeypointPolicy):
+    """The hard-coded demo between ``kp-far``'s points."""
+
+    name = "motion-kp"
 
     def act_one(self, env, observation):
         return demo_encoding(self.context, env, super().act_one(env, observation))
@@ -74,4 +85,10 @@ class FixedMotionPolicy(FlattenPolicy):
         return demo_encoding(self.context, env, self.pick_place)
 
 
-__all__ = ["DemoMotionPolicy", "FixedMotionPolicy", "RandomMotionPolicy", "demo_encoding"]
+__all__ = [
+    "DemoMotionPolicy",
+    "FixedMotionPolicy",
+    "KeypointDemoMotionPolicy",
+    "RandomMotionPolicy",
+    "demo_encoding",
+]
