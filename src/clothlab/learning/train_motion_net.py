@@ -44,7 +44,7 @@ import numpy as np
 
 from clothlab.checks import CommandConfig, require_flag
 from clothlab.dmp.grab_drop import ACTION_DIM
-from clothlab.policies.motion_net import FORMAT, block_names, network_inputs
+from clothlab.policies.motion_net import FORMAT, block_names, network_inputs, with_coordinates
 
 #: The start kinds trained on and their recordings (``<data>/<kind>``).
 START_KINDS = ("crumpled", "wrapped")
@@ -78,6 +78,9 @@ class TrainMotionNet(CommandConfig):
     """Side of the network's input [px] (the seed: 256)."""
     width: int = 16
     """Channels of the ResNet's first stage (torchvision's ResNet-18: 64)."""
+    coordinates: bool = True
+    """Feed the pixel coordinates as two extra input channels (CoordConv); the grab and drop
+    points are positions, which a global average pool otherwise hides."""
     augment: bool = True
     """Apply the seed's augmentations (off: the ablation)."""
     seed: int = 0
@@ -239,9 +242,9 @@ def train_motion_net(args: TrainMotionNet) -> dict:
     train = np.flatnonzero(~samples["held_out"])
     held = np.flatnonzero(samples["held_out"])
     images, labels = samples["images"], samples["labels"]
-    held_inputs = torch.from_numpy(network_inputs(images[held], args.input_size))
+    held_inputs = torch.from_numpy(network_inputs(images[held], args.input_size, args.coordinates))
     rng = np.random.default_rng(args.seed)
-    network = ResNet18(ACTION_DIM, 3, args.width)
+    network = ResNet18(ACTION_DIM, 5 if args.coordinates else 3, args.width)
     optimizer = torch.optim.Adam(network.parameters(), lr=args.learning_rate)
     scheduler = torch.optim.lr_scheduler.CosineAnnealingLR(optimizer, args.steps)
 
@@ -252,9 +255,11 @@ def train_motion_net(args: TrainMotionNet) -> dict:
                 for i in index
             ]
             x = imagenet_normalize(np.stack([p[0] for p in pairs]))
+            x = with_coordinates(x) if args.coordinates else x
             y = np.stack([p[1] for p in pairs])
         else:
-            x, y = network_inputs(images[index], args.input_size), labels[index]
+            x = network_inputs(images[index], args.input_size, args.coordinates)
+            y = labels[index]
         return torch.from_numpy(np.ascontiguousarray(x)), torch.from_numpy(y.astype(np.float32))
 
     def loss_of(out: torch.Tensor, goal: torch.Tensor) -> torch.Tensor:
@@ -295,6 +300,7 @@ def train_motion_net(args: TrainMotionNet) -> dict:
         "input_size": args.input_size,
         "width": args.width,
         "augment": args.augment,
+        "coordinates": args.coordinates,
         "starts": args.starts,
         "train_starts": int(len(np.unique(samples["seed"][train] * 2 + samples["kind"][train]))),
         "train_samples": int(len(train)),

@@ -58,9 +58,21 @@ def max_pool_3x3_s2(x: np.ndarray) -> np.ndarray:
     return windows[:, :, ::2, ::2].max(axis=(4, 5))
 
 
-def network_inputs(images: np.ndarray, size: int) -> np.ndarray:
+def with_coordinates(x: np.ndarray) -> np.ndarray:
+    """Inputs (B, C, S, S) with two channels more: the normalized column and row of each pixel
+    in [-1, 1] (CoordConv, Liu et al. 2018: convolutions and a global average pool are
+    translation invariant, so without them the network must infer where a mark is from the
+    zero padding)."""
+    size = x.shape[2]
+    ramp = np.linspace(-1.0, 1.0, size, dtype=np.float32)
+    grid = np.stack(np.broadcast_arrays(ramp[None, :], ramp[:, None]))  # (2, S, S): u, v
+    return np.concatenate([x, np.broadcast_to(grid, (len(x), 2, size, size))], axis=1)
+
+
+def network_inputs(images: np.ndarray, size: int, coordinates: bool = False) -> np.ndarray:
     """Network inputs (B, 3, S, S) float32 of images (B, H, H, 3) uint8: resized to the trained
-    side ``size`` (area averaging), ImageNet-normalized."""
+    side ``size`` (area averaging), ImageNet-normalized; (B, 5, S, S) with the coordinate
+    channels of :func:`with_coordinates`."""
     images = np.asarray(images)
     if images.ndim != 4 or images.shape[3] != 3 or images.shape[1] != images.shape[2]:
         raise ValueError(f"images must have shape (B, H, H, 3), got {images.shape}")
@@ -70,7 +82,8 @@ def network_inputs(images: np.ndarray, size: int) -> np.ndarray:
         else cv2.resize(np.ascontiguousarray(image), (size, size), interpolation=cv2.INTER_AREA)
         for image in images.astype(np.uint8)
     ]
-    return imagenet_normalize(np.stack(resized))
+    x = imagenet_normalize(np.stack(resized))
+    return with_coordinates(x) if coordinates else x
 
 
 class MotionNet:
@@ -111,6 +124,7 @@ class MotionNet:
             raise ValueError(f"{self.path}: the head has not {ACTION_DIM} outputs; {hint}")
         self.arrays = arrays
         self.input_size = int(self.meta["input_size"])
+        self.coordinates = bool(self.meta.get("coordinates", False))
 
     def _conv(self, x: np.ndarray, name: str, stride: int) -> np.ndarray:
         weight, bias = self.arrays[f"{name}.weight"], self.arrays[f"{name}.bias"]
@@ -118,7 +132,10 @@ class MotionNet:
 
     def __call__(self, images: np.ndarray) -> np.ndarray:
         x = max_pool_3x3_s2(
-            np.maximum(self._conv(network_inputs(images, self.input_size), "stem", 2), 0.0)
+            np.maximum(
+                self._conv(network_inputs(images, self.input_size, self.coordinates), "stem", 2),
+                0.0,
+            )
         )
         for stage in range(4):
             for block in range(2):
@@ -162,4 +179,5 @@ __all__ = [
     "imagenet_normalize",
     "max_pool_3x3_s2",
     "network_inputs",
+    "with_coordinates",
 ]
