@@ -2,11 +2,12 @@
 held-out views and the network's own training views, beside always predicting the training
 views' mean motion (what a network that learned nothing from the image would score).
 
-    python benchmarks/motion_net_errors.py --data data/motion-demos \\
-        --networks src/clothlab/assets/motion_net.npz runs/motion_net_poor.npz ... \\
-        --json benchmarks/results/motion_net_errors.json
+    python benchmarks/motion_net_errors.py --teacher kp-far \\
+        --networks src/clothlab/assets/motion_net.npz runs/motion_net_kp_noaug.npz ... \\
+        --json benchmarks/results/motion_net_errors_kp-far.json
 
-Each network is scored on the training views of its own ``--starts`` (read from the file).
+Each network is scored on the recording of ``--teacher`` (``data/motion-demos/<teacher>``), on
+the training views of its own ``--starts`` (read from the file).
 """
 
 from __future__ import annotations
@@ -17,7 +18,12 @@ from pathlib import Path
 import numpy as np
 
 from clothlab.bench import git_revision, write_json
-from clothlab.learning.train_motion_net import START_KINDS, grab_drop_errors_cm, load_samples
+from clothlab.learning.train_motion_net import (
+    START_KINDS,
+    TEACHERS,
+    grab_drop_errors_cm,
+    load_samples,
+)
 from clothlab.policies.motion_net import MotionNet
 from clothlab.serialization import machine
 from clothlab.tasks.flatten import FlattenConfig
@@ -35,22 +41,25 @@ def _summary(errors: np.ndarray) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--data", type=Path, default=Path("data/motion-demos"))
+    parser.add_argument("--teacher", choices=sorted(TEACHERS), default="kp-far")
     parser.add_argument("--networks", type=Path, nargs="+", required=True)
     parser.add_argument("--json", type=Path, default=None)
     args = parser.parse_args()
-    roots = [args.data / kind for kind in START_KINDS]
+    roots = [args.data / args.teacher / kind for kind in START_KINDS]
+    labeler = TEACHERS[args.teacher][1]
     task = FlattenMotionTask(FlattenConfig(cloth="square-0.5", markers=True, start_pool=None), 1)
     context = task.policy_context()
-    every = load_samples(roots, None)
+    every = load_samples(roots, None, labeler)
     held = every["held_out"]
     mean = np.tile(every["labels"][~held].mean(axis=0), (int(held.sum()), 1))
     results = {
         "mean_motion_held_out": _summary(grab_drop_errors_cm(context, mean, every["labels"][held])),
+        "teacher": args.teacher,
         "networks": {},
     }
     for path in args.networks:
         network = MotionNet(path)
-        samples = load_samples(roots, network.meta.get("starts"))
+        samples = load_samples(roots, network.meta.get("starts"), labeler)
         rows = {}
         for name, mask in (("held_out", samples["held_out"]), ("train", ~samples["held_out"])):
             predicted = network(samples["images"][mask])

@@ -10,21 +10,27 @@ from collections.abc import Callable
 BENCH_ROWS = (
     ("random (Flatten-v0: a corner or edge pixel to a random place)", "random"),
     ("motion-fixed (the best image-blind motion; 20 episodes)", "motion-fixed"),
-    ("kp (keypoint template)", "kp"),
-    ("motion-net (image -> DMP, shipped)", "motion-net"),
-    ("oracle (privileged state; the demonstrator motion-net learns from)", "oracle"),
+    ("kp (keypoint template, a random visible corner)", "kp"),
+    ("motion-net, oracle teacher (the first network, not shipped)", "motion-net-oracle"),
+    ("motion-net (image -> DMP, kp-far teacher, shipped)", "motion-net"),
+    ("motion-kp (the hard-coded demo between kp-far's points: the teacher)", "motion-kp"),
+    ("oracle (privileged state; the first network's teacher)", "oracle"),
 )
-#: (row label, training results file, network file) of the networks.
+#: (row label, training results file, network file, teacher) of the networks.
 NETWORKS = (
-    ("high variability (54 starts per kind): shipped", "motion_net_training", "motion_net.npz"),
-    ("poor variability (6 starts per kind)", "motion_net_training_poor", "motion_net_poor.npz"),
-    ("no variability (1 start per kind)", "motion_net_training_no", "motion_net_no.npz"),
-    (
-        "high variability, no augmentation (ablation)",
-        "motion_net_training_noaug",
-        "motion_net_noaug.npz",
-    ),
-)
+    ("kp-far teacher, high variability (135 starts per kind): shipped", "motion_net_training",
+     "motion_net.npz", "kp-far"),
+    ("kp-far teacher, with pixel-coordinate input channels (CoordConv)",
+     "motion_net_training_coord", "motion_net_coord.npz", "kp-far"),
+    ("oracle teacher, high variability (54 starts per kind)", "motion_net_training_oracle",
+     "motion_net.npz", "oracle"),
+    ("oracle teacher, poor variability (6 starts per kind)", "motion_net_training_poor",
+     "motion_net_poor.npz", "oracle"),
+    ("oracle teacher, no variability (1 start per kind)", "motion_net_training_no",
+     "motion_net_no.npz", "oracle"),
+    ("oracle teacher, high variability, no augmentation (ablation)",
+     "motion_net_training_noaug", "motion_net_noaug.npz", "oracle"),
+)  # fmt: skip
 
 
 def _cell(result: dict) -> str:
@@ -60,29 +66,35 @@ def flatten_motion(load: Callable[[str], dict], revision: Callable[..., str]) ->
 
 def motion_networks(load: Callable[[str], dict], revision: Callable[..., str]) -> str:
     """Grab and drop errors [cm] on the held-out starts and on each network's own training
-    views, per training set, beside the training views' mean motion."""
-    errors = load("motion_net_errors")
+    views, per teacher and training set, beside each teacher's training views' mean motion."""
+    errors = {t: load(f"motion_net_errors_{t}") for t in ("kp-far", "oracle")}
     lines = [
         "| network | training starts | training images | held-out grab / drop error cm "
         "| own training views: grab / drop cm |",
         "|---|---|---|---|---|",
     ]
-    results = [errors]
-    for label, name, file in NETWORKS:
+    results = list(errors.values())
+    for label, name, file, teacher in NETWORKS:
         r = load(name)
         results.append(r)
-        held, train = errors["networks"][file]["held_out"], errors["networks"][file]["train"]
+        scored = errors[teacher]["networks"][file]
+        held, train = scored["held_out"], scored["train"]
         lines.append(
             f"| {label} | {r['train_starts']} | {r['train_samples']} | "
             f"{held['grab_error_cm_mean']:.1f} / {held['drop_error_cm_mean']:.1f} | "
             f"{train['grab_error_cm_mean']:.1f} / {train['drop_error_cm_mean']:.1f} |"
         )
-    mean = errors["mean_motion_held_out"]
+    views = []
+    for teacher, scored in errors.items():
+        mean = scored["mean_motion_held_out"]
+        views.append(f"{mean['views']} ({teacher})")
+        lines.append(
+            f"| no network: the {teacher} training views' mean motion | - | - | "
+            f"{mean['grab_error_cm_mean']:.1f} / {mean['drop_error_cm_mean']:.1f} | - |"
+        )
     lines += [
-        f"| no network: the training views' mean motion | - | - | "
-        f"{mean['grab_error_cm_mean']:.1f} / {mean['drop_error_cm_mean']:.1f} | - |",
         "",
-        f"{mean['views']} held-out views (the last 6 starts of each kind); trained and scored "
-        f"at commit {revision(*results)}.",
+        f"Held-out views: {', '.join(views)}, the last tenth of each recording's starts; "
+        f"trained and scored at commit {revision(*results)}.",
     ]
     return "\n".join(lines)

@@ -125,3 +125,33 @@ def test_the_demo_policy_grabs_and_lifts_the_cloth_to_the_primitives_height():
     result = task.step(action, on_frame=lambda: heights.append(task.sim.gripper_positions[0, 0, 2]))
     assert result.info["grasp_success"][0]
     assert max(heights) == pytest.approx(task.sim.table_heights[0] + 0.10, abs=0.01)
+
+
+def test_kp_far_moves_the_visible_corner_farthest_from_its_template_place():
+    from clothlab.policies import make_policy
+    from clothlab.policies.flatten import _visible
+    from clothlab.tasks.flatten import FlattenTask
+
+    config = FlattenConfig(cloth="square-0.5", markers=True, start_pool=3, obs_mode="rgbd+state")
+    task = FlattenTask(config, 3)
+    task.reset(np.arange(3), np.arange(3))
+    policy = make_policy(task, "kp-far")
+    policy.reset(np.arange(3), np.arange(3))
+    observation = task.observation()
+    actions = policy.act(observation, np.arange(3))
+    context = task.policy_context()
+    chosen = set()
+    for env in range(3):
+        corners = observation["state"][env][context.corner_indices]
+        pixels, visible = _visible(context, env, corners, observation["depth"][env])
+        template = context.rest_positions[env][context.corner_indices]
+        distance = np.linalg.norm(corners[:, :2] - template, axis=1)
+        picked = [k for k in range(4) if np.allclose(context.pixels_to_action(pixels[k]),
+                                                      actions[env, :2])]  # fmt: skip
+        assert len(picked) == 1 and visible[picked[0]]
+        k = picked[0]
+        assert distance[k] == distance[visible].max()
+        place = context.world_to_pixels(np.array([*template[k], context.table_heights[env]]))
+        assert np.allclose(context.pixels_to_action(place), actions[env, 2:])
+        chosen.add(k)
+    assert len(chosen) >= 2  # not one fixed corner

@@ -23,9 +23,9 @@ class FlattenBench(CommandConfig):
     """Run a flattening policy for a number of seeded episodes and report Table II figures."""
 
     policy: str = "oracle"
-    """random, kp, oracle, demonstrator, bc, bc-single or bc-straight (Flatten-v0's
-    pick-and-place actions); motion-demo or motion-random (FlattenMotion-v0's grab-drop DMP
-    motions)."""
+    """random, kp, kp-far, oracle, demonstrator, bc, bc-single or bc-straight (Flatten-v0's
+    pick-and-place actions); motion-net, motion-kp, motion-demo, motion-fixed or motion-random
+    (FlattenMotion-v0's grab-drop DMP motions)."""
     episodes: int = 20
     """Number of episodes; episode k uses seed ``seed + k`` (and start ``seed + k``)."""
     init: str = "wrapped"

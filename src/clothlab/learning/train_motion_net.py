@@ -78,9 +78,9 @@ class TrainMotionNet(CommandConfig):
     """Side of the network's input [px] (the seed: 256)."""
     width: int = 16
     """Channels of the ResNet's first stage (torchvision's ResNet-18: 64)."""
-    coordinates: bool = True
-    """Feed the pixel coordinates as two extra input channels (CoordConv); the grab and drop
-    points are positions, which a global average pool otherwise hides."""
+    coordinates: bool = False
+    """Feed the pixel coordinates as two extra input channels (CoordConv): the grab and drop
+    points are positions, which a global average pool hides (measured: no gain here)."""
     augment: bool = True
     """Apply the seed's augmentations (off: the ablation)."""
     seed: int = 0
