@@ -89,33 +89,8 @@ class KeypointPolicy(FlattenPolicy):
         context = self.context
         corners = observation["state"][context.corner_indices].astype(float)
         pixels, visible = _visible(context, env, corners, observation["depth"])
-        rng = self.rng(env)
-        choices = np.nonzero(visible)[0]
-        k = int(rng.choice(choices)) if len(choices) else int(rng.integers(len(corners)))
-        template = context.rest_positions[env][context.corner_indices[k]]
-        target = np.array([template[0], template[1], context.table_heights[env]])
-        return np.concatenate(
-            [
-                context.pixels_to_action(pixels[k]),
-                context.pixels_to_action(context.world_to_pixels(target)),
-            ]
-        )
-
-
-class FarthestKeypointPolicy(FlattenPolicy):
-    """The keypoint template with a deterministic choice: of the visible corners, the one
-    farthest from its place on the template (all corners when none is visible)."""
-
-    name = "kp-far"
-    needs_state = True
-
-    def act_one(self, env, observation):
-        context = self.context
-        corners = observation["state"][context.corner_indices].astype(float)
-        pixels, visible = _visible(context, env, corners, observation["depth"])
         template = context.rest_positions[env][context.corner_indices]
-        distance = np.linalg.norm(corners[:, :2] - template, axis=1)
-        k = int(np.argmax(np.where(visible, distance, -1.0) if visible.any() else distance))
+        k = self._choose_corner(env, corners, template, visible)
         target = np.array([*template[k], context.table_heights[env]])
         return np.concatenate(
             [
@@ -123,6 +98,25 @@ class FarthestKeypointPolicy(FlattenPolicy):
                 context.pixels_to_action(context.world_to_pixels(target)),
             ]
         )
+
+    def _choose_corner(
+        self, env: int, corners: np.ndarray, template: np.ndarray, visible: np.ndarray
+    ) -> int:
+        """Index of the corner to move: a random visible one (any when none is visible)."""
+        rng = self.rng(env)
+        choices = np.nonzero(visible)[0]
+        return int(rng.choice(choices)) if len(choices) else int(rng.integers(len(corners)))
+
+
+class FarthestKeypointPolicy(KeypointPolicy):
+    """The keypoint template with a deterministic choice: of the visible corners, the one
+    farthest from its place on the template (all corners when none is visible)."""
+
+    name = "kp-far"
+
+    def _choose_corner(self, env, corners, template, visible):
+        distance = np.linalg.norm(corners[:, :2] - template, axis=1)
+        return int(np.argmax(np.where(visible, distance, -1.0) if visible.any() else distance))
 
 
 def align_rest_shape(positions_xy: np.ndarray, rest: np.ndarray) -> np.ndarray:
