@@ -78,6 +78,13 @@ class TrainMotionNet(CommandConfig):
     """Side of the network's input [px] (the seed: 256)."""
     width: int = 16
     """Channels of the ResNet's first stage (torchvision's ResNet-18: 64)."""
+    head: Literal["spatial", "pool"] = "spatial"
+    """``spatial``: a soft-argmax grab point on a 1/4-resolution map and the other parameters
+    pooled by its attention (:mod:`clothlab.learning.spatial_motion_net`); ``pool``: the seed's
+    global average pool and linear layer (the first shipped network)."""
+    grab_map_weight: float = 0.1
+    """Weight of the cross-entropy between the spatial head's grab map and the demonstrated
+    grab point's cell, beside the mean squared errors (0: off)."""
     coordinates: bool = False
     """Feed the pixel coordinates as two extra input channels (CoordConv): the grab and drop
     points are positions, which a global average pool hides (measured: no gain here)."""
@@ -102,6 +109,11 @@ class TrainMotionNet(CommandConfig):
         ok = 32 <= self.input_size <= 256
         require_flag("input-size", ok, "must be in [32, 256] px", self.input_size)
         require_flag("width", 4 <= self.width <= 64, "must be in [4, 64]", self.width)
+        ok = self.head == "pool" or self.input_size % 32 == 0
+        require_flag("input-size", ok, "must be a multiple of 32 px for --head spatial",
+                     self.input_size)  # fmt: skip
+        ok = 0.0 <= self.grab_map_weight <= 10.0
+        require_flag("grab-map-weight", ok, "must be in [0, 10]", self.grab_map_weight)
 
 
 def ensure_recordings(args: TrainMotionNet) -> list[Path]:
@@ -189,7 +201,9 @@ def template_corner_places(context) -> np.ndarray:
 
 
 def export_arrays(network) -> dict[str, np.ndarray]:
-    """The torch ResNet's weights with each batch norm folded into its convolution."""
+    """The torch network's weights (a :class:`ResNet18` or a
+    :class:`~clothlab.learning.spatial_motion_net.SpatialMotionNet`) with each batch norm
+    folded into its convolution."""
 
     def fold(conv, norm) -> tuple[np.ndarray, np.ndarray]:
         scale = (norm.weight / (norm.running_var + norm.eps).sqrt()).detach().numpy()
@@ -205,14 +219,23 @@ def export_arrays(network) -> dict[str, np.ndarray]:
     arrays = {}
     for name, (conv, norm) in zip(block_names(), pairs, strict=True):
         arrays[f"{name}.weight"], arrays[f"{name}.bias"] = fold(conv, norm)
-    arrays["head.weight"] = network.head.weight.detach().numpy().astype(np.float32)
-    arrays["head.bias"] = network.head.bias.detach().numpy().astype(np.float32)
+    plain = {"head": network.head} if hasattr(network, "head") else {}
+    if hasattr(network, "lateral"):  # the spatial head (SpatialMotionNet)
+        plain = {f"lateral{k}": conv for k, conv in enumerate(network.lateral)}
+        plain["head_out"] = network.head_out
+        arrays["head_conv.weight"], arrays["head_conv.bias"] = fold(
+            network.head_conv, network.head_bn
+        )
+    for name, layer in plain.items():
+        arrays[f"{name}.weight"] = layer.weight.detach().numpy().astype(np.float32)
+        arrays[f"{name}.bias"] = layer.bias.detach().numpy().astype(np.float32)
     return arrays
 
 
 def train_motion_net(args: TrainMotionNet) -> dict:
     """Records the demonstrations if needed, trains, writes the network; returns a summary."""
     import torch
+    from torch import nn
 
     from clothlab.learning.motion_augment import (
         MotionAugmentConfig,
@@ -220,6 +243,7 @@ def train_motion_net(args: TrainMotionNet) -> dict:
         imagenet_normalize,
     )
     from clothlab.learning.resnet import ResNet18
+    from clothlab.learning.spatial_motion_net import SpatialMotionNet, grab_cells
     from clothlab.policies.motion_net import MotionNet
     from clothlab.progress import progress_bar
     from clothlab.serialization import git_revision
@@ -244,7 +268,11 @@ def train_motion_net(args: TrainMotionNet) -> dict:
     images, labels = samples["images"], samples["labels"]
     held_inputs = torch.from_numpy(network_inputs(images[held], args.input_size, args.coordinates))
     rng = np.random.default_rng(args.seed)
-    network = ResNet18(ACTION_DIM, 5 if args.coordinates else 3, args.width)
+    channels = 5 if args.coordinates else 3
+    if args.head == "spatial":
+        network = SpatialMotionNet(ACTION_DIM, channels, args.width)
+    else:
+        network = ResNet18(ACTION_DIM, channels, args.width)
     optimizer = torch.optim.Adam(network.parameters(), lr=args.learning_rate)
     scheduler = torch.optim.lr_scheduler.CosineAnnealingLR(optimizer, args.steps)
 
@@ -265,6 +293,14 @@ def train_motion_net(args: TrainMotionNet) -> dict:
     def loss_of(out: torch.Tensor, goal: torch.Tensor) -> torch.Tensor:
         return sum(torch.mean((out[:, g] - goal[:, g]) ** 2) for g in LOSS_GROUPS)
 
+    def training_loss(x: torch.Tensor, goal: torch.Tensor) -> torch.Tensor:
+        if args.head == "pool":
+            return loss_of(network(x), goal)
+        out, logits = network(x, with_logits=True)
+        cells = grab_cells(goal[:, :2], int(round(logits.shape[1] ** 0.5)))
+        grab_map = nn.functional.cross_entropy(logits, cells)
+        return loss_of(out, goal) + args.grab_map_weight * grab_map
+
     def validate() -> dict:
         network.eval()
         with torch.no_grad():
@@ -283,7 +319,7 @@ def train_motion_net(args: TrainMotionNet) -> dict:
     with progress_bar(args.progress, "motion-net steps", args.steps) as advance:
         for step in range(1, args.steps + 1):
             x, y = batch(rng.choice(train, args.batch_size))
-            loss = loss_of(network(x), y)
+            loss = training_loss(x, y)
             optimizer.zero_grad()
             loss.backward()
             optimizer.step()
@@ -299,6 +335,8 @@ def train_motion_net(args: TrainMotionNet) -> dict:
         "teacher": args.teacher,
         "input_size": args.input_size,
         "width": args.width,
+        "head": args.head,
+        "grab_map_weight": args.grab_map_weight,
         "augment": args.augment,
         "coordinates": args.coordinates,
         "starts": args.starts,

@@ -4,10 +4,12 @@ after Pahič et al. 2020 and Nimac & Gams 2023): a ResNet-18 maps the top-down R
 
 ``clothlab train motion-net`` (:mod:`clothlab.learning.train_motion_net`) trains it in torch
 and exports it with every batch norm folded into the convolution before it (inference
-statistics), so the numpy forward pass here is convolutions, ReLUs, one max pool, the global
-average pool and the linear head. Outputs are rounded to 1e-4 (0.05 mm of grab point, far
-below the 1 cm a pixel covers): the last bits of a BLAS product depend on the CPU's vector
-width, and a rollout must not.
+statistics), so the numpy forward pass here is convolutions, ReLUs, one max pool and a head:
+``pool`` (the seed's global average pool and linear layer) or ``spatial`` (a pyramid decoder, a
+spatial soft-argmax grab point and attention-pooled parameters,
+:mod:`clothlab.learning.spatial_motion_net`), named by the file's ``head``. Outputs are rounded
+to 1e-4 (0.05 mm of grab point, far below the 1 cm a pixel covers): the last bits of a BLAS
+product depend on the CPU's vector width, and a rollout must not.
 """
 
 from __future__ import annotations
@@ -56,6 +58,20 @@ def max_pool_3x3_s2(x: np.ndarray) -> np.ndarray:
     padded = np.pad(x, ((0, 0), (0, 0), (1, 1), (1, 1)), constant_values=-np.inf)
     windows = np.lib.stride_tricks.sliding_window_view(padded, (3, 3), axis=(2, 3))
     return windows[:, :, ::2, ::2].max(axis=(4, 5))
+
+
+def cell_centres(size: int) -> np.ndarray:
+    """Normalized image coordinates (u, v) of the centres of a size x size grid's cells in
+    row-major order, shape (size * size, 2) float32: where a spatial soft-argmax's cells lie."""
+    centres = (np.arange(size, dtype=np.float32) * 2.0 + 1.0) / size - 1.0
+    rows, columns = np.meshgrid(centres, centres, indexing="ij")
+    return np.stack([columns.ravel(), rows.ravel()], axis=1).astype(np.float32)
+
+
+def spatial_head_names() -> list[str]:
+    """The layers of the ``spatial`` head: four lateral convolutions, the hidden convolution
+    (its batch norm folded in) and the output convolution."""
+    return [*(f"lateral{k}" for k in range(4)), "head_conv", "head_out"]
 
 
 def with_coordinates(x: np.ndarray) -> np.ndarray:
@@ -114,29 +130,39 @@ class MotionNet:
             ) from error
         if self.meta.get("format") != FORMAT:
             raise ValueError(f"{self.path} has format {self.meta.get('format')!r}; {hint}")
-        names = [f"{n}.{p}" for n in block_names() for p in ("weight", "bias")]
-        missing = [n for n in [*names, "head.weight", "head.bias"] if n not in arrays]
+        self.head = str(self.meta.get("head", "pool"))
+        if self.head not in ("pool", "spatial"):
+            raise ValueError(f"{self.path} has an unknown head {self.head!r}; {hint}")
+        layers = block_names() + (["head"] if self.head == "pool" else spatial_head_names())
+        names = [f"{n}.{p}" for n in layers for p in ("weight", "bias")]
+        missing = [n for n in names if n not in arrays]
         if missing:
             raise ValueError(f"{self.path} lacks {missing[:3]}; {hint}")
         if not all(np.all(np.isfinite(v)) for v in arrays.values()):
             raise ValueError(f"{self.path} holds NaN or infinite weights; {hint}")
-        if arrays["head.weight"].shape[0] != ACTION_DIM:
+        last = arrays["head.weight" if self.head == "pool" else "head_out.weight"]
+        outputs = last.shape[0] + (0 if self.head == "pool" else 1)
+        if outputs != ACTION_DIM:
             raise ValueError(f"{self.path}: the head has not {ACTION_DIM} outputs; {hint}")
         self.arrays = arrays
         self.input_size = int(self.meta["input_size"])
+        if self.head == "spatial" and self.input_size % 32:
+            raise ValueError(f"{self.path}: a spatial head needs an input side divisible by 32")
         self.coordinates = bool(self.meta.get("coordinates", False))
 
     def _conv(self, x: np.ndarray, name: str, stride: int) -> np.ndarray:
         weight, bias = self.arrays[f"{name}.weight"], self.arrays[f"{name}.bias"]
         return conv2d(x, weight, bias, stride, weight.shape[2] // 2)
 
-    def __call__(self, images: np.ndarray) -> np.ndarray:
+    def _stages(self, images: np.ndarray) -> list[np.ndarray]:
+        """The encoder's four stage outputs, (B, C_k, S_k, S_k) each."""
         x = max_pool_3x3_s2(
             np.maximum(
                 self._conv(network_inputs(images, self.input_size, self.coordinates), "stem", 2),
                 0.0,
             )
         )
+        features = []
         for stage in range(4):
             for block in range(2):
                 name = f"stage{stage}.{block}"
@@ -147,8 +173,31 @@ class MotionNet:
                 if f"{name}.shortcut.weight" in self.arrays:
                     shortcut = self._conv(x, f"{name}.shortcut", stride)
                 x = np.maximum(out + shortcut, 0.0)
-        pooled = x.mean(axis=(2, 3))
-        out = pooled @ self.arrays["head.weight"].T + self.arrays["head.bias"]
+            features.append(x)
+        return features
+
+    def _spatial_head(self, features: list[np.ndarray]) -> np.ndarray:
+        """The ``spatial`` head's encodings (B, ACTION_DIM) of the stage outputs."""
+        top = self._conv(features[3], "lateral3", 1)
+        for k in (2, 1, 0):
+            top = self._conv(features[k], f"lateral{k}", 1) + top.repeat(2, 2).repeat(2, 3)
+        hidden = np.maximum(self._conv(with_coordinates(top), "head_conv", 1), 0.0)
+        out = self._conv(hidden, "head_out", 1)
+        out = out.reshape(out.shape[0], out.shape[1], -1)
+        logits = out[:, 0]
+        attention = np.exp(logits - logits.max(axis=1, keepdims=True))
+        attention /= attention.sum(axis=1, keepdims=True)
+        grab = attention @ cell_centres(top.shape[-1])
+        rest = np.einsum("bn,bkn->bk", attention, out[:, 1:])
+        return np.concatenate([grab, rest], axis=1)
+
+    def __call__(self, images: np.ndarray) -> np.ndarray:
+        features = self._stages(images)
+        if self.head == "spatial":
+            out = self._spatial_head(features)
+        else:
+            pooled = features[3].mean(axis=(2, 3))
+            out = pooled @ self.arrays["head.weight"].T + self.arrays["head.bias"]
         return np.clip(np.round(out / OUTPUT_QUANTUM) * OUTPUT_QUANTUM, -1.0, 1.0)
 
 
@@ -176,8 +225,10 @@ __all__ = [
     "MotionNet",
     "MotionNetPolicy",
     "block_names",
+    "cell_centres",
     "imagenet_normalize",
     "max_pool_3x3_s2",
     "network_inputs",
+    "spatial_head_names",
     "with_coordinates",
 ]
