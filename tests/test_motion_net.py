@@ -15,6 +15,7 @@ from clothlab.policies.motion_net import SHIPPED, MotionNet, max_pool_3x3_s2
 torch = pytest.importorskip("torch")
 
 from clothlab.learning.resnet import ResNet18  # noqa: E402
+from clothlab.learning.spatial_motion_net import SpatialMotionNet, grab_cells  # noqa: E402
 from clothlab.learning.train_motion_net import (  # noqa: E402
     TrainMotionNet,
     export_arrays,
@@ -27,13 +28,23 @@ from clothlab.learning.train_motion_net import (  # noqa: E402
 
 def _write_network(path, network, input_size=32, coordinates=False):
     meta = {"format": "clothlab-motion-net-1", "input_size": input_size, "coordinates": coordinates}
+    meta["head"] = "spatial" if isinstance(network, SpatialMotionNet) else "pool"
     np.savez(path, meta=json.dumps(meta), **export_arrays(network))
 
 
-def _trained_looking_resnet(seed=0, in_channels=3) -> "torch.nn.Module":
+def _trained_looking_resnet(seed=0, in_channels=3, head="pool") -> "torch.nn.Module":
     """A small ResNet with non-trivial batch-norm statistics (what folding must get right)."""
     torch.manual_seed(seed)
+    if head == "spatial":
+        network = SpatialMotionNet(ACTION_DIM, in_channels, width=8, decoder=8)
+        network.head_out.weight.data *= 3.0  # a peaked grab map, as trained
+        return _randomize_batch_norms(network).eval()
     network = ResNet18(ACTION_DIM, in_channels, width=8)
+    network.head.weight.data *= 0.05
+    return _randomize_batch_norms(network).eval()
+
+
+def _randomize_batch_norms(network):
     for module in network.modules():
         if isinstance(module, torch.nn.BatchNorm2d):
             channels = module.num_features
@@ -42,15 +53,15 @@ def _trained_looking_resnet(seed=0, in_channels=3) -> "torch.nn.Module":
             module.weight.data.uniform_(0.5, 1.5)
             module.bias.data.uniform_(-0.1, 0.1)
             assert module.running_mean.shape == (channels,)
-    network.head.weight.data *= 0.05
-    return network.eval()
+    return network
 
 
+@pytest.mark.parametrize("head", ["pool", "spatial"])
 @pytest.mark.parametrize("coordinates", [False, True])
-def test_numpy_inference_equals_the_torch_network_it_was_exported_from(tmp_path, coordinates):
+def test_numpy_inference_equals_the_torch_network_it_was_exported_from(tmp_path, coordinates, head):
     from clothlab.policies.motion_net import network_inputs
 
-    network = _trained_looking_resnet(in_channels=5 if coordinates else 3)
+    network = _trained_looking_resnet(in_channels=5 if coordinates else 3, head=head)
     _write_network(tmp_path / "n.npz", network, coordinates=coordinates)
     images = np.random.default_rng(0).integers(0, 256, (3, 48, 48, 3), dtype=np.uint8)
     with torch.no_grad():
@@ -72,6 +83,42 @@ def test_coordinate_channels_are_the_pixels_normalized_column_and_row():
     np.testing.assert_allclose(x[1, 3, 5, :], np.linspace(-1, 1, 8), atol=1e-6)  # u: column
     np.testing.assert_allclose(x[0, 4, :, 2], np.linspace(-1, 1, 8), atol=1e-6)  # v: row
     np.testing.assert_array_equal(x[:, :3], network_inputs(images, 8))
+
+
+def test_the_grab_map_cells_and_their_centres_are_inverse():
+    from clothlab.policies.motion_net import cell_centres
+
+    centres = cell_centres(6)
+    assert centres.shape == (36, 2)
+    np.testing.assert_allclose(centres[7], [-1 + 3 / 6, -1 + 3 / 6], atol=1e-6)  # row 1, column 1
+    np.testing.assert_allclose(
+        centres[2], [-1 + 5 / 6, -1 + 1 / 6], atol=1e-6
+    )  # row 0, column 2: u first
+    cells = grab_cells(torch.from_numpy(centres), 6)
+    np.testing.assert_array_equal(cells.numpy(), np.arange(36))
+    # the image's borders fall in the border cells
+    edges = torch.tensor([[-1.0, -1.0], [1.0, 1.0], [1.0, -1.0]])
+    np.testing.assert_array_equal(grab_cells(edges, 6).numpy(), [0, 35, 5])
+
+
+def test_the_spatial_head_grabs_where_its_map_peaks(tmp_path):
+    """A grab map with one dominant cell puts the grab point at that cell's centre, in torch
+    and in the numpy inference, and the other parameters are that cell's predictions."""
+    network = _trained_looking_resnet(head="spatial")
+    with torch.no_grad():
+        network.head_out.weight.zero_()
+        network.head_out.bias.zero_()
+        network.head_out.bias[1:] = 0.3  # every cell predicts 0.3 for the other 78 values
+        network.head_conv.weight.zero_()
+        network.head_bn.bias.zero_()
+        network.head_bn.running_mean.zero_()
+        network.head_bn.bias[0] = 1.0  # hidden channel 0 = relu(coordinate-free constant) ...
+        network.head_conv.weight[0, -2, 1, 1] = 20.0  # ... plus 20 u: the map peaks at u max
+        network.head_out.weight[0, 0] = 5.0
+    _write_network(tmp_path / "n.npz", network)
+    out = MotionNet(tmp_path / "n.npz")(np.zeros((1, 32, 32, 3), np.uint8))
+    assert out[0, 0] > 0.7 and abs(out[0, 1]) < 1e-3  # rightmost column, vertically centred
+    np.testing.assert_allclose(out[0, 2:], 0.3, atol=2e-4)
 
 
 def test_max_pool_matches_torch():
@@ -98,6 +145,14 @@ def test_bad_network_files_are_refused_with_the_command_that_recreates_them(tmp_
     _write_network(tmp_path / "n.npz", _trained_looking_resnet())
     with pytest.raises(ValueError, match=r"\(B, H, H, 3\)"):
         MotionNet(tmp_path / "n.npz")(np.zeros((2, 32, 16, 3), np.uint8))
+    _write_network(tmp_path / "s.npz", _trained_looking_resnet(head="spatial"), input_size=48)
+    with pytest.raises(ValueError, match="divisible by 32"):
+        MotionNet(tmp_path / "s.npz")
+    arrays = export_arrays(_trained_looking_resnet())
+    meta = json.dumps({"format": "clothlab-motion-net-1", "input_size": 32, "head": "spatial"})
+    np.savez(tmp_path / "wrong_head.npz", meta=meta, **arrays)  # pool layers, spatial meta
+    with pytest.raises(ValueError, match="lacks"):
+        MotionNet(tmp_path / "wrong_head.npz")
 
 
 def _synthetic_recordings(root, episodes=5, steps=3, size=48, labeler="motion-demo"):
