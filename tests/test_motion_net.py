@@ -101,24 +101,27 @@ def test_the_grab_map_cells_and_their_centres_are_inverse():
     np.testing.assert_array_equal(grab_cells(edges, 6).numpy(), [0, 35, 5])
 
 
-def test_the_spatial_head_grabs_where_its_map_peaks(tmp_path):
-    """A grab map with one dominant cell puts the grab point at that cell's centre, in torch
-    and in the numpy inference, and the other parameters are that cell's predictions."""
+def test_the_spatial_head_reads_the_motion_of_its_peak_cell(tmp_path):
+    """A grab map that peaks in the bottom-right cell gives that cell's centre plus its offset
+    as the grab point and that cell's values as the rest of the motion, in torch and numpy."""
     network = _trained_looking_resnet(head="spatial")
     with torch.no_grad():
         network.head_out.weight.zero_()
         network.head_out.bias.zero_()
-        network.head_out.bias[1:] = 0.3  # every cell predicts 0.3 for the other 78 values
+        network.head_out.bias[1:] = 0.3  # every cell: offsets 0.3 half cells, the rest 0.3
         network.head_conv.weight.zero_()
-        network.head_bn.bias.zero_()
         network.head_bn.running_mean.zero_()
-        network.head_bn.bias[0] = 1.0  # hidden channel 0 = relu(coordinate-free constant) ...
-        network.head_conv.weight[0, -2, 1, 1] = 20.0  # ... plus 20 u: the map peaks at u max
-        network.head_out.weight[0, 0] = 5.0
+        network.head_bn.bias.fill_(1.0)
+        network.head_conv.weight[0, -2, 1, 1] = 20.0  # hidden 0 rises with u (column) ...
+        network.head_conv.weight[1, -1, 1, 1] = 20.0  # ... hidden 1 with v (row)
+        network.head_out.weight[0, :2] = 5.0  # the map: their sum
+        expected = network(torch.zeros(1, 3, 32, 32)).numpy()
     _write_network(tmp_path / "n.npz", network)
     out = MotionNet(tmp_path / "n.npz")(np.zeros((1, 32, 32, 3), np.uint8))
-    assert out[0, 0] > 0.7 and abs(out[0, 1]) < 1e-3  # rightmost column, vertically centred
+    size = 8  # a 32 px input gives an 8 x 8 map
+    np.testing.assert_allclose(out[0, :2], 1 - 1 / size + 0.3 / size, atol=2e-4)
     np.testing.assert_allclose(out[0, 2:], 0.3, atol=2e-4)
+    np.testing.assert_allclose(expected[0, :2], out[0, :2], atol=2e-4)
 
 
 def test_max_pool_matches_torch():

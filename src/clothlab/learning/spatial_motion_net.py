@@ -1,17 +1,21 @@
 """The image-to-motion ResNet-18 of seed ``000_d62a6d0bedc103ee.txt`` with a spatial head: the
-same encoder, a feature-pyramid decoder back to stride 4, a spatial soft-argmax for the grab
-point and an attention-pooled dense head for the other 78 motion parameters.
+same encoder, a feature-pyramid decoder back to stride 4, a grab map over its cells and, in
+every cell, the whole motion as if the cloth were grabbed there.
 
 Why not the seed's global average pool and linear layer (``--head pool``, the first shipped
 network): the grab point is a position in the image, and a global average pool throws position
 away; the pooled network missed the kp-far teacher's grab point by 14 cm on its own training
 views. Here every cell of a 1/4-resolution map (24 x 24 for a 96 px input) scores itself as the
-grab point (a softmax over cells, Levine et al. 2016's spatial soft-argmax gives the expected
-cell centre, so the point is sub-cell) and predicts the rest of the motion as if grabbed there
-(drop point, duration, forcing weights); the rest is the softmax-weighted mean of those
-predictions. The head sees the cells' normalized coordinates (CoordConv) beside the features:
-"the corner whose mark is farthest from its colour's template place" is then a rule each cell
-can apply to itself. The output is still the 80-value encoding of :mod:`clothlab.dmp.grab_drop`.
+grab point and predicts a motion: the grab point's offset from the cell's centre (in half
+cells) and the other 78 values (drop point, duration, forcing weights). The network's motion is
+the one of the highest-scoring cell, as CenterNet (Zhou et al. 2019) reads an object at its
+peak. Training is that too: a cross-entropy between the map and the demonstrated grab point's
+cell, and the mean squared error of the motion read at that cell (so a drop point is learned as
+"what to do with what is here", never averaged between two candidate corners; a soft-argmax
+pooled over the map was tried first and averaged exactly so: 24.7 cm of drop error). The head
+sees the cells' normalized coordinates (CoordConv) beside the features: "the corner whose mark
+is farthest from its colour's template place" is then a rule each cell can apply to itself. The
+output is still the 80-value encoding of :mod:`clothlab.dmp.grab_drop`.
 
 The decoder is a feature pyramid (Lin et al. 2017): a 1 x 1 lateral convolution of each stage
 to ``decoder`` channels, added top-down after a nearest-neighbour 2x upsampling, so the grab
@@ -50,16 +54,16 @@ class SpatialMotionNet(nn.Module):
         self.lateral = nn.ModuleList(nn.Conv2d(c, decoder, 1) for c in stages)
         self.head_conv = nn.Conv2d(decoder + 2, decoder, 3, 1, 1, bias=False)
         self.head_bn = nn.BatchNorm2d(decoder)
-        self.head_out = nn.Conv2d(decoder, 1 + outputs - 2, 1)
+        self.head_out = nn.Conv2d(decoder, 1 + outputs, 1)
         nn.init.kaiming_normal_(self.head_conv.weight, mode="fan_out", nonlinearity="relu")
         nn.init.ones_(self.head_bn.weight)
         nn.init.zeros_(self.head_bn.bias)
 
-    def forward(
-        self, images: torch.Tensor, with_logits: bool = False
-    ) -> torch.Tensor | tuple[torch.Tensor, torch.Tensor]:
-        """Encodings (B, outputs) of images (B, C, S, S); with ``with_logits`` also the grab
-        map's logits (B, G * G), cells in row-major order (row v, column u)."""
+    def maps(self, images: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """The grab map's logits (B, G * G) and each cell's motion (B, outputs, G * G) of images
+        (B, C, S, S), cells in row-major order (row v, column u), G = S / 4. A cell's motion
+        is its grab point's offset from the cell's centre in half cells (2 values), then the
+        encoding's other values."""
         x = self.stem(images)
         features = []
         for k, block in enumerate(self.stages):
@@ -76,12 +80,21 @@ class SpatialMotionNet(nn.Module):
         grid = torch.stack(torch.broadcast_tensors(ramp[None, :], ramp[:, None]))
         top = torch.cat([top, grid.expand(len(top), 2, size, size)], dim=1)
         out = self.head_out(torch.relu(self.head_bn(self.head_conv(top)))).flatten(2)
-        logits, dense = out[:, 0], out[:, 1:]
-        attention = torch.softmax(logits, dim=1)
-        grab = attention @ torch.from_numpy(cell_centres(size)).to(top.dtype)
-        rest = torch.einsum("bn,bkn->bk", attention, dense)
-        encoding = torch.cat([grab, rest], dim=1)
-        return (encoding, logits) if with_logits else encoding
+        return out[:, 0], out[:, 1:]
+
+    def forward(self, images: torch.Tensor) -> torch.Tensor:
+        """Encodings (B, outputs) of images (B, C, S, S): the motion of the map's peak cell."""
+        logits, motions = self.maps(images)
+        return motion_at(motions, logits.argmax(dim=1))
+
+
+def motion_at(motions: torch.Tensor, cells: torch.Tensor) -> torch.Tensor:
+    """Encodings (B, outputs) of the given cells (B,) of cell motions (B, outputs, G * G): the
+    cell's centre plus its offset (half cells) as the grab point, its other values as they are."""
+    size = int(round(motions.shape[2] ** 0.5))
+    picked = motions.gather(2, cells[:, None, None].expand(-1, motions.shape[1], 1))[..., 0]
+    centres = torch.from_numpy(cell_centres(size)).to(motions.dtype)[cells]
+    return torch.cat([centres + picked[:, :2] / size, picked[:, 2:]], dim=1)
 
 
 def grab_cells(grab: torch.Tensor, size: int) -> torch.Tensor:
@@ -91,4 +104,4 @@ def grab_cells(grab: torch.Tensor, size: int) -> torch.Tensor:
     return cells[:, 1] * size + cells[:, 0]
 
 
-__all__ = ["SpatialMotionNet", "grab_cells"]
+__all__ = ["SpatialMotionNet", "grab_cells", "motion_at"]

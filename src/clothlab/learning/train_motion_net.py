@@ -82,9 +82,9 @@ class TrainMotionNet(CommandConfig):
     """``spatial``: a soft-argmax grab point on a 1/4-resolution map and the other parameters
     pooled by its attention (:mod:`clothlab.learning.spatial_motion_net`); ``pool``: the seed's
     global average pool and linear layer (the first shipped network)."""
-    grab_map_weight: float = 0.1
+    grab_map_weight: float = 1.0
     """Weight of the cross-entropy between the spatial head's grab map and the demonstrated
-    grab point's cell, beside the mean squared errors (0: off)."""
+    grab point's cell, beside the mean squared errors of the motion read at that cell."""
     coordinates: bool = False
     """Feed the pixel coordinates as two extra input channels (CoordConv): the grab and drop
     points are positions, which a global average pool hides (measured: no gain here)."""
@@ -112,8 +112,8 @@ class TrainMotionNet(CommandConfig):
         ok = self.head == "pool" or self.input_size % 32 == 0
         require_flag("input-size", ok, "must be a multiple of 32 px for --head spatial",
                      self.input_size)  # fmt: skip
-        ok = 0.0 <= self.grab_map_weight <= 10.0
-        require_flag("grab-map-weight", ok, "must be in [0, 10]", self.grab_map_weight)
+        ok = 0.0 < self.grab_map_weight <= 10.0
+        require_flag("grab-map-weight", ok, "must be in (0, 10]", self.grab_map_weight)
 
 
 def ensure_recordings(args: TrainMotionNet) -> list[Path]:
@@ -243,7 +243,7 @@ def train_motion_net(args: TrainMotionNet) -> dict:
         imagenet_normalize,
     )
     from clothlab.learning.resnet import ResNet18
-    from clothlab.learning.spatial_motion_net import SpatialMotionNet, grab_cells
+    from clothlab.learning.spatial_motion_net import SpatialMotionNet, grab_cells, motion_at
     from clothlab.policies.motion_net import MotionNet
     from clothlab.progress import progress_bar
     from clothlab.serialization import git_revision
@@ -296,10 +296,10 @@ def train_motion_net(args: TrainMotionNet) -> dict:
     def training_loss(x: torch.Tensor, goal: torch.Tensor) -> torch.Tensor:
         if args.head == "pool":
             return loss_of(network(x), goal)
-        out, logits = network(x, with_logits=True)
+        logits, motions = network.maps(x)
         cells = grab_cells(goal[:, :2], int(round(logits.shape[1] ** 0.5)))
         grab_map = nn.functional.cross_entropy(logits, cells)
-        return loss_of(out, goal) + args.grab_map_weight * grab_map
+        return loss_of(motion_at(motions, cells), goal) + args.grab_map_weight * grab_map
 
     def validate() -> dict:
         network.eval()

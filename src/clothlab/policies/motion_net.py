@@ -5,11 +5,11 @@ after Pahič et al. 2020 and Nimac & Gams 2023): a ResNet-18 maps the top-down R
 ``clothlab train motion-net`` (:mod:`clothlab.learning.train_motion_net`) trains it in torch
 and exports it with every batch norm folded into the convolution before it (inference
 statistics), so the numpy forward pass here is convolutions, ReLUs, one max pool and a head:
-``pool`` (the seed's global average pool and linear layer) or ``spatial`` (a pyramid decoder, a
-spatial soft-argmax grab point and attention-pooled parameters,
-:mod:`clothlab.learning.spatial_motion_net`), named by the file's ``head``. Outputs are rounded
-to 1e-4 (0.05 mm of grab point, far below the 1 cm a pixel covers): the last bits of a BLAS
-product depend on the CPU's vector width, and a rollout must not.
+``pool`` (the seed's global average pool and linear layer) or ``spatial`` (a pyramid decoder,
+a grab map and the motion of its peak cell, :mod:`clothlab.learning.spatial_motion_net`),
+named by the file's ``head``. Outputs are rounded to 1e-4 (0.05 mm of grab point, far below
+the 1 cm a pixel covers): the last bits of a BLAS product depend on the CPU's vector width, and
+a rollout must not.
 """
 
 from __future__ import annotations
@@ -141,7 +141,7 @@ class MotionNet:
         if not all(np.all(np.isfinite(v)) for v in arrays.values()):
             raise ValueError(f"{self.path} holds NaN or infinite weights; {hint}")
         last = arrays["head.weight" if self.head == "pool" else "head_out.weight"]
-        outputs = last.shape[0] + (0 if self.head == "pool" else 1)
+        outputs = last.shape[0] - (0 if self.head == "pool" else 1)
         if outputs != ACTION_DIM:
             raise ValueError(f"{self.path}: the head has not {ACTION_DIM} outputs; {hint}")
         self.arrays = arrays
@@ -184,12 +184,11 @@ class MotionNet:
         hidden = np.maximum(self._conv(with_coordinates(top), "head_conv", 1), 0.0)
         out = self._conv(hidden, "head_out", 1)
         out = out.reshape(out.shape[0], out.shape[1], -1)
-        logits = out[:, 0]
-        attention = np.exp(logits - logits.max(axis=1, keepdims=True))
-        attention /= attention.sum(axis=1, keepdims=True)
-        grab = attention @ cell_centres(top.shape[-1])
-        rest = np.einsum("bn,bkn->bk", attention, out[:, 1:])
-        return np.concatenate([grab, rest], axis=1)
+        # the peak of the map rounded as the outputs are (first of equal ones, as torch)
+        cells = np.round(out[:, 0] / OUTPUT_QUANTUM).argmax(axis=1)
+        motion = out[np.arange(len(out)), 1:, cells]  # (B, ACTION_DIM)
+        size = top.shape[-1]
+        return np.concatenate([cell_centres(size)[cells] + motion[:, :2] / size, motion[:, 2:]], 1)
 
     def __call__(self, images: np.ndarray) -> np.ndarray:
         features = self._stages(images)
