@@ -7,7 +7,10 @@ views' mean motion (what a network that learned nothing from the image would sco
         --json benchmarks/results/motion_net_errors_kp-far.json
 
 Each network is scored on the recording of ``--teacher`` (``data/motion-demos/<teacher>``), on
-the training views of its own ``--starts`` (read from the file).
+the training views of its own ``--starts`` (read from the file). Held-out errors are also split
+by whether the demonstrated grab point shows a corner mark (a saturated pixel within 3 px of it
+in the 128 px view): a teacher with the cloth's state may grab a corner hidden under a fold,
+which no image shows.
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+import cv2
 import numpy as np
 
 from clothlab.bench import git_revision, write_json
@@ -36,6 +40,18 @@ def _summary(errors: np.ndarray) -> dict:
         "drop_error_cm_mean": float(errors[:, 1].mean()),
         "views": len(errors),
     }
+
+
+def mark_at_grab(images: np.ndarray, labels: np.ndarray, radius: int = 3) -> np.ndarray:
+    """Whether each view (N, H, H, 3) shows a corner mark (HSV saturation > 80 of 255; cloth
+    and table are grey) within ``radius`` px of its label's grab point, shape (N,)."""
+    side = images.shape[1]
+    shown = np.zeros(len(images), bool)
+    for k, (image, label) in enumerate(zip(images, labels, strict=True)):
+        u, v = np.round((label[:2] + 1.0) * 0.5 * (side - 1)).astype(int)
+        patch = image[max(v - radius, 0) : v + radius + 1, max(u - radius, 0) : u + radius + 1]
+        shown[k] = patch.size > 0 and cv2.cvtColor(patch, cv2.COLOR_RGB2HSV)[..., 1].max() > 80
+    return shown
 
 
 def main() -> None:
@@ -65,6 +81,10 @@ def main() -> None:
             predicted = network(samples["images"][mask])
             errors = grab_drop_errors_cm(context, predicted, samples["labels"][mask])
             rows[name] = _summary(errors)
+            if name == "held_out":
+                shown = mark_at_grab(samples["images"][mask], samples["labels"][mask])
+                rows["held_out_mark_shown"] = _summary(errors[shown])
+                rows["held_out_mark_hidden"] = _summary(errors[~shown])
         results["networks"][path.name] = {**rows, "meta": network.meta}
         print(path.name, rows, flush=True)
     results.update({"git_revision": git_revision(), "machine": machine()})

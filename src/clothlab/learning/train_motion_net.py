@@ -19,7 +19,10 @@ Loss: mean squared error over the encoding's parameters, as three equally weight
 out trajectory. Why: the demo's forcing weights are a smooth function of its grab and drop
 points, so the trajectory loss of Pahič et al. buys little here, while a uniform mean over the
 80 values would let the 75 weights outweigh the 4 values that decide where the cloth is
-grasped and dropped.
+grasped and dropped. ``--head spatial`` (the default) reads the motion at the demonstrated
+grab point's cell of its map and adds ``--grab-map-weight`` times the map's cross-entropy
+against that cell (:mod:`clothlab.learning.spatial_motion_net`); ``--head pool`` is the seed's
+global-pool regression.
 
 Deviations from the seed, for a CPU: the ResNet-18 is a quarter as wide (16-32-64-128
 channels, 0.71 M parameters: same depth and layout) and sees 96 x 96 px (the random resized
