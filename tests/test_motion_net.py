@@ -29,6 +29,7 @@ from clothlab.learning.train_motion_net import (  # noqa: E402
 def _write_network(path, network, input_size=32, coordinates=False):
     meta = {"format": "clothlab-motion-net-1", "input_size": input_size, "coordinates": coordinates}
     meta["head"] = "spatial" if isinstance(network, SpatialMotionNet) else "pool"
+    meta["drop_modes"] = getattr(network, "drop_modes", None)
     np.savez(path, meta=json.dumps(meta), **export_arrays(network))
 
 

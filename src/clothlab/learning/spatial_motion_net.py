@@ -17,6 +17,13 @@ sees the cells' normalized coordinates (CoordConv) beside the features: "the cor
 is farthest from its colour's template place" is then a rule each cell can apply to itself. The
 output is still the 80-value encoding of :mod:`clothlab.dmp.grab_drop`.
 
+The drop point is chosen, not averaged, too: each cell predicts ``drop_modes`` candidate drop
+points and a score for each, and its motion drops at the best-scoring one (multiple-choice
+learning, Guzman-Rivera et al. 2012: the candidate nearest the demonstrated drop is trained
+toward it and the scores by a cross-entropy toward that candidate). A regressed drop point
+hedged between the template's corners on views whose colour it could not read yet (a median 7
+cm off at the demonstrated cell after 3000 steps); candidates do not.
+
 The decoder is a feature pyramid (Lin et al. 2017): a 1 x 1 lateral convolution of each stage
 to ``decoder`` channels, added top-down after a nearest-neighbour 2x upsampling, so the grab
 map sees the 3 x 3 stage's context at the 24 x 24 stage's resolution. Inputs must be a multiple
@@ -29,41 +36,52 @@ import torch
 from torch import nn
 
 from clothlab.learning.resnet import STAGES, ResNet18
-from clothlab.policies.motion_net import cell_centres
+from clothlab.policies.motion_net import cell_centres, cell_channels
 
 
 class SpatialMotionNet(nn.Module):
-    """ResNet-18 encoder + pyramid decoder + soft-argmax grab head.
+    """ResNet-18 encoder + pyramid decoder + a grab map and a motion per cell.
 
     Args:
-        outputs: Length of the encoding; the first two values are the grab point (u, v).
+        outputs: Length of the encoding: grab point (u, v), drop point (u, v), then the rest.
         in_channels: Input channels (3: RGB; 5: RGB with CoordConv channels).
         width: Channels of the encoder's first stage (as :class:`ResNet18`).
         decoder: Channels of the decoder and of the head's hidden layer.
+        drop_modes: Candidate drop points per cell.
     """
 
     def __init__(
-        self, outputs: int, in_channels: int = 3, width: int = 16, decoder: int = 32
+        self,
+        outputs: int,
+        in_channels: int = 3,
+        width: int = 16,
+        decoder: int = 32,
+        drop_modes: int = 4,
     ) -> None:
         super().__init__()
-        if outputs < 3 or decoder < 1:
-            raise ValueError(f"outputs must be >= 3 and decoder >= 1, got {outputs}, {decoder}")
+        if outputs < 5 or decoder < 1 or drop_modes < 1:
+            raise ValueError(
+                f"outputs must be >= 5, decoder and drop_modes >= 1, got {outputs}, {decoder}, "
+                f"{drop_modes}"
+            )
         encoder = ResNet18(1, in_channels, width)  # its stem and stages; the 1-output head unused
         self.stem, self.stages = encoder.stem, encoder.stages
+        self.drop_modes = drop_modes
         stages = tuple(width * s // STAGES[0] for s in STAGES)
         self.lateral = nn.ModuleList(nn.Conv2d(c, decoder, 1) for c in stages)
         self.head_conv = nn.Conv2d(decoder + 2, decoder, 3, 1, 1, bias=False)
         self.head_bn = nn.BatchNorm2d(decoder)
-        self.head_out = nn.Conv2d(decoder, 1 + outputs, 1)
+        self.head_out = nn.Conv2d(decoder, 1 + cell_channels(outputs, drop_modes), 1)
         nn.init.kaiming_normal_(self.head_conv.weight, mode="fan_out", nonlinearity="relu")
         nn.init.ones_(self.head_bn.weight)
         nn.init.zeros_(self.head_bn.bias)
 
     def maps(self, images: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """The grab map's logits (B, G * G) and each cell's motion (B, outputs, G * G) of images
+        """The grab map's logits (B, G * G) and each cell's motion (B, M, G * G) of images
         (B, C, S, S), cells in row-major order (row v, column u), G = S / 4. A cell's motion
-        is its grab point's offset from the cell's centre in half cells (2 values), then the
-        encoding's other values."""
+        (:func:`~clothlab.policies.motion_net.cell_channels`) is its grab point's offset from
+        the cell's centre in half cells (2), the candidate drop points (2 per mode), their
+        scores (1 per mode), then the encoding's other values."""
         x = self.stem(images)
         features = []
         for k, block in enumerate(self.stages):
@@ -83,18 +101,32 @@ class SpatialMotionNet(nn.Module):
         return out[:, 0], out[:, 1:]
 
     def forward(self, images: torch.Tensor) -> torch.Tensor:
-        """Encodings (B, outputs) of images (B, C, S, S): the motion of the map's peak cell."""
+        """Encodings (B, outputs) of images (B, C, S, S): the motion of the map's peak cell,
+        dropped at its best-scoring candidate."""
         logits, motions = self.maps(images)
-        return motion_at(motions, logits.argmax(dim=1))
+        picked = cell_motions(motions, logits.argmax(dim=1))
+        return encode(picked, logits.shape[1], self.drop_modes, logits.argmax(dim=1))
 
 
-def motion_at(motions: torch.Tensor, cells: torch.Tensor) -> torch.Tensor:
-    """Encodings (B, outputs) of the given cells (B,) of cell motions (B, outputs, G * G): the
-    cell's centre plus its offset (half cells) as the grab point, its other values as they are."""
-    size = int(round(motions.shape[2] ** 0.5))
-    picked = motions.gather(2, cells[:, None, None].expand(-1, motions.shape[1], 1))[..., 0]
-    centres = torch.from_numpy(cell_centres(size)).to(motions.dtype)[cells]
-    return torch.cat([centres + picked[:, :2] / size, picked[:, 2:]], dim=1)
+def cell_motions(motions: torch.Tensor, cells: torch.Tensor) -> torch.Tensor:
+    """The motion channels (B, M) of the given cells (B,) of maps (B, M, G * G)."""
+    return motions.gather(2, cells[:, None, None].expand(-1, motions.shape[1], 1))[..., 0]
+
+
+def encode(
+    picked: torch.Tensor, cells_count: int, drop_modes: int, cells: torch.Tensor,
+    mode: torch.Tensor | None = None,
+) -> torch.Tensor:  # fmt: skip
+    """Encodings (B, outputs) of cell motions (B, M) read at ``cells`` (B,) of a map of
+    ``cells_count`` cells: the cell's centre plus its offset as the grab point, the candidate
+    ``mode`` (B,) (default: the best-scoring) as the drop point, the rest as it is."""
+    size = int(round(cells_count**0.5))
+    centres = torch.from_numpy(cell_centres(size)).to(picked.dtype)[cells]
+    drops = picked[:, 2 : 2 + 2 * drop_modes].reshape(len(picked), drop_modes, 2)
+    scores = picked[:, 2 + 2 * drop_modes : 2 + 3 * drop_modes]
+    mode = scores.argmax(dim=1) if mode is None else mode
+    drop = drops[torch.arange(len(picked)), mode]
+    return torch.cat([centres + picked[:, :2] / size, drop, picked[:, 2 + 3 * drop_modes :]], 1)
 
 
 def grab_cells(grab: torch.Tensor, size: int) -> torch.Tensor:
@@ -104,4 +136,28 @@ def grab_cells(grab: torch.Tensor, size: int) -> torch.Tensor:
     return cells[:, 1] * size + cells[:, 0]
 
 
-__all__ = ["SpatialMotionNet", "grab_cells", "motion_at"]
+def spatial_loss(
+    network: SpatialMotionNet,
+    images: torch.Tensor,
+    goal: torch.Tensor,
+    groups,
+    choice_weight: float,
+) -> torch.Tensor:
+    """The training loss of a batch: the mean squared error of each group of the encoding
+    (``groups``: slices) read at the demonstrated grab point's cell with the candidate drop
+    point nearest the demonstrated one, plus ``choice_weight`` times the cross-entropies of the
+    grab map against that cell and of the cell's drop scores against that candidate."""
+    logits, motions = network.maps(images)
+    cells = grab_cells(goal[:, :2], int(round(logits.shape[1] ** 0.5)))
+    picked = cell_motions(motions, cells)
+    k = network.drop_modes
+    drops = picked[:, 2 : 2 + 2 * k].reshape(len(picked), k, 2)
+    nearest = ((drops - goal[:, None, 2:4]) ** 2).sum(dim=2).argmin(dim=1).detach()
+    out = encode(picked, logits.shape[1], k, cells, nearest)
+    mse = sum(torch.mean((out[:, g] - goal[:, g]) ** 2) for g in groups)
+    choices = nn.functional.cross_entropy(logits, cells)
+    choices = choices + nn.functional.cross_entropy(picked[:, 2 + 2 * k : 2 + 3 * k], nearest)
+    return mse + choice_weight * choices
+
+
+__all__ = ["SpatialMotionNet", "cell_motions", "encode", "grab_cells", "spatial_loss"]

@@ -85,9 +85,13 @@ class TrainMotionNet(CommandConfig):
     """``spatial``: a soft-argmax grab point on a 1/4-resolution map and the other parameters
     pooled by its attention (:mod:`clothlab.learning.spatial_motion_net`); ``pool``: the seed's
     global average pool and linear layer (the first shipped network)."""
-    grab_map_weight: float = 1.0
-    """Weight of the cross-entropy between the spatial head's grab map and the demonstrated
-    grab point's cell, beside the mean squared errors of the motion read at that cell."""
+    grab_map_weight: float = 0.1
+    """Weight of the spatial head's cross-entropies (grab map against the demonstrated grab
+    point's cell, drop scores against the candidate nearest the demonstrated drop), beside the
+    mean squared errors of the motion read at that cell (1.0 let the map's term starve the
+    drop point: 9.3 cm off on the training views, 7.5 cm with 0.1)."""
+    drop_modes: int = 4
+    """Candidate drop points per cell of the spatial head (1: a regressed drop point)."""
     coordinates: bool = False
     """Feed the pixel coordinates as two extra input channels (CoordConv): the grab and drop
     points are positions, which a global average pool hides (measured: no gain here)."""
@@ -115,6 +119,8 @@ class TrainMotionNet(CommandConfig):
         ok = self.head == "pool" or self.input_size % 32 == 0
         require_flag("input-size", ok, "must be a multiple of 32 px for --head spatial",
                      self.input_size)  # fmt: skip
+        ok = 1 <= self.drop_modes <= 16
+        require_flag("drop-modes", ok, "must be in [1, 16]", self.drop_modes)
         ok = 0.0 < self.grab_map_weight <= 10.0
         require_flag("grab-map-weight", ok, "must be in (0, 10]", self.grab_map_weight)
 
@@ -238,7 +244,6 @@ def export_arrays(network) -> dict[str, np.ndarray]:
 def train_motion_net(args: TrainMotionNet) -> dict:
     """Records the demonstrations if needed, trains, writes the network; returns a summary."""
     import torch
-    from torch import nn
 
     from clothlab.learning.motion_augment import (
         MotionAugmentConfig,
@@ -246,7 +251,7 @@ def train_motion_net(args: TrainMotionNet) -> dict:
         imagenet_normalize,
     )
     from clothlab.learning.resnet import ResNet18
-    from clothlab.learning.spatial_motion_net import SpatialMotionNet, grab_cells, motion_at
+    from clothlab.learning.spatial_motion_net import SpatialMotionNet, spatial_loss
     from clothlab.policies.motion_net import MotionNet
     from clothlab.progress import progress_bar
     from clothlab.serialization import git_revision
@@ -273,7 +278,7 @@ def train_motion_net(args: TrainMotionNet) -> dict:
     rng = np.random.default_rng(args.seed)
     channels = 5 if args.coordinates else 3
     if args.head == "spatial":
-        network = SpatialMotionNet(ACTION_DIM, channels, args.width)
+        network = SpatialMotionNet(ACTION_DIM, channels, args.width, drop_modes=args.drop_modes)
     else:
         network = ResNet18(ACTION_DIM, channels, args.width)
     optimizer = torch.optim.Adam(network.parameters(), lr=args.learning_rate)
@@ -299,10 +304,7 @@ def train_motion_net(args: TrainMotionNet) -> dict:
     def training_loss(x: torch.Tensor, goal: torch.Tensor) -> torch.Tensor:
         if args.head == "pool":
             return loss_of(network(x), goal)
-        logits, motions = network.maps(x)
-        cells = grab_cells(goal[:, :2], int(round(logits.shape[1] ** 0.5)))
-        grab_map = nn.functional.cross_entropy(logits, cells)
-        return loss_of(motion_at(motions, cells), goal) + args.grab_map_weight * grab_map
+        return spatial_loss(network, x, goal, LOSS_GROUPS, args.grab_map_weight)
 
     def validate() -> dict:
         network.eval()
@@ -340,6 +342,7 @@ def train_motion_net(args: TrainMotionNet) -> dict:
         "width": args.width,
         "head": args.head,
         "grab_map_weight": args.grab_map_weight,
+        "drop_modes": args.drop_modes if args.head == "spatial" else None,
         "augment": args.augment,
         "coordinates": args.coordinates,
         "starts": args.starts,

@@ -38,6 +38,7 @@ POLICIES: dict[str, dict[str, str]] = {
         "motion-kp": "clothlab.policies.flatten_motion:KeypointDemoMotionPolicy",
         "motion-random": "clothlab.policies.flatten_motion:RandomMotionPolicy",
         "motion-net": "clothlab.policies.motion_net:MotionNetPolicy",
+        "motion-net-on-cloth": "clothlab.policies.motion_net:MotionNetOnClothPolicy",
         "motion-fixed": "clothlab.policies.flatten_motion:FixedMotionPolicy",
     },
     "fling": {

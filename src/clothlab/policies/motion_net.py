@@ -68,6 +68,13 @@ def cell_centres(size: int) -> np.ndarray:
     return np.stack([columns.ravel(), rows.ravel()], axis=1).astype(np.float32)
 
 
+def cell_channels(outputs: int, drop_modes: int) -> int:
+    """Motion channels of a ``spatial`` head's cell for an encoding of ``outputs`` values: the
+    grab offset (2), ``drop_modes`` candidate drop points (2 each) and their scores (1 each),
+    then the encoding's values after the drop point."""
+    return 2 + 3 * drop_modes + outputs - 4
+
+
 def spatial_head_names() -> list[str]:
     """The layers of the ``spatial`` head: four lateral convolutions, the hidden convolution
     (its batch norm folded in) and the output convolution."""
@@ -140,9 +147,14 @@ class MotionNet:
             raise ValueError(f"{self.path} lacks {missing[:3]}; {hint}")
         if not all(np.all(np.isfinite(v)) for v in arrays.values()):
             raise ValueError(f"{self.path} holds NaN or infinite weights; {hint}")
-        last = arrays["head.weight" if self.head == "pool" else "head_out.weight"]
-        outputs = last.shape[0] - (0 if self.head == "pool" else 1)
-        if outputs != ACTION_DIM:
+        self.drop_modes = int(self.meta.get("drop_modes") or 1)
+        if self.head == "pool":
+            ok = arrays["head.weight"].shape[0] == ACTION_DIM
+        else:
+            ok = arrays["head_out.weight"].shape[0] == 1 + cell_channels(
+                ACTION_DIM, self.drop_modes
+            )
+        if not ok:
             raise ValueError(f"{self.path}: the head has not {ACTION_DIM} outputs; {hint}")
         self.arrays = arrays
         self.input_size = int(self.meta["input_size"])
@@ -186,9 +198,13 @@ class MotionNet:
         out = out.reshape(out.shape[0], out.shape[1], -1)
         # the peak of the map rounded as the outputs are (first of equal ones, as torch)
         cells = np.round(out[:, 0] / OUTPUT_QUANTUM).argmax(axis=1)
-        motion = out[np.arange(len(out)), 1:, cells]  # (B, ACTION_DIM)
-        size = top.shape[-1]
-        return np.concatenate([cell_centres(size)[cells] + motion[:, :2] / size, motion[:, 2:]], 1)
+        motion = out[np.arange(len(out)), 1:, cells]  # (B, cell_channels)
+        k, size = self.drop_modes, top.shape[-1]
+        drops = motion[:, 2 : 2 + 2 * k].reshape(len(motion), k, 2)
+        mode = np.round(motion[:, 2 + 2 * k : 2 + 3 * k] / OUTPUT_QUANTUM).argmax(axis=1)
+        grab = cell_centres(size)[cells] + motion[:, :2] / size
+        drop = drops[np.arange(len(motion)), mode]
+        return np.concatenate([grab, drop, motion[:, 2 + 3 * k :]], axis=1)
 
     def __call__(self, images: np.ndarray) -> np.ndarray:
         features = self._stages(images)
@@ -219,12 +235,45 @@ class MotionNetPolicy(Policy):
         return self.network(np.asarray(observation["rgb"])[np.asarray(env_ids)])
 
 
+def grab_on_cloth(actions: np.ndarray, masks: np.ndarray) -> np.ndarray:
+    """Motions (B, ACTION_DIM) with every grab point that falls off the cloth moved to the
+    nearest cloth pixel of its mask (B, H, H) (ties: the first in row-major order); motions
+    whose grab is on the cloth, or whose mask is empty, are returned unchanged."""
+    out = np.array(actions, dtype=float)
+    side = masks.shape[1]
+    for k, mask in enumerate(np.asarray(masks) > 0):
+        u, v = np.clip(np.round((out[k, :2] + 1.0) * 0.5 * (side - 1)), 0, side - 1).astype(int)
+        cloth = np.argwhere(mask)  # (N, 2): rows, columns
+        if mask[v, u] or not len(cloth):
+            continue
+        row, column = cloth[np.argmin((cloth[:, 0] - v) ** 2 + (cloth[:, 1] - u) ** 2)]
+        out[k, :2] = np.array([column, row]) / (side - 1) * 2.0 - 1.0
+    return out
+
+
+class MotionNetOnClothPolicy(MotionNetPolicy):
+    """``motion-net-on-cloth``: ``motion-net`` with a grab point that misses the cloth moved to
+    the nearest cloth pixel of the observation's mask (a network 2 cm off a corner, outwards,
+    grasps the table and then repeats the same motion on the unchanged image)."""
+
+    name = "motion-net-on-cloth"
+
+    def act(self, observation, env_ids):
+        ids = np.asarray(env_ids)
+        return grab_on_cloth(
+            super().act(observation, env_ids), np.asarray(observation["mask"])[ids]
+        )
+
+
 __all__ = [
     "FORMAT",
     "MotionNet",
+    "MotionNetOnClothPolicy",
     "MotionNetPolicy",
+    "grab_on_cloth",
     "block_names",
     "cell_centres",
+    "cell_channels",
     "imagenet_normalize",
     "max_pool_3x3_s2",
     "network_inputs",
