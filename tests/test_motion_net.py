@@ -125,6 +125,33 @@ def test_the_spatial_head_reads_the_motion_of_its_peak_cell(tmp_path):
     np.testing.assert_allclose(expected[0, :2], out[0, :2], atol=2e-4)
 
 
+def test_a_cell_drops_at_its_best_scoring_candidate_and_training_pulls_the_nearest_one(
+    tmp_path,
+):
+    from clothlab.learning.spatial_motion_net import spatial_loss
+    from clothlab.learning.train_motion_net import LOSS_GROUPS
+
+    network = _trained_looking_resnet(head="spatial")  # 4 candidates per cell
+    with torch.no_grad():
+        network.head_out.weight.zero_()
+        network.head_out.bias.zero_()
+        bias = network.head_out.bias[1:]  # cell motion: offset 2, drops 4 x 2, scores 4, rest
+        bias[2:10] = torch.tensor([0.5, 0.5, -0.5, 0.5, -0.5, -0.5, 0.5, -0.5])
+        bias[10:14] = torch.tensor([0.0, 0.0, 2.0, 1.0])  # candidate 2 scores best
+        expected = network(torch.zeros(1, 3, 32, 32)).numpy()
+    np.testing.assert_allclose(expected[0, 2:4], [-0.5, -0.5])
+    _write_network(tmp_path / "n.npz", network)
+    out = MotionNet(tmp_path / "n.npz")(np.zeros((1, 32, 32, 3), np.uint8))
+    np.testing.assert_allclose(out, expected, atol=2e-4)
+    # a demonstrated drop near candidate 0: only that candidate's point gets a gradient
+    goal = torch.zeros(1, ACTION_DIM)
+    goal[0, 2:4] = torch.tensor([0.4, 0.6])
+    spatial_loss(network, torch.zeros(1, 3, 32, 32), goal, LOSS_GROUPS, 0.1).backward()
+    grad = network.head_out.bias.grad[1:]
+    assert grad[2:4].abs().min() > 0 and grad[4:10].abs().max() == 0
+    assert grad[10] < 0 < grad[12]  # the scores: toward candidate 0, away from candidate 2
+
+
 def test_max_pool_matches_torch():
     x = np.random.default_rng(1).normal(size=(2, 3, 9, 8)).astype(np.float32)
     expected = torch.nn.functional.max_pool2d(torch.from_numpy(x), 3, 2, 1).numpy()
