@@ -284,3 +284,20 @@ def test_the_shipped_network_predicts_the_flipped_motion_for_a_flipped_image():
         unflipped_cm = grab_drop_errors_cm(context, predicted, expected)
         assert error_cm.mean() < 10.0, error_cm
         assert unflipped_cm.mean() > 1.8 * error_cm.mean(), (unflipped_cm, error_cm)
+
+
+def test_a_grab_point_off_the_cloth_moves_to_the_nearest_cloth_pixel():
+    from clothlab.policies.motion_net import grab_on_cloth
+
+    masks = np.zeros((3, 9, 9), np.uint8)
+    masks[0, 2:5, 2:5] = 1  # cloth in rows and columns 2-4
+    masks[1, 2:5, 2:5] = 1
+    actions = np.zeros((3, ACTION_DIM))
+    actions[:, 2:] = 0.25
+    to_action = lambda pixel: pixel / 8 * 2 - 1  # noqa: E731
+    actions[0, :2] = to_action(np.array([7.0, 3.0]))  # (u, v) = column 7, row 3: off the cloth
+    actions[1, :2] = to_action(np.array([3.0, 3.0]))  # on the cloth
+    out = grab_on_cloth(actions, masks)
+    np.testing.assert_allclose(out[0, :2], to_action(np.array([4.0, 3.0])))  # nearest: column 4
+    np.testing.assert_array_equal(out[1:], actions[1:])  # on the cloth / an empty mask: as is
+    np.testing.assert_array_equal(out[:, 2:], actions[:, 2:])  # only the grab point moves
