@@ -11,16 +11,23 @@ BENCH_ROWS = (
     ("random (Flatten-v0: a corner or edge pixel to a random place)", "random"),
     ("motion-fixed (the best image-blind motion; 20 episodes)", "motion-fixed"),
     ("kp (keypoint template, a random visible corner)", "kp"),
-    ("motion-net, oracle teacher (the first network, not shipped)", "motion-net-oracle"),
-    ("motion-net (image -> DMP, kp-far teacher, shipped)", "motion-net"),
+    ("motion-net, oracle teacher, global-pool head (the first network)", "motion-net-oracle"),
+    ("motion-net, kp-far teacher, global-pool head (the second network)", "motion-net-pool"),
+    ("motion-net (image -> DMP, kp-far teacher, spatial head, shipped)", "motion-net"),
+    ("motion-net-on-cloth (the same, an off-cloth grab point moved onto the cloth)",
+     "motion-net-on-cloth"),
     ("motion-kp (the hard-coded demo between kp-far's points: the teacher)", "motion-kp"),
     ("oracle (privileged state; the first network's teacher)", "oracle"),
 )
 #: (row label, training results file, network file, teacher) of the networks.
 NETWORKS = (
-    ("kp-far teacher, high variability (135 starts per kind): shipped", "motion_net_training",
-     "motion_net.npz", "kp-far"),
-    ("kp-far teacher, with pixel-coordinate input channels (CoordConv)",
+    ("kp-far teacher, spatial head, high variability (135 starts per kind): shipped",
+     "motion_net_training", "motion_net.npz", "kp-far"),
+    ("kp-far teacher, spatial head, no augmentation (ablation)", "motion_net_training_kp_noaug",
+     "motion_net_kp_noaug.npz", "kp-far"),
+    ("kp-far teacher, global-pool head (the seed's regression)", "motion_net_training_pool",
+     "motion_net_pool.npz", "kp-far"),
+    ("kp-far teacher, global-pool head, pixel-coordinate input channels (CoordConv)",
      "motion_net_training_coord", "motion_net_coord.npz", "kp-far"),
     ("oracle teacher, high variability (54 starts per kind)", "motion_net_training_oracle",
      "motion_net.npz", "oracle"),
@@ -70,8 +77,8 @@ def motion_networks(load: Callable[[str], dict], revision: Callable[..., str]) -
     errors = {t: load(f"motion_net_errors_{t}") for t in ("kp-far", "oracle")}
     lines = [
         "| network | training starts | training images | held-out grab / drop error cm "
-        "| own training views: grab / drop cm |",
-        "|---|---|---|---|---|",
+        "| held-out grab error, mark shown / hidden cm | own training views: grab / drop cm |",
+        "|---|---|---|---|---|---|",
     ]
     results = list(errors.values())
     for label, name, file, teacher in NETWORKS:
@@ -79,9 +86,13 @@ def motion_networks(load: Callable[[str], dict], revision: Callable[..., str]) -
         results.append(r)
         scored = errors[teacher]["networks"][file]
         held, train = scored["held_out"], scored["train"]
+        split = "-"  # the oracle recording was scored before the split existed
+        if "held_out_mark_shown" in scored:
+            shown, hidden = scored["held_out_mark_shown"], scored["held_out_mark_hidden"]
+            split = f"{shown['grab_error_cm_mean']:.1f} / {hidden['grab_error_cm_mean']:.1f}"
         lines.append(
             f"| {label} | {r['train_starts']} | {r['train_samples']} | "
-            f"{held['grab_error_cm_mean']:.1f} / {held['drop_error_cm_mean']:.1f} | "
+            f"{held['grab_error_cm_mean']:.1f} / {held['drop_error_cm_mean']:.1f} | {split} | "
             f"{train['grab_error_cm_mean']:.1f} / {train['drop_error_cm_mean']:.1f} |"
         )
     views = []
@@ -90,7 +101,7 @@ def motion_networks(load: Callable[[str], dict], revision: Callable[..., str]) -
         views.append(f"{mean['views']} ({teacher})")
         lines.append(
             f"| no network: the {teacher} training views' mean motion | - | - | "
-            f"{mean['grab_error_cm_mean']:.1f} / {mean['drop_error_cm_mean']:.1f} | - |"
+            f"{mean['grab_error_cm_mean']:.1f} / {mean['drop_error_cm_mean']:.1f} | - | - |"
         )
     lines += [
         "",
