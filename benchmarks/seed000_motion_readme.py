@@ -23,8 +23,6 @@ BENCH_ROWS = (
 NETWORKS = (
     ("kp-far teacher, spatial head, high variability (135 starts per kind): shipped",
      "motion_net_training", "motion_net.npz", "kp-far"),
-    ("kp-far teacher, spatial head, no augmentation (ablation)", "motion_net_training_kp_noaug",
-     "motion_net_kp_noaug.npz", "kp-far"),
     ("kp-far teacher, global-pool head (the seed's regression)", "motion_net_training_pool",
      "motion_net_pool.npz", "kp-far"),
     ("kp-far teacher, global-pool head, pixel-coordinate input channels (CoordConv)",
