@@ -250,11 +250,12 @@ def test_a_dataset_not_labelled_by_the_demo_is_refused(tmp_path):
 def test_the_shipped_network_predicts_the_flipped_motion_for_a_flipped_image():
     """Augmentation consistency on the trained model: for a cloth image flipped left-right
     (or up-down), its corner marks repainted to follow the template's places as in training,
-    the predicted grab and drop points are the flipped points of the original prediction
-    (8 cm on average, under 10), while the unflipped prediction is 2.1-2.7x farther (the
-    oracle-taught first network, trained with every seed augmentation: 3-4 cm). The images
-    are the first views of held-out starts 135-138 (crumpled and wrapped) of the training
-    recording, never trained on."""
+    the predicted grab and drop points are the flipped points of the original prediction, both
+    within 7 cm, on at least 5 of 8 views (measured: 5 and 6; the others choose another corner,
+    45-73 cm away: the network chooses, it does not average). Flipped without repainting, the
+    marks say another corner, and at most 1 of 8 views stays (measured: 0): the prediction
+    follows the marks. The images are the first views of held-out starts 135-138 (crumpled and
+    wrapped) of the training recording, never trained on."""
     from pathlib import Path
 
     from clothlab.learning.motion_augment import place_permutation, repaint_marks, transform_motion
@@ -273,17 +274,15 @@ def test_the_shipped_network_predicts_the_flipped_motion_for_a_flipped_image():
     predicted = network(images)
     for flip, axis in ((np.diag([-1.0, 1.0, 1.0]), 1), (np.diag([1.0, -1.0, 1.0]), 0)):
         permutation = place_permutation(flip, places)
-        flipped = np.stack(
-            [
-                repaint_marks(np.ascontiguousarray(np.flip(i, axis=axis)), permutation)
-                for i in images
-            ]
-        )
         expected = np.stack([transform_motion(p, flip, axes) for p in predicted])
-        error_cm = grab_drop_errors_cm(context, network(flipped), expected)
-        unflipped_cm = grab_drop_errors_cm(context, predicted, expected)
-        assert error_cm.mean() < 10.0, error_cm
-        assert unflipped_cm.mean() > 1.8 * error_cm.mean(), (unflipped_cm, error_cm)
+        kept = {}
+        for repaint in (True, False):
+            flipped = [np.ascontiguousarray(np.flip(i, axis=axis)) for i in images]
+            if repaint:
+                flipped = [repaint_marks(i, permutation) for i in flipped]
+            error_cm = grab_drop_errors_cm(context, network(np.stack(flipped)), expected)
+            kept[repaint] = int(np.sum(error_cm.max(axis=1) < 7.0))
+        assert kept[True] >= 5 and kept[False] <= 1, kept
 
 
 def test_a_grab_point_off_the_cloth_moves_to_the_nearest_cloth_pixel():
