@@ -104,8 +104,8 @@ class SpatialMotionNet(nn.Module):
         """Encodings (B, outputs) of images (B, C, S, S): the motion of the map's peak cell,
         dropped at its best-scoring candidate."""
         logits, motions = self.maps(images)
-        picked = cell_motions(motions, logits.argmax(dim=1))
-        return encode(picked, logits.shape[1], self.drop_modes, logits.argmax(dim=1))
+        peaks = logits.argmax(dim=1)
+        return encode(cell_motions(motions, peaks), logits.shape[1], self.drop_modes, peaks)
 
 
 def cell_motions(motions: torch.Tensor, cells: torch.Tensor) -> torch.Tensor:
