@@ -18,10 +18,10 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-import cv2
 import numpy as np
 
 from clothlab.bench import git_revision, write_json
+from clothlab.learning.motion_augment import mark_at_grab
 from clothlab.learning.train_motion_net import (
     START_KINDS,
     TEACHERS,
@@ -40,18 +40,6 @@ def _summary(errors: np.ndarray) -> dict:
         "drop_error_cm_mean": float(errors[:, 1].mean()),
         "views": len(errors),
     }
-
-
-def mark_at_grab(images: np.ndarray, labels: np.ndarray, radius: int = 3) -> np.ndarray:
-    """Whether each view (N, H, H, 3) shows a corner mark (HSV saturation > 80 of 255; cloth
-    and table are grey) within ``radius`` px of its label's grab point, shape (N,)."""
-    side = images.shape[1]
-    shown = np.zeros(len(images), bool)
-    for k, (image, label) in enumerate(zip(images, labels, strict=True)):
-        u, v = np.round((label[:2] + 1.0) * 0.5 * (side - 1)).astype(int)
-        patch = image[max(v - radius, 0) : v + radius + 1, max(u - radius, 0) : u + radius + 1]
-        shown[k] = patch.size > 0 and cv2.cvtColor(patch, cv2.COLOR_RGB2HSV)[..., 1].max() > 80
-    return shown
 
 
 def main() -> None:

@@ -171,3 +171,19 @@ def test_a_map_that_does_not_permute_the_places_is_refused():
     shift[0, 2] = 0.1
     with pytest.raises(ValueError, match="permute"):
         place_permutation(shift, places)
+
+
+def test_mark_at_grab_sees_a_shown_corner_mark_and_not_bare_fabric():
+    """The training filter ``--shown-grabs-only``: on a rendered marked view the motion-kp
+    label's grab point (a visible corner) shows its mark; the fabric's middle and the grey
+    table do not."""
+    from clothlab.learning.motion_augment import mark_at_grab
+
+    image, label, _ = _marked_towel_view()
+    mask = image.min(axis=-1) > 150  # white fabric
+    rows, cols = np.nonzero(mask)
+    middle = np.array([cols.mean(), rows.mean()]) / (image.shape[0] - 1) * 2 - 1
+    labels = np.stack([label, label, label])
+    labels[1, :2] = middle
+    labels[2, :2] = (-0.98, -0.98)  # the view's corner: table
+    assert mark_at_grab(np.stack([image] * 3), labels).tolist() == [True, False, False]

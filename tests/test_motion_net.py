@@ -14,11 +14,11 @@ from clothlab.policies.motion_net import SHIPPED, MotionNet, max_pool_3x3_s2
 
 torch = pytest.importorskip("torch")
 
+from clothlab.learning.motion_net_export import export_arrays  # noqa: E402
 from clothlab.learning.resnet import ResNet18  # noqa: E402
 from clothlab.learning.spatial_motion_net import SpatialMotionNet, grab_cells  # noqa: E402
 from clothlab.learning.train_motion_net import (  # noqa: E402
     TrainMotionNet,
-    export_arrays,
     grab_drop_errors_cm,
     image_world_axes,
     load_samples,
@@ -186,9 +186,12 @@ def test_bad_network_files_are_refused_with_the_command_that_recreates_them(tmp_
         MotionNet(tmp_path / "wrong_head.npz")
 
 
-def _synthetic_recordings(root, episodes=5, steps=3, size=48, labeler="motion-demo"):
+def _synthetic_recordings(
+    root, episodes=5, steps=3, size=48, labeler="motion-demo", marked_seeds=()
+):
     """Recordings shaped like ``clothlab record --labeler motion-demo`` output: a bright square
-    whose position the label's grab point names."""
+    whose position the label's grab point names (white; red, a corner mark, in the episodes
+    of ``marked_seeds``)."""
     rng = np.random.default_rng(0)
     for kind in ("crumpled", "wrapped"):
         writer = DatasetWriter(root / kind, {"task": "flatten", "labeler": labeler})
@@ -196,7 +199,8 @@ def _synthetic_recordings(root, episodes=5, steps=3, size=48, labeler="motion-de
             labels = rng.uniform(-0.5, 0.5, (steps, ACTION_DIM)).astype(np.float32)
             images = np.zeros((steps, size, size, 3), np.uint8)
             for k, (u, v) in enumerate((labels[:, :2] + 1) / 2 * (size - 1)):
-                images[k, int(v) - 3 : int(v) + 3, int(u) - 3 : int(u) + 3] = 255
+                colour = (255, 0, 0) if seed in marked_seeds else 255
+                images[k, int(v) - 3 : int(v) + 3, int(u) - 3 : int(u) + 3] = colour
             arrays = {"observation.rgb": images, "label": labels, "action": labels[:, :4]}
             writer.write_episode(arrays, {"seed": seed})
 
@@ -236,6 +240,21 @@ def test_training_runs_writes_a_loadable_network_and_is_reproducible(tmp_path, t
         1,
         ACTION_DIM,
     )
+
+
+def test_shown_grabs_only_trains_on_the_views_with_a_mark_at_the_grab_point(tmp_path):
+    _synthetic_recordings(tmp_path / "data" / "kp-far", labeler="motion-kp", marked_seeds={0, 1})
+    args = TrainMotionNet(
+        data=tmp_path / "data", steps=1, batch_size=2, input_size=32, width=4,
+        out=tmp_path / "net.npz", progress=False, shown_grabs_only=True,
+    )  # fmt: skip
+    summary = train_motion_net(args)
+    assert summary["train_samples"] == 2 * 2 * 3  # two marked training episodes per kind
+    assert summary["held_out_samples"] == 2 * 3  # held-out views are all kept
+    _synthetic_recordings(tmp_path / "bare" / "kp-far", labeler="motion-kp")
+    args = TrainMotionNet(**{**args.__dict__, "data": tmp_path / "bare"})
+    with pytest.raises(ValueError, match="no training view shows a corner mark"):
+        train_motion_net(args)
 
 
 def test_a_dataset_not_labelled_by_the_demo_is_refused(tmp_path):

@@ -209,6 +209,28 @@ def repaint_marks(image: np.ndarray, permutation: np.ndarray) -> np.ndarray:
     return cv2.cvtColor(out, cv2.COLOR_HSV2RGB)
 
 
+def mark_at_grab(images: np.ndarray, labels: np.ndarray, radius: int = 3) -> np.ndarray:
+    """Whether each view shows a corner mark near its label's grab point.
+
+    Args:
+        images: Views, shape (N, H, H, 3) uint8.
+        labels: Grab-drop encodings, shape (N, ACTION_DIM); the grab point is ``[:2]`` in
+            normalized image coordinates.
+        radius: Half side of the searched patch [px].
+
+    Returns:
+        Whether a saturated pixel (HSV saturation > 80 of 255; fabric, outline and table are
+        grey) lies within ``radius`` px of the grab point, shape (N,).
+    """
+    side = images.shape[1]
+    shown = np.zeros(len(images), bool)
+    for k, (image, label) in enumerate(zip(images, labels, strict=True)):
+        u, v = np.round((label[:2] + 1.0) * 0.5 * (side - 1)).astype(int)
+        patch = image[max(v - radius, 0) : v + radius + 1, max(u - radius, 0) : u + radius + 1]
+        shown[k] = patch.size > 0 and cv2.cvtColor(patch, cv2.COLOR_RGB2HSV)[..., 1].max() > 80
+    return shown
+
+
 def augment_motion(
     image: np.ndarray,
     action: np.ndarray,

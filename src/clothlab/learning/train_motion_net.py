@@ -47,7 +47,7 @@ import numpy as np
 
 from clothlab.checks import CommandConfig, require_flag
 from clothlab.dmp.grab_drop import ACTION_DIM
-from clothlab.policies.motion_net import FORMAT, block_names, network_inputs, with_coordinates
+from clothlab.policies.motion_net import FORMAT, network_inputs, with_coordinates
 
 #: The start kinds trained on and their recordings (``<data>/<kind>``).
 START_KINDS = ("crumpled", "wrapped")
@@ -82,8 +82,8 @@ class TrainMotionNet(CommandConfig):
     width: int = 16
     """Channels of the ResNet's first stage (torchvision's ResNet-18: 64)."""
     head: Literal["spatial", "pool"] = "spatial"
-    """``spatial``: a soft-argmax grab point on a 1/4-resolution map and the other parameters
-    pooled by its attention (:mod:`clothlab.learning.spatial_motion_net`); ``pool``: the seed's
+    """``spatial``: a map of grab cells, each predicting the whole motion as if grabbed there,
+    read at its best cell (:mod:`clothlab.learning.spatial_motion_net`); ``pool``: the seed's
     global average pool and linear layer (the first shipped network)."""
     grab_map_weight: float = 0.1
     """Weight of the spatial head's cross-entropies (grab map against the demonstrated grab
@@ -95,6 +95,12 @@ class TrainMotionNet(CommandConfig):
     coordinates: bool = False
     """Feed the pixel coordinates as two extra input channels (CoordConv): the grab and drop
     points are positions, which a global average pool hides (measured: no gain here)."""
+    shown_grabs_only: bool = False
+    """Train only on the views whose demonstrated grab point shows a corner mark
+    (:func:`~clothlab.learning.motion_augment.mark_at_grab`). Why: the teacher finds corners
+    in the particle state, and about a fifth of kp-far's grabs are at corners its depth test
+    calls visible but whose mark is hidden, a choice no image shows. Held-out errors are still
+    over all views."""
     augment: bool = True
     """Apply the seed's augmentations (off: the ablation)."""
     seed: int = 0
@@ -209,38 +215,6 @@ def template_corner_places(context) -> np.ndarray:
     return np.stack([context.pixels_to_action(p) for p in pixels])
 
 
-def export_arrays(network) -> dict[str, np.ndarray]:
-    """The torch network's weights (a :class:`ResNet18` or a
-    :class:`~clothlab.learning.spatial_motion_net.SpatialMotionNet`) with each batch norm
-    folded into its convolution."""
-
-    def fold(conv, norm) -> tuple[np.ndarray, np.ndarray]:
-        scale = (norm.weight / (norm.running_var + norm.eps).sqrt()).detach().numpy()
-        weight = conv.weight.detach().numpy() * scale[:, None, None, None]
-        bias = norm.bias.detach().numpy() - norm.running_mean.detach().numpy() * scale
-        return weight.astype(np.float32), bias.astype(np.float32)
-
-    pairs = [(network.stem[0], network.stem[1])]
-    for block in network.stages:
-        pairs += [(block.conv1, block.bn1), (block.conv2, block.bn2)]
-        if not hasattr(block.shortcut, "weight") and len(list(block.shortcut.children())):
-            pairs.append((block.shortcut[0], block.shortcut[1]))
-    arrays = {}
-    for name, (conv, norm) in zip(block_names(), pairs, strict=True):
-        arrays[f"{name}.weight"], arrays[f"{name}.bias"] = fold(conv, norm)
-    plain = {"head": network.head} if hasattr(network, "head") else {}
-    if hasattr(network, "lateral"):  # the spatial head (SpatialMotionNet)
-        plain = {f"lateral{k}": conv for k, conv in enumerate(network.lateral)}
-        plain["head_out"] = network.head_out
-        arrays["head_conv.weight"], arrays["head_conv.bias"] = fold(
-            network.head_conv, network.head_bn
-        )
-    for name, layer in plain.items():
-        arrays[f"{name}.weight"] = layer.weight.detach().numpy().astype(np.float32)
-        arrays[f"{name}.bias"] = layer.bias.detach().numpy().astype(np.float32)
-    return arrays
-
-
 def train_motion_net(args: TrainMotionNet) -> dict:
     """Records the demonstrations if needed, trains, writes the network; returns a summary."""
     import torch
@@ -249,7 +223,9 @@ def train_motion_net(args: TrainMotionNet) -> dict:
         MotionAugmentConfig,
         augment_motion,
         imagenet_normalize,
+        mark_at_grab,
     )
+    from clothlab.learning.motion_net_export import export_arrays
     from clothlab.learning.resnet import ResNet18
     from clothlab.learning.spatial_motion_net import SpatialMotionNet, spatial_loss
     from clothlab.policies.motion_net import MotionNet
@@ -271,7 +247,15 @@ def train_motion_net(args: TrainMotionNet) -> dict:
     if args.teacher == "kp-far":
         corner_places = template_corner_places(context)
         augment = MotionAugmentConfig.fixed_places(output_size=args.input_size)
-    train = np.flatnonzero(~samples["held_out"])
+    train_mask = ~samples["held_out"]
+    if args.shown_grabs_only:
+        train_mask &= mark_at_grab(samples["images"], samples["labels"])
+        if not train_mask.any():
+            raise ValueError(
+                "--shown-grabs-only: no training view shows a corner mark at its grab point; "
+                "delete the recording to let train motion-net re-record it marked, or drop the flag"
+            )
+    train = np.flatnonzero(train_mask)
     held = np.flatnonzero(samples["held_out"])
     images, labels = samples["images"], samples["labels"]
     held_inputs = torch.from_numpy(network_inputs(images[held], args.input_size, args.coordinates))
@@ -344,6 +328,7 @@ def train_motion_net(args: TrainMotionNet) -> dict:
         "grab_map_weight": args.grab_map_weight,
         "drop_modes": args.drop_modes if args.head == "spatial" else None,
         "augment": args.augment,
+        "shown_grabs_only": args.shown_grabs_only,
         "coordinates": args.coordinates,
         "starts": args.starts,
         "train_starts": int(len(np.unique(samples["seed"][train] * 2 + samples["kind"][train]))),
