@@ -7,7 +7,8 @@ views' mean motion (what a network that learned nothing from the image would sco
         --json benchmarks/results/motion_net_errors_kp-far.json
 
 Each network is scored on the recording of ``--teacher`` (``data/motion-demos/<teacher>``), on
-the training views of its own ``--starts`` (read from the file). Held-out errors are also split
+the training views of its own ``--starts`` (read from the file; with ``--shown-grabs-only``,
+only those whose grab point shows a mark). Held-out errors are also split
 by whether the demonstrated grab point shows a corner mark (a saturated pixel within 3 px of it
 in the 128 px view): a teacher with the cloth's state may grab a corner hidden under a fold,
 which no image shows.
@@ -65,7 +66,10 @@ def main() -> None:
         network = MotionNet(path)
         samples = load_samples(roots, network.meta.get("starts"), labeler)
         rows = {}
-        for name, mask in (("held_out", samples["held_out"]), ("train", ~samples["held_out"])):
+        trained = ~samples["held_out"]
+        if network.meta.get("shown_grabs_only"):  # it never saw the views with a hidden mark
+            trained &= mark_at_grab(samples["images"], samples["labels"])
+        for name, mask in (("held_out", samples["held_out"]), ("train", trained)):
             predicted = network(samples["images"][mask])
             errors = grab_drop_errors_cm(context, predicted, samples["labels"][mask])
             rows[name] = _summary(errors)

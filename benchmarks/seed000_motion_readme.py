@@ -21,22 +21,23 @@ BENCH_ROWS = (
     ("motion-kp (the hard-coded demo between kp-far's points: the teacher)", "motion-kp"),
     ("oracle (privileged state; the first network's teacher)", "oracle"),
 )
-#: (row label, training results file, network file, teacher) of the networks.
+#: (row label, training results file, network file, errors file) of the networks; the errors
+#: file (``motion_net_errors.py``) scored the network under that file name.
 NETWORKS = (
     ("kp-far teacher, spatial head, high variability (135 starts per kind): shipped",
-     "motion_net_training", "motion_net.npz", "kp-far"),
+     "motion_net_training", "motion_net.npz", "motion_net_errors_kp-far"),
     ("kp-far teacher, global-pool head (the seed's regression)", "motion_net_training_pool",
-     "motion_net_pool.npz", "kp-far"),
+     "motion_net_pool.npz", "motion_net_errors_kp-far"),
     ("kp-far teacher, global-pool head, pixel-coordinate input channels (CoordConv)",
-     "motion_net_training_coord", "motion_net_coord.npz", "kp-far"),
+     "motion_net_training_coord", "motion_net_coord.npz", "motion_net_errors_kp-far"),
     ("oracle teacher, high variability (54 starts per kind)", "motion_net_training_oracle",
-     "motion_net.npz", "oracle"),
+     "motion_net.npz", "motion_net_errors_oracle"),
     ("oracle teacher, poor variability (6 starts per kind)", "motion_net_training_poor",
-     "motion_net_poor.npz", "oracle"),
+     "motion_net_poor.npz", "motion_net_errors_oracle"),
     ("oracle teacher, no variability (1 start per kind)", "motion_net_training_no",
-     "motion_net_no.npz", "oracle"),
+     "motion_net_no.npz", "motion_net_errors_oracle"),
     ("oracle teacher, high variability, no augmentation (ablation)",
-     "motion_net_training_noaug", "motion_net_noaug.npz", "oracle"),
+     "motion_net_training_noaug", "motion_net_noaug.npz", "motion_net_errors_oracle"),
 )  # fmt: skip
 
 
@@ -81,10 +82,11 @@ def motion_networks(load: Callable[[str], dict], revision: Callable[..., str]) -
         "|---|---|---|---|---|---|",
     ]
     results = list(errors.values())
-    for label, name, file, teacher in NETWORKS:
+    for label, name, file, errors_file in NETWORKS:
         r = load(name)
-        results.append(r)
-        scored = errors[teacher]["networks"][file]
+        scores = load(errors_file)
+        results += [r, scores]
+        scored = scores["networks"][file]
         held, train = scored["held_out"], scored["train"]
         split = "-"  # the oracle recording was scored before the split existed
         if "held_out_mark_shown" in scored:
