@@ -38,6 +38,19 @@ def test_the_shipped_variants_load_the_networks_they_name(pentagon_task):
     assert not np.allclose(actions["bc"], actions["bc-single"])
 
 
+def test_the_shipped_towel_weights_act_on_the_towel():
+    """``bc_square-0.5_m7.npz`` (the image-to-motion table's bc row) is the towel's network:
+    it loads by cloth name and proposes finite actions inside the action space."""
+    task = FlattenTask(FlattenConfig(cloth="square-0.5", markers=True, start_pool=2), 2)
+    task.reset(np.arange(2), np.arange(2))
+    policy = make_policy(task, "bc")
+    assert policy.weights.meta["cloth"] == "square-0.5" and policy.weights.num_components == 7
+    policy.reset(np.arange(2), np.arange(2))
+    actions = policy.act(task.observation(), np.arange(2))
+    assert actions.shape == (2, 4) and np.all(np.isfinite(actions))
+    assert np.all(np.abs(actions) <= 1.0)
+
+
 def test_bad_weight_files_name_the_problem(pentagon_task, tmp_path):
     with pytest.raises(FileNotFoundError, match="clothlab train bc"):
         make_policy(pentagon_task, "bc", weights=tmp_path / "none.npz")
