@@ -19,6 +19,7 @@ BENCH_ROWS = (
         "motion-net-on-cloth",
     ),
     ("motion-kp (the hard-coded demo between kp-far's points: the teacher)", "motion-kp"),
+    ("bc (seed 002's MDN pick and place, wrapped square-0.5 demonstrator demos + DAgger)", "bc"),
     ("oracle (privileged state; the first network's teacher)", "oracle"),
 )
 #: (row label, training results file, network file, errors file) of the networks; the errors

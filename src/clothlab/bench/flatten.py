@@ -72,7 +72,14 @@ class FlattenBench(CommandConfig):
         if self.weights is not None:
             from pathlib import Path
 
-            learned = ("bc", "bc-single", "bc-straight", "motion-net", "motion-net-on-cloth")
+            learned = (
+                "bc",
+                "bc-single",
+                "bc-straight",
+                "motion-net",
+                "motion-net-on-cloth",
+                "motion-net-retry",
+            )
             ok = self.policy in learned
             require_flag("weights", ok, f"only for the learned policies {learned}", self.weights)
             require_flag("weights", Path(self.weights).is_file(), "no such file", self.weights)

@@ -39,6 +39,7 @@ POLICIES: dict[str, dict[str, str]] = {
         "motion-random": "clothlab.policies.flatten_motion:RandomMotionPolicy",
         "motion-net": "clothlab.policies.motion_net:MotionNetPolicy",
         "motion-net-on-cloth": "clothlab.policies.motion_net:MotionNetOnClothPolicy",
+        "motion-net-retry": "clothlab.policies.motion_net:MotionNetRetryPolicy",
         "motion-fixed": "clothlab.policies.flatten_motion:FixedMotionPolicy",
     },
     "fling": {

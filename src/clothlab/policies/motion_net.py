@@ -30,6 +30,14 @@ SHIPPED = ASSETS / "motion_net.npz"
 COMMAND = "clothlab train motion-net"
 #: Rounding of the network's outputs (see the module docstring).
 OUTPUT_QUANTUM = 1e-4
+#: Cells (in rows or columns) within which a lower grab-map peak is the same candidate as a
+#: higher one: 2 cells of the 24-cell map are 8 cm of the 1 m view of the 0.5 m towel.
+PEAK_SEPARATION = 2
+#: A motion "changed nothing" when the cloth mask before the next one differs from the mask
+#: before it in fewer than this fraction of the union of both masks' pixels.
+UNCHANGED_FRACTION = 0.02
+#: Grab-map peaks a retrying policy cycles through.
+RETRY_PEAKS = 4
 #: ImageNet's channel statistics (RGB), the seed's input normalization.
 IMAGENET_MEAN = np.array([0.485, 0.456, 0.406], np.float32)
 IMAGENET_STD = np.array([0.229, 0.224, 0.225], np.float32)
@@ -66,6 +74,24 @@ def cell_centres(size: int) -> np.ndarray:
     centres = (np.arange(size, dtype=np.float32) * 2.0 + 1.0) / size - 1.0
     rows, columns = np.meshgrid(centres, centres, indexing="ij")
     return np.stack([columns.ravel(), rows.ravel()], axis=1).astype(np.float32)
+
+
+def ranked_peaks(scores: np.ndarray, size: int, count: int) -> list[int]:
+    """The best ``count`` cells of a size x size grab map (scores in row-major order, shape
+    (size * size,)), greedily, each the highest cell more than ``PEAK_SEPARATION`` cells (in
+    rows or columns) from those before it: separate grasp candidates, not one corner's
+    neighbours. Fewer if the map runs out; the first is ``argmax`` (first of equal ones)."""
+    rows, columns = np.divmod(np.arange(size * size), size)
+    free = np.ones(size * size, dtype=bool)
+    peaks: list[int] = []
+    while len(peaks) < count and free.any():
+        cell = int(np.flatnonzero(free)[np.argmax(scores[free])])
+        peaks.append(cell)
+        near = (np.abs(rows - rows[cell]) <= PEAK_SEPARATION) & (
+            np.abs(columns - columns[cell]) <= PEAK_SEPARATION
+        )
+        free &= ~near
+    return peaks
 
 
 def cell_channels(outputs: int, drop_modes: int) -> int:
@@ -188,8 +214,9 @@ class MotionNet:
             features.append(x)
         return features
 
-    def _spatial_head(self, features: list[np.ndarray]) -> np.ndarray:
-        """The ``spatial`` head's encodings (B, ACTION_DIM) of the stage outputs."""
+    def _spatial_head(self, features: list[np.ndarray], ranks: np.ndarray) -> np.ndarray:
+        """The ``spatial`` head's encodings (B, ACTION_DIM) of the stage outputs, each read at
+        its image's peak of rank ``ranks[b]`` (0: the highest; see ``ranked_peaks``)."""
         top = self._conv(features[3], "lateral3", 1)
         for k in (2, 1, 0):
             top = self._conv(features[k], f"lateral{k}", 1) + top.repeat(2, 2).repeat(2, 3)
@@ -197,20 +224,37 @@ class MotionNet:
         out = self._conv(hidden, "head_out", 1)
         out = out.reshape(out.shape[0], out.shape[1], -1)
         # the peak of the map rounded as the outputs are (first of equal ones, as torch)
-        cells = np.round(out[:, 0] / OUTPUT_QUANTUM).argmax(axis=1)
+        scores = np.round(out[:, 0] / OUTPUT_QUANTUM)
+        size = top.shape[-1]
+        cells = np.array(
+            [ranked_peaks(m, size, int(r) + 1)[-1] for m, r in zip(scores, ranks, strict=True)]
+        )
         motion = out[np.arange(len(out)), 1:, cells]  # (B, cell_channels)
-        k, size = self.drop_modes, top.shape[-1]
+        k = self.drop_modes
         drops = motion[:, 2 : 2 + 2 * k].reshape(len(motion), k, 2)
         mode = np.round(motion[:, 2 + 2 * k : 2 + 3 * k] / OUTPUT_QUANTUM).argmax(axis=1)
         grab = cell_centres(size)[cells] + motion[:, :2] / size
         drop = drops[np.arange(len(motion)), mode]
         return np.concatenate([grab, drop, motion[:, 2 + 3 * k :]], axis=1)
 
-    def __call__(self, images: np.ndarray) -> np.ndarray:
+    def __call__(self, images: np.ndarray, ranks: np.ndarray | None = None) -> np.ndarray:
+        """Motions (B, ACTION_DIM) of RGB images (B, H, W, 3) uint8.
+
+        Args:
+            images: The observations' RGB images.
+            ranks: Per image, which grab-map peak to read (0, the default: the best; k: the
+                k-th next best at least ``PEAK_SEPARATION`` cells from the better ones).
+                Spatial head only.
+        """
         features = self._stages(images)
+        ranks = np.zeros(len(images), dtype=int) if ranks is None else np.asarray(ranks)
+        if ranks.shape != (len(images),) or np.any(ranks < 0):
+            raise ValueError(f"ranks must be one integer >= 0 per image, got {ranks}")
         if self.head == "spatial":
-            out = self._spatial_head(features)
+            out = self._spatial_head(features, ranks)
         else:
+            if np.any(ranks > 0):
+                raise ValueError(f"{self.path} has a pool head: it has one motion, no ranks")
             pooled = features[3].mean(axis=(2, 3))
             out = pooled @ self.arrays["head.weight"].T + self.arrays["head.bias"]
         return np.clip(np.round(out / OUTPUT_QUANTUM) * OUTPUT_QUANTUM, -1.0, 1.0)
@@ -265,7 +309,51 @@ class MotionNetOnClothPolicy(MotionNetPolicy):
         )
 
 
+class MotionNetRetryPolicy(MotionNetOnClothPolicy):
+    """``motion-net-retry``: ``motion-net-on-cloth`` that, like ``bc``, does not repeat a motion
+    that changed nothing: when the cloth mask barely changed (``UNCHANGED_FRACTION``) since
+    the last motion it reads the next of the grab map's ``RETRY_PEAKS`` separate peaks, and
+    goes back to the best one once the cloth moves. Without it a network that grabs a corner
+    already at its drop point repeats that motion to the end of the episode."""
+
+    name = "motion-net-retry"
+
+    def __init__(self, context, num_envs: int, weights: Path | str | None = None) -> None:
+        super().__init__(context, num_envs, weights)
+        if self.network.head != "spatial":
+            raise ValueError(f"{self.network.path}: {self.name} needs a spatial-head network")
+        self._last_mask: list[np.ndarray | None] = [None] * num_envs
+        self._rank = np.zeros(num_envs, dtype=int)
+
+    def reset(self, env_ids, seeds) -> None:
+        super().reset(env_ids, seeds)
+        for env in env_ids:
+            self._last_mask[int(env)] = None
+            self._rank[int(env)] = 0
+
+    def act(self, observation, env_ids):
+        ids = np.asarray(env_ids)
+        masks = np.asarray(observation["mask"])[ids] > 0
+        for env, mask in zip(ids, masks, strict=True):
+            last = self._last_mask[int(env)]
+            unchanged = last is not None and mask_change(last, mask) < UNCHANGED_FRACTION
+            self._rank[env] = (self._rank[env] + 1) % RETRY_PEAKS if unchanged else 0
+            self._last_mask[int(env)] = mask
+        motions = self.network(np.asarray(observation["rgb"])[ids], self._rank[ids])
+        return grab_on_cloth(motions, masks)
+
+
+def mask_change(before: np.ndarray, after: np.ndarray) -> float:
+    """Pixels in exactly one of two boolean masks over pixels in either (0: the same)."""
+    union = np.count_nonzero(before | after)
+    return float(np.count_nonzero(before ^ after) / union) if union else 0.0
+
+
 __all__ = [
+    "MotionNetRetryPolicy",
+    "PEAK_SEPARATION",
+    "mask_change",
+    "ranked_peaks",
     "FORMAT",
     "MotionNet",
     "MotionNetOnClothPolicy",
