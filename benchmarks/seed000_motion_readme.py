@@ -15,7 +15,7 @@ BENCH_ROWS = (
     ("motion-net, kp-far teacher, global-pool head (the second network)", "motion-net-pool"),
     ("motion-net (image -> DMP, kp-far teacher, spatial head, shipped)", "motion-net"),
     (
-        "motion-net-on-cloth (the same, an off-cloth grab point moved onto the cloth; 20 episodes)",
+        "motion-net-on-cloth (the same, an off-cloth grab point moved onto the cloth)",
         "motion-net-on-cloth",
     ),
     ("motion-kp (the hard-coded demo between kp-far's points: the teacher)", "motion-kp"),
