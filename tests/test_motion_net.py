@@ -319,3 +319,69 @@ def test_a_grab_point_off_the_cloth_moves_to_the_nearest_cloth_pixel():
     np.testing.assert_allclose(out[0, :2], to_action(np.array([4.0, 3.0])))  # nearest: column 4
     np.testing.assert_array_equal(out[1:], actions[1:])  # on the cloth / an empty mask: as is
     np.testing.assert_array_equal(out[:, 2:], actions[:, 2:])  # only the grab point moves
+
+
+def test_ranked_peaks_are_separate_and_start_at_the_argmax():
+    from clothlab.policies.motion_net import PEAK_SEPARATION, ranked_peaks
+
+    size = 8
+    scores = np.zeros(size * size)
+    scores[[9, 10, 45, 63, 56]] = [5.0, 4.0, 3.0, 2.5, 2.0]  # 10 near 9, 63 near 45: the same
+    peaks = ranked_peaks(scores, size, 3)
+    assert peaks == [9, 45, 56] and peaks[0] == int(np.argmax(scores))
+    rows, columns = np.divmod(np.array(peaks), size)
+    for a in range(3):
+        for b in range(a):
+            assert max(abs(rows[a] - rows[b]), abs(columns[a] - columns[b])) > PEAK_SEPARATION
+    assert len(ranked_peaks(np.zeros(4), 2, 10)) == 1  # a 2 x 2 map holds one candidate
+
+
+def test_a_network_reads_a_lower_peak_on_request_and_refuses_bad_ranks(tmp_path):
+    """Rank 0 is the default motion; rank 1 grabs at another candidate, far from the first."""
+    _write_network(tmp_path / "s.npz", _trained_looking_resnet(head="spatial"))
+    network = MotionNet(tmp_path / "s.npz")
+    images = np.random.default_rng(0).integers(0, 255, (3, 32, 32, 3), dtype=np.uint8)
+    best = network(images)
+    np.testing.assert_array_equal(network(images, np.zeros(3, int)), best)
+    second = network(images, np.array([1, 1, 0]))
+    np.testing.assert_array_equal(second[2], best[2])
+    cell = 2.0 / 8  # an 8 x 8 map: a cell is 0.25 wide; offsets stay within about a cell
+    assert np.all(np.abs(second[:2, :2] - best[:2, :2]).max(axis=1) > 1.5 * cell)
+    with pytest.raises(ValueError, match="ranks"):
+        network(images, np.array([0, -1, 0]))
+    with pytest.raises(ValueError, match="ranks"):
+        network(images, np.zeros(2, int))
+    _write_network(tmp_path / "p.npz", _trained_looking_resnet())
+    with pytest.raises(ValueError, match="pool head"):
+        MotionNet(tmp_path / "p.npz")(images, np.ones(3, int))
+
+
+def test_the_retry_policy_moves_to_the_next_peak_only_while_the_cloth_does_not_change(tmp_path):
+    from clothlab.policies.motion_net import RETRY_PEAKS, MotionNetRetryPolicy, mask_change
+
+    _write_network(tmp_path / "s.npz", _trained_looking_resnet(head="spatial"))
+    policy = MotionNetRetryPolicy(None, 2, weights=tmp_path / "s.npz")
+    policy.reset(np.arange(2), np.arange(2))
+    rgb = np.random.default_rng(1).integers(0, 255, (2, 32, 32, 3), dtype=np.uint8)
+    mask = np.zeros((2, 32, 32), np.uint8)
+    mask[:, 8:24, 8:24] = 1
+    observation = {"rgb": rgb, "mask": mask}
+    first = policy.act(observation, np.arange(2))
+    ranks = []
+    for _ in range(RETRY_PEAKS + 1):  # nothing changes: cycle through the peaks and back
+        again = policy.act(observation, np.arange(2))
+        ranks.append(policy._rank.copy())
+    assert [r[0] for r in ranks] == [*range(1, RETRY_PEAKS), 0, 1]
+    assert not np.allclose(again, first) and ranks[-1][1] == 1
+    moved = mask.copy()
+    moved[0, 8:24, 4:20] = 1  # env 0's cloth moved: back to its best peak
+    moved[0, 8:24, 20:24] = 0
+    assert mask_change(mask[0] > 0, moved[0] > 0) > 0.02
+    out = policy.act({"rgb": rgb, "mask": moved}, np.arange(2))
+    assert list(policy._rank) == [0, 2]
+    np.testing.assert_array_equal(out[0, 2:], first[0, 2:])  # the best peak's motion
+    policy.reset(np.array([1]), np.array([5]))
+    assert policy._rank[1] == 0
+    _write_network(tmp_path / "p.npz", _trained_looking_resnet())
+    with pytest.raises(ValueError, match="spatial-head"):
+        MotionNetRetryPolicy(None, 1, weights=tmp_path / "p.npz")
