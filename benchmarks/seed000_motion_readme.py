@@ -18,6 +18,11 @@ BENCH_ROWS = (
         "motion-net-on-cloth (the same, an off-cloth grab point moved onto the cloth)",
         "motion-net-on-cloth",
     ),
+    (
+        "motion-net-retry (on-cloth, and the grab map's next peak after a motion that changed "
+        "nothing)",
+        "motion-net-retry",
+    ),
     ("motion-kp (the hard-coded demo between kp-far's points: the teacher)", "motion-kp"),
     ("bc (seed 002's MDN pick and place, wrapped square-0.5 demonstrator demos + DAgger)", "bc"),
     ("oracle (privileged state; the first network's teacher)", "oracle"),
