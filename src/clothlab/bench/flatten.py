@@ -72,13 +72,13 @@ class FlattenBench(CommandConfig):
         if self.weights is not None:
             from pathlib import Path
 
-            learned = (
-                "bc",
-                "bc-single",
-                "bc-straight",
-                "motion-net",
-                "motion-net-on-cloth",
-                "motion-net-retry",
+            from clothlab.policies import accepts_weights
+
+            learned = tuple(
+                name
+                for task in ("flatten", "flatten-motion")
+                for name in POLICIES[task]
+                if accepts_weights(task, name)
             )
             ok = self.policy in learned
             require_flag("weights", ok, f"only for the learned policies {learned}", self.weights)

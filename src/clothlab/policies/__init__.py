@@ -97,6 +97,13 @@ def policy_class(task_name: str, name: str) -> type[Policy]:
     return getattr(importlib.import_module(module), attribute)
 
 
+def accepts_weights(task_name: str, name: str) -> bool:
+    """Whether policy ``name`` of task ``task_name`` is a learned one that takes ``weights=``."""
+    import inspect
+
+    return "weights" in inspect.signature(policy_class(task_name, name).__init__).parameters
+
+
 def make_policy(task: Any, name: str, **kwargs) -> Policy:
     """Policy ``name`` of ``task`` (a task object: its name, context and batch size);
     ``kwargs`` go to its constructor (e.g. ``weights=`` for the learned policies)."""
@@ -104,4 +111,12 @@ def make_policy(task: Any, name: str, **kwargs) -> Policy:
     return cls(task.policy_context(), task.num_envs, **kwargs)
 
 
-__all__ = ["POLICIES", "PerEnvPolicy", "Policy", "make_policy", "policy_class", "policy_names"]
+__all__ = [
+    "POLICIES",
+    "PerEnvPolicy",
+    "Policy",
+    "accepts_weights",
+    "make_policy",
+    "policy_class",
+    "policy_names",
+]
