@@ -2,6 +2,7 @@
 
 from clothlab.primitives.execute import follow
 from clothlab.primitives.fling import FlingMotionConfig, fling
+from clothlab.primitives.fold_arcs import fold_arc, fold_retreat
 from clothlab.primitives.pick_place import (
     PickPlaceConfig,
     PickPlaceResult,
@@ -17,6 +18,8 @@ __all__ = [
     "guarded_descent",
     "PickPlaceConfig",
     "PickPlaceResult",
+    "fold_arc",
+    "fold_retreat",
     "follow",
     "lift_and_place",
     "minimum_jerk",
