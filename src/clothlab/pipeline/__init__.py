@@ -1,0 +1,1 @@
+"""Whole-task pipelines: stage sequences over the primitives, with their logs."""
