@@ -86,6 +86,12 @@ def test_starts_command_prints_coverage(tmp_path, capsys):
         (["train", "pick-visual", "--epochs", "0"], "--epochs"),
         (["train", "pick", "--overrides", "gravity", "1"], "--overrides"),
         (["sweep", "pick", "--trials", "0"], "--trials"),
+        (["record", "keypoints", "--states", "0"], "--states"),
+        (["record", "keypoints", "--kinds", "folded-twice"], "--kinds"),
+        (["train", "keypoints", "--input-size", "100"], "--input-size"),
+        (["bench", "keypoints", "--detector", "telepathy"], "--detector"),
+        (["bench", "keypoints", "--detector", "random", "--weights", "x.npz"], "--detector"),
+        (["bench", "keypoints", "--first-seed", "2000000"], "--first-seed"),
     ],
 )
 def test_bad_arguments_end_in_one_line_naming_the_flag(capsys, argv, flag):

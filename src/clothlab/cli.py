@@ -174,25 +174,17 @@ def _record(config) -> None:
     )
 
 
-def _record_unfold_air(args: list[str]) -> None:
+def _train_keypoints(config) -> None:
     from rich.console import Console
 
-    from clothlab.checks import deferred_validation
-    from clothlab.data.unfold_air import RecordUnfoldAir, record_unfold_air
+    from clothlab.learning.train_keypoints import train_keypoints
 
-    with deferred_validation():
-        config = tyro.cli(
-            RecordUnfoldAir,
-            args=args,
-            prog="clothlab record unfold-air",
-            description=RecordUnfoldAir.__doc__,
-        )
-    config.validate()
-    summary = record_unfold_air(config)
+    summary = train_keypoints(config)
+    last = summary["history"][-1]
     Console().print(
-        f"recorded {summary['states']} hanging states (best tried grasp: coverage "
-        f"{summary['best_coverage_mean']:.3f} on average) in {summary['wall_seconds']:.0f} s "
-        f"-> {summary['out']}"
+        f"keypoints: {summary['train_images']} training images, validation BCE "
+        f"{last.get('validation_loss', float('nan')):.4f} ({summary['seconds']:.0f} s) "
+        f"-> {summary['path']}"
     )
 
 
@@ -275,6 +267,7 @@ def _train(args: list[str]) -> None:
         from clothlab.learning.train_fling import TrainFling
         from clothlab.learning.train_fold import TrainFold
         from clothlab.learning.train_grasp_net import TrainGraspNet
+        from clothlab.learning.train_keypoints import TrainKeypoints
         from clothlab.learning.train_motion_net import TrainMotionNet
         from clothlab.learning.train_motion_net import report as report_motion_net
         from clothlab.learning.train_pick import TrainPick, report
@@ -292,6 +285,7 @@ def _train(args: list[str]) -> None:
         "fling": (TrainFling, _train_fling),
         "fold": (TrainFold, _train_fold),
         "grasp-net": (TrainGraspNet, _train_grasp_net),
+        "keypoints": (TrainKeypoints, _train_keypoints),
         "pick": (TrainPick, report),
         "pick-visual": (TrainPickVisual, report_visual),
     }
@@ -340,8 +334,10 @@ def _dispatch(argv: list[str]) -> None:
 
         sweep_cli(argv[1:])
         return
-    if argv[:2] == ["record", "unfold-air"]:
-        _record_unfold_air(argv[2:])
+    if argv[:2] in (["record", "unfold-air"], ["record", "keypoints"]):
+        from clothlab.cli_record import RECORDERS
+
+        RECORDERS[argv[1]](argv[2:])
         return
     if argv[:1] == ["export"]:
         _export(argv[1:])

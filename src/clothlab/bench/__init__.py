@@ -52,6 +52,7 @@ SUITES: dict[str, str] = {
     "flatten": "clothlab.bench.flatten",
     "fling": "clothlab.bench.fling",
     "fold": "clothlab.bench.fold",
+    "keypoints": "clothlab.bench.keypoints",
     "tiago-fold": "clothlab.bench.tiago_fold",
     "pick": "clothlab.bench.pick",
     "unfold-air": "clothlab.bench.unfold_air",

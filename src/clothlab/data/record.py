@@ -25,7 +25,8 @@ from clothlab.serialization import jsonable
 
 @dataclass
 class RecordConfig(CommandConfig):
-    """Record flattening episodes (observations, features, actions, labels, gripper paths)."""
+    """Record flattening episodes (observations, features, actions, labels, gripper paths).
+    Image datasets: `clothlab record unfold-air --help`, `clothlab record keypoints --help`."""
 
     out: Path = Path("data/pentagon-demos")
     """Dataset directory (created; adding to it needs the same settings and --resume)."""

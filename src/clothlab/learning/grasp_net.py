@@ -38,15 +38,21 @@ LEVELS = 4
 ASSETS = Path(__file__).resolve().parents[1] / "assets"
 
 
-class GraspNet(nn.Module):
-    """Encoder-decoder of 3x3 convolutions and nearest upsampling (names match the numpy
-    inference, :func:`clothlab.perception.grasp_points.numpy_forward`)."""
+class EncoderDecoder(nn.Module):
+    """U-Net-style encoder-decoder of 3x3 convolutions and nearest upsampling with skip
+    connections (names match the numpy inference,
+    :func:`clothlab.perception.grasp_points.numpy_forward`).
 
-    def __init__(self, spec: GraspNetSpec) -> None:
+    Args:
+        in_channels: Input channels.
+        out_channels: Output channels of the 1x1 head.
+        width: Channels of the first level (then 2, 4 and 4 times as many).
+    """
+
+    def __init__(self, in_channels: int, out_channels: int, width: int) -> None:
         super().__init__()
-        w = spec.width
-        channels = [w, 2 * w, 4 * w, 4 * w][:LEVELS]
-        previous = spec.in_channels
+        channels = [width, 2 * width, 4 * width, 4 * width][:LEVELS]
+        previous = in_channels
         for level, c in enumerate(channels):
             stride = 1 if level == 0 else 2
             setattr(self, f"enc{level}a", nn.Conv2d(previous, c, 3, stride, 1))
@@ -57,8 +63,7 @@ class GraspNet(nn.Module):
                 self, f"dec{level}", nn.Conv2d(previous + channels[level], channels[level], 3, 1, 1)
             )
             previous = channels[level]
-        self.head = nn.Conv2d(previous, spec.out_channels, 1)
-        self.log_vars = nn.Parameter(torch.zeros(4))  # direction, distance, angles, mask
+        self.head = nn.Conv2d(previous, out_channels, 1)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         skips = []
@@ -70,6 +75,15 @@ class GraspNet(nn.Module):
             x = nn.functional.interpolate(x, scale_factor=2, mode="nearest")
             x = torch.relu(getattr(self, f"dec{level}")(torch.cat([x, skips[level]], dim=1)))
         return self.head(x)
+
+
+class GraspNet(EncoderDecoder):
+    """The grasp-point network: an :class:`EncoderDecoder` with the spec's outputs and four
+    learned loss weights."""
+
+    def __init__(self, spec: GraspNetSpec) -> None:
+        super().__init__(spec.in_channels, spec.out_channels, spec.width)
+        self.log_vars = nn.Parameter(torch.zeros(4))  # direction, distance, angles, mask
 
 
 def canonical(rotation: np.ndarray) -> np.ndarray:

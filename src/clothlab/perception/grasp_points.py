@@ -198,6 +198,14 @@ def _conv(x: np.ndarray, weight: np.ndarray, bias: np.ndarray, stride: int) -> n
     return y.T.reshape(out_c, h, w)
 
 
+def encoder_decoder_layers(levels: int) -> set[str]:
+    """The parameter names of an encoder-decoder of ``levels`` levels (those
+    :func:`numpy_forward` reads), to check a model file against."""
+    names = {f"enc{i}{p}.{t}" for i in range(levels) for p in "ab" for t in ("weight", "bias")}
+    names |= {f"dec{i}.{t}" for i in range(levels - 1) for t in ("weight", "bias")}
+    return names | {"head.weight", "head.bias"}
+
+
 def numpy_forward(params: dict[str, np.ndarray], levels: int, x: np.ndarray) -> np.ndarray:
     """The network of :mod:`clothlab.learning.grasp_net` in numpy, (C, H, W) -> (O, H, W)."""
 

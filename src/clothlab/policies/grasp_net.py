@@ -18,6 +18,7 @@ import numpy as np
 from clothlab.perception.grasp_points import (
     GraspNetSpec,
     direction_response,
+    encoder_decoder_layers,
     find_peaks,
     network_input,
     numpy_forward,
@@ -63,11 +64,7 @@ class GraspNetModel:
             info = json.loads(str(arrays.pop("info")))
         except (OSError, ValueError, KeyError, TypeError) as error:
             raise ValueError(f"{path} is not a grasp-net model ({error}); {hint}") from None
-        expected = {
-            f"enc{i}{p}.{t}" for i in range(LEVELS) for p in "ab" for t in ("weight", "bias")
-        }
-        expected |= {f"dec{i}.{t}" for i in range(LEVELS - 1) for t in ("weight", "bias")}
-        expected |= {"head.weight", "head.bias"}
+        expected = encoder_decoder_layers(LEVELS)
         if set(arrays) != expected:
             raise ValueError(f"{path} has the wrong layers for a grasp-net model; {hint}")
         if arrays["head.weight"].shape[0] != spec.out_channels or not all(
