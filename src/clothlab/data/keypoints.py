@@ -147,8 +147,8 @@ def towel_states(spec, kind: str, count: int, seed: int) -> np.ndarray:
             states[indices] = starts.positions
     elif kind == "hanging":
         states = generate_starts(spec, "hanging", count, seed=seed).positions.copy()
-        held = np.mean(states[:, :, :2], axis=1, keepdims=True)
-        states[:, :, :2] -= held  # centre the hanging towel on the side camera's axis
+        # Centre each hanging towel on the side camera's axis.
+        states[:, :, :2] -= np.mean(states[:, :, :2], axis=1, keepdims=True)
         return states
     else:
         raise ValueError(f"unknown keypoint state kind {kind!r}; choose one of {KINDS}")
