@@ -22,7 +22,7 @@ import numpy as np  # noqa: E402
 import tyro  # noqa: E402
 
 from clothlab.cloth import build_mesh, square  # noqa: E402
-from clothlab.primitives.tracing import TRACING, tracing_step  # noqa: E402
+from clothlab.pipeline.tracing import TRACING, tracing_step  # noqa: E402
 from clothlab.render.tactile import cell_centres, tactile_reading  # noqa: E402
 
 

@@ -23,10 +23,11 @@ LAYERS = [
     {"robots"},
     {"tasks"},
     {"policies"},
+    {"pipeline"},
     {"data"},
     {"learning"},
     {"bench"},
-    {"demo", "demo_unfold", "demo_pick", "sweep", "measure", "cli"},
+    {"demo", "demo_unfold", "demo_pick", "sweep", "measure", "cli", "cli_record"},
 ]
 RANK = {name: rank for rank, names in enumerate(LAYERS) for name in names}
 

@@ -16,8 +16,8 @@ from clothlab.perception.tactile import (
     fit_line,
     neighbour_pairs,
 )
+from clothlab.pipeline.tracing import CORNER, LOST, SLIPPING, TRACING, TracingConfig, tracing_step
 from clothlab.primitives import follow, lift_and_place
-from clothlab.primitives.tracing import CORNER, LOST, SLIPPING, TRACING, TracingConfig, tracing_step
 from clothlab.render.tactile import (
     COLUMN_CELLS,
     NUM_CELLS,

@@ -1,1 +1,2 @@
-"""Whole-task pipelines: stage sequences over the primitives, with their logs."""
+"""Whole-task pipelines: the towel pipeline state machine (seed 003) and the tactile
+tracing servo its unfolding uses."""
