@@ -82,3 +82,21 @@ def test_a_fold_arc_folds_a_towel_in_half_corner_onto_corner(towel):
     x = sim.positions[0]
     error = np.linalg.norm(x[corners[[3, 2]], :2] - x[corners[[0, 1]], :2], axis=1)
     assert error.max() < 0.01, "the folded corners lie on the near corners within 1 cm"
+
+
+def test_without_the_end_lift_the_lower_layer_stays_where_it_lay(towel):
+    """The seed's 4 cm end lift makes the path longer than the cloth over the crease, which
+    drags the lower layer (README); a flat arc leaves it within 1 cm."""
+    sim = ClothSim(towel, grippers=2)
+    corners = sim.mesh.corner_indices
+    x = sim.positions[0]
+    far, near = x[corners[[3, 2]]], x[corners[[0, 1]], :2].copy()
+    sim.teleport_grippers(far[None])
+    sim.close_grippers()
+    line = (np.array([0.0, 0.0, far[0, 2]]), np.array([1.0, 0.0, 0.0]))
+    follow(sim, fold_arc(far, *line, num_frames=90, end_lift=0.0)[:, None])
+    sim.open_grippers()
+    sim.step(60)
+    x = sim.positions[0]
+    assert np.linalg.norm(x[corners[[0, 1]], :2] - near, axis=1).max() < 0.01
+    assert np.linalg.norm(x[corners[[3, 2]], :2] - near, axis=1).max() < 0.01
