@@ -67,12 +67,13 @@ def test_a_fold_arc_folds_a_towel_in_half_corner_onto_corner(towel):
     corners = sim.mesh.corner_indices
     x = sim.positions[0]
     far = x[corners[[3, 2]]]  # the edge at +y
+    near = x[corners[[0, 1]]].copy()
     sim.teleport_grippers(far[None])
     sim.close_grippers()
     line = (np.array([0.0, 0.0, far[0, 2]]), np.array([1.0, 0.0, 0.0]))
     path = fold_arc(far, *line, num_frames=90)
     follow(sim, path[:, None])
-    follow(sim, fold_retreat(path[-1], *line, distance=0.03, num_frames=30, lower=0.035)[:, None])
+    follow(sim, fold_retreat(path[-1], *line, distance=0.0, num_frames=30, lower=0.035)[:, None])
     sim.open_grippers()
     sim.step(60)
     assert not sim.diverged[0]
@@ -82,11 +83,12 @@ def test_a_fold_arc_folds_a_towel_in_half_corner_onto_corner(towel):
     x = sim.positions[0]
     error = np.linalg.norm(x[corners[[3, 2]], :2] - x[corners[[0, 1]], :2], axis=1)
     assert error.max() < 0.01, "the folded corners lie on the near corners within 1 cm"
+    drag = np.linalg.norm(x[corners[[0, 1]], :2] - near[:, :2], axis=1)
+    assert drag.max() < 0.01, "the lower layer stays where it lay"
 
 
 def test_without_the_end_lift_the_lower_layer_stays_where_it_lay(towel):
-    """The seed's 4 cm end lift makes the path longer than the cloth over the crease, which
-    drags the lower layer (README); a flat arc leaves it within 1 cm."""
+    """A flat arc, laid down without a retreat, leaves both layers within 1 cm."""
     sim = ClothSim(towel, grippers=2)
     corners = sim.mesh.corner_indices
     x = sim.positions[0]

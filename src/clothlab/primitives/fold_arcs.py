@@ -7,9 +7,10 @@ higher than the grasp positions mirrored over the line (the grippers stay clear 
 they lay down), then the grippers open partially and move back slowly a few centimetres
 towards the fold line (:func:`fold_retreat`).
 
-The rotation angle follows a minimum-jerk profile and the extra height grows in proportion
-to it, so every point of the path is a rotation of the grasp about the line plus a common
-vertical offset.
+The rotation angle follows a minimum-jerk profile. The extra height is added over the last
+fifth of the rotation only (where the path comes down on the far side), so every point of
+the path is a rotation of the grasps about the line plus a common vertical offset, and the
+grippers never pass farther from the crease than the cloth reaches.
 """
 
 from __future__ import annotations
@@ -19,6 +20,9 @@ import math
 import numpy as np
 
 from clothlab.primitives.trajectory import minimum_jerk
+
+#: Share of the arc's rotation after which the end lift is added [-].
+LIFT_START = 0.8
 
 
 def _axis(line_point, line_direction) -> tuple[np.ndarray, np.ndarray]:
@@ -96,7 +100,12 @@ def fold_arc(
         axis = -axis
     progress = minimum_jerk(np.zeros(1), np.ones(1), int(num_frames))[:, 0]
     path = _rotate(grasps, point, axis, angle * progress)
-    path[..., 2] += end_lift * progress.reshape((-1,) + (1,) * (grasps.ndim - 1))
+    # The lift is added over the last part of the arc only. Lifted earlier, the gripper
+    # would pass farther from the crease than the cloth between them reaches (by about
+    # lift * sin(angle) at mid-arc), and the taut cloth would drag the lower layer along.
+    late = np.clip((progress - LIFT_START) / (1.0 - LIFT_START), 0.0, 1.0)
+    lift = end_lift * late * late * (3.0 - 2.0 * late)
+    path[..., 2] += lift.reshape((-1,) + (1,) * (grasps.ndim - 1))
     return path
 
 
