@@ -9,7 +9,7 @@ import pytest
 
 from clothlab.metrics import coverage
 from clothlab.primitives import follow
-from clothlab.primitives.fold_arcs import fold_arc, fold_retreat
+from clothlab.primitives.fold_arcs import arc_duration, fold_arc, fold_retreat
 from clothlab.render import Camera, Renderer
 from clothlab.sim import ClothSim
 
@@ -45,6 +45,13 @@ def test_a_quarter_arc_and_the_retreat():
     ends = fold_arc(GRASPS, *LINE, num_frames=40)[-1]
     back = fold_retreat(ends, *LINE, distance=0.03, num_frames=20)
     assert np.allclose(back[-1] - ends, [[0.0, 0.03, 0.0]] * 2), "back towards the fold line"
+
+
+def test_an_arc_lasts_its_length_over_the_speed():
+    assert arc_duration(GRASPS, *LINE, speed=0.2) == pytest.approx(math.pi * 0.2 / 0.2)
+    assert arc_duration(GRASPS, *LINE, angle=math.pi / 2, speed=0.1) == pytest.approx(math.pi)
+    with pytest.raises(ValueError, match="speed"):
+        arc_duration(GRASPS, *LINE, speed=0.0)
 
 
 def test_bad_arcs_are_refused():

@@ -2,7 +2,7 @@
 
 from clothlab.primitives.execute import follow
 from clothlab.primitives.fling import FlingMotionConfig, fling
-from clothlab.primitives.fold_arcs import fold_arc, fold_retreat
+from clothlab.primitives.fold_arcs import arc_duration, fold_arc, fold_retreat
 from clothlab.primitives.pick_place import (
     PickPlaceConfig,
     PickPlaceResult,
@@ -18,6 +18,7 @@ __all__ = [
     "guarded_descent",
     "PickPlaceConfig",
     "PickPlaceResult",
+    "arc_duration",
     "fold_arc",
     "fold_retreat",
     "follow",

@@ -109,6 +109,20 @@ def fold_arc(
     return path
 
 
+def arc_duration(
+    grasps, line_point, line_direction, *, angle: float = math.pi, speed: float = 0.2
+) -> float:
+    """Seconds an arc takes at a mean gripper speed of ``speed`` [m/s] along it (the farthest
+    grasp's path, ``angle * radius``). A fast arc whips the cloth over the crease and drags
+    the lower layer: ``benchmarks/towel_fold_arcs.py`` folds at 0.2 m/s."""
+    if not (math.isfinite(speed) and speed > 0):
+        raise ValueError(f"speed must be positive [m/s], got {speed}")
+    point, axis = _axis(line_point, line_direction)
+    offset = np.asarray(grasps, dtype=float) - point
+    across = offset - (offset @ axis)[..., None] * axis
+    return float(angle * np.linalg.norm(across, axis=-1).max() / speed)
+
+
 def fold_retreat(
     ends, line_point, line_direction, distance: float, num_frames: int, *, lower: float = 0.0
 ) -> np.ndarray:
