@@ -184,7 +184,7 @@ def train_keypoints(config: TrainKeypoints) -> dict:
             history.append(entry)
             advance(1)
     params = {k: v.detach().numpy().copy() for k, v in net.state_dict().items()}
-    from clothlab.serialization import git_revision
+    from clothlab.serialization import git_revision, jsonable
 
     summary = {
         "git_revision": git_revision(),
@@ -193,7 +193,7 @@ def train_keypoints(config: TrainKeypoints) -> dict:
         "validation_images": int(len(valid)),
         "history": history,
         "seconds": time.perf_counter() - began,
-        "config": {k: str(v) if isinstance(v, Path) else v for k, v in asdict(config).items()},
+        "config": jsonable(asdict(config)),
     }
     detector = KeypointDetector(params, config.width, config.input_size, config.sigma, {})
     detector.info = {k: v for k, v in summary.items() if k != "history"}

@@ -161,9 +161,7 @@ def run_pipeline(
                 return trial
             if outcome.done:
                 break
-        else:
-            if stage != "align":
-                continue
+        if stage == "align" and not outcome.done:
             reason = f"still misaligned after {max_alignments} alignments"
             trial.stages.append((stage, Outcome(False, "other", detail={"reason": reason})))
             return trial
