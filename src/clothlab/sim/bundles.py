@@ -34,6 +34,12 @@ class State(NamedTuple):
         diagnostics: Peak strain and speed of the last frame, shape (E, NUM_DIAGNOSTICS).
         reaction: Impulses the cloth gave each gripper, then each collider, during the last
             frame [N s], shape (E, G + K, 3).
+        pinched_to: Sliding pinch holding each particle or -1, shape (E, P)
+            (:mod:`clothlab.sim.pinch`).
+        pinch_frame: World-from-pads rotation of each gripper's pinch, shape (E, G, 3, 3).
+        pinch_box: Half extents of the space between its pads [m], shape (E, G, 3).
+        pinch_grip: Its friction coefficient and grip force [N], shape (E, G, 2); zero force
+            = no closed pinch.
     """
 
     x: np.ndarray
@@ -51,6 +57,10 @@ class State(NamedTuple):
     status: np.ndarray
     diagnostics: np.ndarray
     reaction: np.ndarray
+    pinched_to: np.ndarray
+    pinch_frame: np.ndarray
+    pinch_box: np.ndarray
+    pinch_grip: np.ndarray
 
 
 class Topology(NamedTuple):

@@ -13,7 +13,8 @@ import numpy as np
 
 from clothlab.sim import layout as K
 from clothlab.sim.grippers import grasp_particles
-from clothlab.sim.validation import as_gripper_mask, check_array
+from clothlab.sim.pinch import PINCH_FORCE, PINCH_FRICTION, update_pinch_members
+from clothlab.sim.validation import as_env_ids, as_gripper_mask, check_array
 
 
 @dataclass(frozen=True, eq=False)
@@ -54,6 +55,10 @@ class GrippingMixin:
             raise ValueError(f"env must lie in [0, {self.num_envs}), got {env}")
         if self._status[env] != K.OK:
             raise ValueError(f"environment {env} diverged; its state cannot be continued")
+        if np.any(self._pinch_grip[env, :, PINCH_FORCE] > 0):
+            raise ValueError(
+                f"environment {env} has a closed sliding pinch; open it before a snapshot"
+            )
         e = int(env)
         return EnvSnapshot(
             self._x[e].copy(),
@@ -122,7 +127,8 @@ class GrippingMixin:
             ValueError: If a gripper that holds cloth would be teleported.
         """
         positions = check_array("positions", positions, self._grip0.shape)
-        moved = np.any(positions != self._grip0, axis=2) & (self._grasped > 0)
+        holding = (self._grasped > 0) | (self._pinch_grip[..., PINCH_FORCE] > 0)
+        moved = np.any(positions != self._grip0, axis=2) & holding
         if np.any(moved):
             raise ValueError("cannot teleport a gripper that holds cloth; move it with step()")
         self._grip0[:] = positions
@@ -211,3 +217,85 @@ class GrippingMixin:
             self._attached_to[e][self._attached_to[e] == g] = -1
             self._grasped[e, g] = 0
             self._tether_anchors[e, g] = -1
+            self._pinched_to[e][self._pinched_to[e] == g] = -1
+            self._pinch_grip[e, g] = 0.0
+
+    def close_pinch(
+        self,
+        gripper: int,
+        rotation: np.ndarray,
+        half_extents: Sequence[float],
+        friction: float,
+        force: float,
+        env_ids: Sequence[int] | np.ndarray | None = None,
+    ) -> np.ndarray:
+        """Closes a gripper as a friction-limited sliding pinch (:mod:`clothlab.sim.pinch`).
+
+        The cloth inside the box between the pads is pressed flat between them and held by
+        Coulomb friction up to ``friction * force`` in all; pulled harder, it slides
+        through. Particles enter and leave the pinch every frame as the gripper moves (with
+        :meth:`set_gripper_targets`); :meth:`open_grippers` opens it.
+
+        Args:
+            gripper: Index of the gripper; it must hold nothing.
+            rotation: World-from-pads rotation, columns ``u, v, n`` (``n`` the pads' normal),
+                shape (3, 3).
+            half_extents: Half size of the space between the pads along ``u, v, n`` [m]
+                (give the pads' size plus about half the mesh spacing along ``u`` and ``v``,
+                so that a coarse mesh always has a vertex between them).
+            friction: Friction coefficient of pads on cloth [-].
+            force: Grip force pressing the pads together [N].
+            env_ids: Environments; default: all.
+
+        Returns:
+            Particles pinched now per environment, shape (len(env_ids),).
+        """
+        if not 0 <= int(gripper) < self.num_grippers:
+            raise ValueError(f"gripper must lie in [0, {self.num_grippers}), got {gripper}")
+        rotation = check_array("rotation", rotation, (3, 3))
+        if not np.allclose(rotation.T @ rotation, np.eye(3), atol=1e-6):
+            raise ValueError("rotation must be orthonormal (columns u, v, n of the pads)")
+        extents = check_array("half_extents", half_extents, (3,))
+        if np.any(extents <= 0):
+            raise ValueError(f"half_extents must be positive [m], got {extents.tolist()}")
+        for name, value in (("friction", friction), ("force", force)):
+            if not (np.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be a positive number, got {value!r}")
+        ids = as_env_ids(env_ids, self.num_envs)
+        g = int(gripper)
+        if np.any(self._grasped[ids, g] > 0):
+            raise ValueError(f"gripper {g} already holds cloth; open it before pinching")
+        counts = np.zeros(self.num_grippers, dtype=np.int64)
+        pinched = np.zeros(len(ids), dtype=np.int64)
+        for n, e in enumerate(ids):
+            self._pinch_frame[e, g] = rotation
+            self._pinch_box[e, g] = extents
+            self._pinch_grip[e, g, PINCH_FRICTION] = float(friction)
+            self._pinch_grip[e, g, PINCH_FORCE] = float(force)
+            update_pinch_members(
+                self._x[e],
+                self._attached_to[e],
+                self._pinched_to[e],
+                self._grip0[e],
+                self._pinch_frame[e],
+                self._pinch_box[e],
+                self._pinch_grip[e],
+                counts,
+            )
+            pinched[n] = counts[g]
+        return pinched
+
+    @property
+    def pinched(self) -> np.ndarray:
+        """Sliding pinch holding each particle at the start of the last frame or -1, shape
+        (num_envs, num_particles) (a copy)."""
+        return self._pinched_to.copy()
+
+    @property
+    def pinched_counts(self) -> np.ndarray:
+        """Particles each sliding pinch held at the start of the last frame, shape
+        (num_envs, num_grippers); 0 where a pinch holds nothing or none is closed."""
+        counts = np.zeros((self.num_envs, self.num_grippers), dtype=np.int64)
+        for g in range(self.num_grippers):
+            counts[:, g] = (self._pinched_to == g).sum(axis=1)
+        return counts

@@ -58,6 +58,13 @@ from clothlab.sim.layout import (
     THIN_CONTACT,
     THIN_SKIN,
 )
+from clothlab.sim.pinch import (
+    PINCH_FORCE,
+    hold_sticking,
+    project_pinches,
+    release_and_judge,
+    update_pinch_members,
+)
 from clothlab.sim.stages import (
     frame_status,
     project_bare_supports,
@@ -108,6 +115,18 @@ def simulate_env(env, num_frames, state, topology, colliders, scratch, settings)
     bend_step = scratch.bend_step[env]
     reaction = state.reaction[env]
     num_grippers = grip0.shape[0]
+    pinched_to, pinch_frame = state.pinched_to[env], state.pinch_frame[env]
+    pinch_box, pinch_grip = state.pinch_box[env], state.pinch_grip[env]
+    has_pinch = False
+    for g in range(num_grippers):
+        if pinch_grip[g, PINCH_FORCE] > 0.0:
+            has_pinch = True
+    pinch_counts = np.zeros(num_grippers, dtype=np.int64)
+    pad_now = np.empty((num_grippers, 3))
+    pad_motion = np.empty((num_grippers, 3))
+    sticking = np.ones(num_grippers, dtype=np.bool_)
+    slip_direction = np.zeros((num_grippers, 3))
+    pull_before = np.zeros((num_grippers, 3))
     collider_reaction = reaction[num_grippers:]
     x_backup, v_backup = scratch.x_backup[env], scratch.v_backup[env]
     num_substeps = int(settings[NUM_SUBSTEPS])
@@ -144,6 +163,21 @@ def simulate_env(env, num_frames, state, topology, colliders, scratch, settings)
         x_backup[:] = x
         v_backup[:] = v
         reaction[:] = 0.0
+        if has_pinch:
+            alpha_frame = frame / num_frames
+            for g in range(num_grippers):
+                for k in range(3):
+                    pad_now[g, k] = grip0[g, k] + alpha_frame * (grip1[g, k] - grip0[g, k])
+            update_pinch_members(
+                x,
+                attached_to,
+                pinched_to,
+                pad_now,
+                pinch_frame,
+                pinch_box,
+                pinch_grip,
+                pinch_counts,
+            )
         for sub in range(num_substeps):
             step_index = frame * num_substeps + sub
             alpha = (step_index + 1) / total_substeps
@@ -254,6 +288,27 @@ def simulate_env(env, num_frames, state, topology, colliders, scratch, settings)
                         x, x_prev, w, pairs, counters[NUM_PAIRS], distance, params[SELF_FRICTION]
                     )
             project_tethers(x, w, tether_anchors, tether_lengths, reaction, inv_dt)
+            # Before strain limiting, so that a taut cloth slides through a pinch instead of
+            # being overstretched by its friction.
+            if has_pinch:
+                for g in range(num_grippers):
+                    for k in range(3):
+                        pad_now[g, k] = grip0[g, k] + alpha * (grip1[g, k] - grip0[g, k])
+                        pad_motion[g, k] = (alpha - alpha_prev) * (grip1[g, k] - grip0[g, k])
+                project_pinches(
+                    x,
+                    x_prev,
+                    w,
+                    pinched_to,
+                    pad_now,
+                    pad_motion,
+                    pinch_frame,
+                    pinch_grip,
+                    sticking,
+                    dt,
+                    reaction,
+                )
+                hold_sticking(w, attached_to, pinched_to, sticking, reaction, pull_before)
             for sweep in range(strain_limiting_sweeps):
                 worst = limit_strain(
                     x,
@@ -269,6 +324,24 @@ def simulate_env(env, num_frames, state, topology, colliders, scratch, settings)
                 )
                 if worst <= 2.0 * strain_tolerance:
                     break
+            if has_pinch:
+                release_and_judge(
+                    x,
+                    w,
+                    inv_mass,
+                    attached_to,
+                    pinched_to,
+                    constraints,
+                    rest_length,
+                    2.0 * strain_tolerance,
+                    pinch_frame,
+                    pinch_grip,
+                    sticking,
+                    reaction,
+                    pull_before,
+                    slip_direction,
+                    dt,
+                )
             # Constraint sweeps may have pushed particles back into supports and through
             # layers: the last word goes to non-penetration. First the supports at the cloth's
             # half thickness, with friction again: the strain limiter moves particles along

@@ -117,6 +117,10 @@ class ClothSim(GrippingMixin):
         self._geodesic_cache: dict[int, np.ndarray] = {}
         self._grip0 = np.zeros((e, g, 3))
         self._grip1 = np.zeros((e, g, 3))
+        self._pinched_to = np.full((e, p), -1, dtype=np.int32)
+        self._pinch_frame = np.repeat(np.eye(3)[None, None], e, axis=0).repeat(g, axis=1)
+        self._pinch_box = np.zeros((e, g, 3))
+        self._pinch_grip = np.zeros((e, g, 2))
         types, shapes, positions, rotations, frictions = pack_colliders(self.colliders)
         self._col_types, self._col_friction = types, frictions
         self._col_shapes = np.repeat(shapes[None], e, axis=0)
@@ -148,6 +152,10 @@ class ClothSim(GrippingMixin):
             self._status,
             self._diagnostics,
             self._reaction,
+            self._pinched_to,
+            self._pinch_frame,
+            self._pinch_box,
+            self._pinch_grip,
         )
         self._kernel_topology = Topology(
             topo.pairs,
@@ -334,6 +342,8 @@ class ClothSim(GrippingMixin):
         self._v[ids] = velocities
         self._attached_to[ids] = -1
         self._grasped[ids] = 0
+        self._pinched_to[ids] = -1
+        self._pinch_grip[ids] = 0.0
         self._tether_anchors[ids] = -1
         self._status[ids] = K.OK
         self._diagnostics[ids] = 0.0
