@@ -80,7 +80,9 @@ def test_a_pinch_slides_along_a_taut_cloth_instead_of_stretching_it():
     assert len(pinched_last), "the edge is still between the pads"
     assert not set(pinched_last) & set(pinched_first), "other particles are between them now"
     assert sim.positions[0, pinched_last, 2].mean() < 0.85
-    assert max(strains) < 0.03, "the pads slide instead of overstretching the cloth"
+    # The pads give way once an edge near them passes 3 % (pinch.TAUT_FACTOR x tolerance),
+    # so the strain stays near that; held rigidly, it would pass 30 % within 5 frames.
+    assert max(strains) < 0.05, "the pads slide instead of overstretching the cloth"
     assert not sim.diverged[0]
 
 

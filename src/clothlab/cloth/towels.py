@@ -16,6 +16,9 @@ from clothlab.cloth.spec import ClothSpec, Rectangle, material
 
 #: Target distance between neighbouring vertices [m].
 VERTEX_SPACING = 0.035
+#: Vertex spacing of the towels the pipeline traces with the tactile fingertips [m]: finer
+#: than their pads, so that the cloth between them is resolved.
+TACTILE_SPACING = 0.015
 MIN_VERTICES = 11
 
 
@@ -35,10 +38,18 @@ class Towel:
     length: float
     material: str
 
-    def spec(self) -> ClothSpec:
-        """The towel as a cloth spec, the long side along y."""
-        columns = max(MIN_VERTICES, math.ceil(self.width / VERTEX_SPACING) + 1)
-        rows = max(MIN_VERTICES, math.ceil(self.length / VERTEX_SPACING) + 1)
+    def spec(self, spacing: float = VERTEX_SPACING) -> ClothSpec:
+        """The towel as a cloth spec, the long side along y.
+
+        Args:
+            spacing: Target distance between neighbouring vertices [m]; tactile tracing needs
+                a mesh finer than the 32 x 24 mm fingertip pads (the towel pipeline uses
+                :data:`TACTILE_SPACING`).
+        """
+        if not (math.isfinite(spacing) and 0.005 <= spacing <= 0.1):
+            raise ValueError(f"spacing must lie in [0.005, 0.1] m, got {spacing}")
+        columns = max(MIN_VERTICES, math.ceil(self.width / spacing) + 1)
+        rows = max(MIN_VERTICES, math.ceil(self.length / spacing) + 1)
         return ClothSpec(
             Rectangle(self.width, self.length, (columns, rows)), material(self.material), self.name
         )

@@ -240,9 +240,11 @@ class GrippingMixin:
             gripper: Index of the gripper; it must hold nothing.
             rotation: World-from-pads rotation, columns ``u, v, n`` (``n`` the pads' normal),
                 shape (3, 3).
-            half_extents: Half size of the space between the pads along ``u, v, n`` [m]
-                (give the pads' size plus about half the mesh spacing along ``u`` and ``v``,
-                so that a coarse mesh always has a vertex between them).
+            half_extents: Half size of the region the pads squeeze along ``u, v, n`` [m]:
+                the pads' size plus about half the mesh spacing along ``u`` and ``v`` (so
+                that a coarse mesh always has a vertex between them), and along ``n`` the
+                fingers' half thickness (cloth there would be inside a finger; the fingers
+                are not colliders, so the squeeze pushes it between the pads instead).
             friction: Friction coefficient of pads on cloth [-].
             force: Grip force pressing the pads together [N].
             env_ids: Environments; default: all.

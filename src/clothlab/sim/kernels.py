@@ -60,6 +60,7 @@ from clothlab.sim.layout import (
 )
 from clothlab.sim.pinch import (
     PINCH_FORCE,
+    TAUT_FACTOR,
     hold_sticking,
     project_pinches,
     release_and_judge,
@@ -305,6 +306,8 @@ def simulate_env(env, num_frames, state, topology, colliders, scratch, settings)
                     pinch_frame,
                     pinch_grip,
                     sticking,
+                    slip_direction,
+                    False,
                     dt,
                     reaction,
                 )
@@ -325,6 +328,21 @@ def simulate_env(env, num_frames, state, topology, colliders, scratch, settings)
                 if worst <= 2.0 * strain_tolerance:
                     break
             if has_pinch:
+                project_pinches(
+                    x,
+                    x_prev,
+                    w,
+                    pinched_to,
+                    pad_now,
+                    pad_motion,
+                    pinch_frame,
+                    pinch_grip,
+                    sticking,
+                    slip_direction,
+                    True,
+                    dt,
+                    reaction,
+                )
                 release_and_judge(
                     x,
                     w,
@@ -333,7 +351,10 @@ def simulate_env(env, num_frames, state, topology, colliders, scratch, settings)
                     pinched_to,
                     constraints,
                     rest_length,
-                    2.0 * strain_tolerance,
+                    TAUT_FACTOR * strain_tolerance,
+                    tether_anchors,
+                    tether_lengths,
+                    pad_now,
                     pinch_frame,
                     pinch_grip,
                     sticking,

@@ -8,21 +8,30 @@ that as two flat pads around a box (the space between the fingertips, in the pad
 ``u, v, n``, ``n`` the pads' normal):
 
 - Every frame, the free particles inside the box are *pinched*, those outside released, so
-  particles enter and leave as the pads move over the cloth.
-- Every substep, a pinched particle is pressed into the pads' mid-plane (its ``n``
-  coordinate is set to 0). While the pinch *sticks*, its particles' motion along the pads
-  relative to the pads is cancelled, and during the strain-limiting sweeps they are held like
-  a kinematic grasp, so the cloth is dragged along and the sweeps' pull on them is measured
-  as it is for a grasp. When the cloth's pull along the pads exceeds Coulomb's limit
-  ``friction * force``, the pinch *slides* for the next substep: its particles are free in
-  the sweeps, so a taut cloth slips through the pads, and the pads pull on the cloth with the
-  kinetic force ``friction * force`` against the slip. The pull is the tension of the
-  stretched mesh edges that join pinched particles to the rest of the cloth (the material's
-  stretch stiffness in N/m times the edges' stretch). Why not Macklin et al.'s
-  position-based friction ("Unified particle physics for real-time applications", SIGGRAPH
-  2014), which limits a correction by ``mu * depth``: the strain limiter is a hard
-  projection, so a displacement limit ``mu * F * w * dt^2`` lets the pads overstretch the
-  cloth (tried: a towel dragged by a pinch diverged, overstretched, at 0.9 N of pull).
+  particles enter and leave as the pads move over the cloth. The box reaches along ``n`` as
+  far as the fingers are thick: cloth there would be inside a finger (the fingers are not
+  colliders), so it is squeezed between the pads instead, at most :data:`PRESS_SPEED`.
+- While a pinch *sticks*, its particles' motion along the pads relative to the pads is
+  cancelled, and during the strain-limiting sweeps they are held like a kinematic grasp, so
+  the cloth is dragged along (and the sweeps' pull on them is measured as for a grasp).
+- It *slides* in the next substep when the cloth's pull exceeds Coulomb's limit
+  ``friction * force``, or when the cloth is taut: a pinched particle is farther than
+  ``1 + TETHER_SLACK`` times its geodesic rest distance from another gripper's grasp, or an
+  edge within :data:`TAUT_RADIUS` is stretched beyond :data:`TAUT_FACTOR` times the
+  limiter's tolerance. Sliding, its particles are free in the sweeps and move relative to
+  the pads only along the slip direction: towards the grasp the cloth is taut to, else the
+  nearest kinematically held particle, else the measured pull. The pads then pull on the
+  cloth with the kinetic force ``friction * force``, and the next substep tests again.
+
+Why not force-based friction alone (Macklin et al., "Unified particle physics for real-time
+applications", SIGGRAPH 2014, limit a correction to ``mu * depth``; here it would be
+``mu * F / n * w * dt^2``): the strain limiter is a hard projection, whose corrections do not
+grow with the stretch, so between two holds the pads' friction always won and stretched the
+cloth without bound (tried: a towel dragged by a pinch diverged, overstretched, at 0.9 N of
+measured pull). The taut tests are what makes a nearly inextensible cloth slide. Letting
+sliding particles move freely instead of along the slip direction was tried too: tracing
+down the edge of the 50 cm towel, the cloth slipped out of the pads after 11 cm, where with
+the slip direction the trace reached the corner.
 
 The impulses the pads apply are added to the gripper's ``reaction`` row, so
 ``ClothSim.gripper_forces`` reads the pull of the cloth on a pinch too.
@@ -39,6 +48,17 @@ from clothlab.sim.collision import FASTMATH
 
 #: Columns of a pinch's grip parameters, shape (..., 2).
 PINCH_FRICTION, PINCH_FORCE = 0, 1
+#: The cloth is taut when an edge is strained beyond this many times the strain limiter's
+#: tolerance: the limiter leaves up to twice its tolerance (it stops sweeping there), and a
+#: towel hanging at a 2.5 cm vertex spacing reaches 1.6 % under its own weight.
+TAUT_FACTOR = 6.0
+#: Fastest squeeze of pinched cloth onto the pads' mid-plane [m/s].
+PRESS_SPEED = 0.5
+#: Overstretched edges this close to a pinch make it slide [m].
+TAUT_RADIUS = 0.1
+#: A pinched particle farther than this fraction beyond its geodesic rest distance from
+#: another gripper's grasp is on a taut path to it [-].
+TETHER_SLACK = 0.01
 
 
 @nb.njit(cache=True, fastmath=FASTMATH)
@@ -83,9 +103,26 @@ def update_pinch_members(
 
 @nb.njit(cache=True, fastmath=FASTMATH)
 def project_pinches(
-    x, x_prev, w, pinched_to, grip, pad_motion, pinch_frame, pinch_grip, sticking, dt, reaction
+    x,
+    x_prev,
+    w,
+    pinched_to,
+    grip,
+    pad_motion,
+    pinch_frame,
+    pinch_grip,
+    sticking,
+    slip_direction,
+    only_sliding,
+    dt,
+    reaction,
 ):
     """Presses pinched particles into their pads' mid-plane and applies the pads' friction.
+
+    A sticking pinch cancels its particles' motion along the pads relative to the pads; a
+    sliding one lets them move relative to the pads only along its slip direction, the way
+    the cloth is pulled (so a towel pulled taut sideways slides sideways through the pads
+    and does not fall out of them under its weight).
 
     Args:
         x: Particle positions after the substep's constraint sweeps [m], shape (P, 3).
@@ -97,28 +134,37 @@ def project_pinches(
         pinch_frame: World-from-pads rotations, columns ``u, v, n``, shape (G, 3, 3).
         pinch_grip: Friction coefficient and grip force [N] per gripper, shape (G, 2).
         sticking: Whether each pinch sticks this substep, shape (G,).
+        slip_direction: Unit direction in the pads' plane the cloth slides along in a
+            sliding pinch, shape (G, 3).
+        only_sliding: Act on sliding pinches only (the pass after the strain limiter).
         dt: Substep [s].
         reaction: Impulses on each gripper [N s], shape (G + K, 3), accumulated.
     """
     inv_dt = 1.0 / dt
     for i in range(x.shape[0]):
         g = pinched_to[i]
-        if g < 0 or w[i] <= 0.0:
+        if g < 0 or w[i] <= 0.0 or (only_sliding and sticking[g]):
             continue
         nx, ny, nz = pinch_frame[g, 0, 2], pinch_frame[g, 1, 2], pinch_frame[g, 2, 2]
         depth = (
             (x[i, 0] - grip[g, 0]) * nx + (x[i, 1] - grip[g, 1]) * ny + (x[i, 2] - grip[g, 2]) * nz
         )
-        cx, cy, cz = -depth * nx, -depth * ny, -depth * nz
-        if sticking[g]:
-            # Moves with the pads along them.
-            dx = x[i, 0] + cx - x_prev[i, 0] - pad_motion[g, 0]
-            dy = x[i, 1] + cy - x_prev[i, 1] - pad_motion[g, 1]
-            dz = x[i, 2] + cz - x_prev[i, 2] - pad_motion[g, 2]
-            along = dx * nx + dy * ny + dz * nz
-            cx -= dx - along * nx
-            cy -= dy - along * ny
-            cz -= dz - along * nz
+        # Squeezed towards the mid-plane at most PRESS_SPEED: a particle that enters the
+        # fingers' region far off the plane is not flung onto it in one substep.
+        press = min(abs(depth), PRESS_SPEED * dt)
+        press = press if depth < 0.0 else -press
+        cx, cy, cz = press * nx, press * ny, press * nz
+        # Motion along the pads relative to them.
+        dx = x[i, 0] + cx - x_prev[i, 0] - pad_motion[g, 0]
+        dy = x[i, 1] + cy - x_prev[i, 1] - pad_motion[g, 1]
+        dz = x[i, 2] + cz - x_prev[i, 2] - pad_motion[g, 2]
+        along = dx * nx + dy * ny + dz * nz
+        dx, dy, dz = dx - along * nx, dy - along * ny, dz - along * nz
+        if not sticking[g]:
+            sx, sy, sz = slip_direction[g, 0], slip_direction[g, 1], slip_direction[g, 2]
+            slip = max(dx * sx + dy * sy + dz * sz, 0.0)
+            dx, dy, dz = dx - slip * sx, dy - slip * sy, dz - slip * sz
+        cx, cy, cz = cx - dx, cy - dy, cz - dz
         x[i, 0] += cx
         x[i, 1] += cy
         x[i, 2] += cz
@@ -152,6 +198,9 @@ def release_and_judge(
     constraints,
     rest_length,
     taut_strain,
+    tether_anchors,
+    tether_lengths,
+    grip,
     pinch_frame,
     pinch_grip,
     sticking,
@@ -163,13 +212,15 @@ def release_and_judge(
     """Undoes :func:`hold_sticking` and decides which pinches slide in the next substep.
 
     A sticking pinch slides in the next substep if the sweeps pulled on it along its pads
-    harder than ``friction * force``, or if the cloth is taut at it: an edge from a pinched
-    particle to the rest of the cloth is stretched beyond ``taut_strain`` (between two holds
-    an almost inextensible cloth would otherwise be stretched without bound while the sweeps'
-    pull stays small, since a hard limiter's corrections do not grow with the stretch). A
-    sliding pinch pulls on the cloth with the kinetic force against its slip and sticks
-    again for the next substep's test. ``slip_direction`` (G, 3) is each pinch's last pull
-    direction.
+    harder than ``friction * force``, or if the cloth is taut: a pinched particle is farther
+    than ``1 + TETHER_SLACK`` times its geodesic rest distance from another gripper's grasp
+    (its long-range attachment; the cloth then slides towards that grasp), or an edge
+    anywhere is stretched beyond ``taut_strain`` (it slides the way the sweeps pull). Between
+    two holds an almost inextensible cloth would otherwise be stretched without bound while
+    the sweeps' pull stays small, since a hard limiter's corrections do not grow with the
+    stretch; the friction grip is the hold that gives. A sliding pinch pulls on the cloth
+    with the kinetic force against its slip and sticks again for the next substep's test.
+    ``slip_direction`` (G, 3) is each pinch's last slip direction.
     """
     for i in range(w.shape[0]):
         g = pinched_to[i]
@@ -177,18 +228,48 @@ def release_and_judge(
             w[i] = inv_mass[i]
             attached_to[i] = -1
     num_grippers = sticking.shape[0]
-    taut = np.zeros(num_grippers, dtype=np.bool_)
+    worst = np.full(num_grippers, 1.0 + taut_strain)
+    worst_edge = np.full(num_grippers, -1)
     for c in range(constraints.shape[0]):
         i, j = constraints[c, 0], constraints[c, 1]
-        gi, gj = pinched_to[i], pinched_to[j]
-        if gi == gj:
-            continue
         dx, dy, dz = x[j, 0] - x[i, 0], x[j, 1] - x[i, 1], x[j, 2] - x[i, 2]
-        if math.sqrt(dx * dx + dy * dy + dz * dz) > (1.0 + taut_strain) * rest_length[c]:
-            if gi >= 0:
-                taut[gi] = True
-            if gj >= 0:
-                taut[gj] = True
+        stretch = math.sqrt(dx * dx + dy * dy + dz * dz) / rest_length[c]
+        if stretch <= 1.0 + taut_strain:
+            continue
+        for g in range(num_grippers):
+            if pinch_grip[g, PINCH_FORCE] <= 0.0 or stretch <= worst[g]:
+                continue
+            mx = 0.5 * (x[i, 0] + x[j, 0]) - grip[g, 0]
+            my = 0.5 * (x[i, 1] + x[j, 1]) - grip[g, 1]
+            mz = 0.5 * (x[i, 2] + x[j, 2]) - grip[g, 2]
+            if mx * mx + my * my + mz * mz <= TAUT_RADIUS * TAUT_RADIUS:
+                worst[g], worst_edge[g] = stretch, c
+    held_near = np.full(num_grippers, -1)
+    nearest = np.full(num_grippers, np.inf)
+    for i in range(x.shape[0]):
+        if attached_to[i] < 0:
+            continue
+        for g in range(num_grippers):
+            d_sq = (x[i, 0] - grip[g, 0]) ** 2 + (x[i, 1] - grip[g, 1]) ** 2
+            d_sq += (x[i, 2] - grip[g, 2]) ** 2
+            if d_sq < nearest[g]:
+                nearest[g], held_near[g] = d_sq, i
+    taut = np.zeros(num_grippers, dtype=np.bool_)
+    toward = np.zeros((num_grippers, 3))
+    for i in range(x.shape[0]):
+        g = pinched_to[i]
+        if g < 0 or taut[g]:
+            continue
+        for h in range(num_grippers):
+            anchor = tether_anchors[h]
+            if h == g or anchor < 0:
+                continue
+            dx, dy, dz = x[anchor, 0] - x[i, 0], x[anchor, 1] - x[i, 1], x[anchor, 2] - x[i, 2]
+            distance = math.sqrt(dx * dx + dy * dy + dz * dz)
+            if distance > (1.0 + TETHER_SLACK) * tether_lengths[h, i]:
+                taut[g] = True
+                toward[g, 0], toward[g, 1], toward[g, 2] = dx, dy, dz
+                break
     for g in range(num_grippers):
         if pinch_grip[g, PINCH_FORCE] <= 0.0:
             continue
@@ -199,15 +280,22 @@ def release_and_judge(
             sticking[g] = True
             continue
         nx, ny, nz = pinch_frame[g, 0, 2], pinch_frame[g, 1, 2], pinch_frame[g, 2, 2]
-        px = reaction[g, 0] - pull_before[g, 0]
-        py = reaction[g, 1] - pull_before[g, 1]
-        pz = reaction[g, 2] - pull_before[g, 2]
+        if taut[g]:
+            px, py, pz = toward[g, 0], toward[g, 1], toward[g, 2]
+        elif held_near[g] >= 0:
+            # Towards the nearest kinematic hold: the cloth is pulled from there.
+            px = x[held_near[g], 0] - grip[g, 0]
+            py = x[held_near[g], 1] - grip[g, 1]
+            pz = x[held_near[g], 2] - grip[g, 2]
+        else:
+            px = reaction[g, 0] - pull_before[g, 0]
+            py = reaction[g, 1] - pull_before[g, 1]
+            pz = reaction[g, 2] - pull_before[g, 2]
         along = px * nx + py * ny + pz * nz
         px, py, pz = px - along * nx, py - along * ny, pz - along * nz
         magnitude = math.sqrt(px * px + py * py + pz * pz)
-        if magnitude > limit or taut[g]:
+        if (taut[g] or worst_edge[g] >= 0 or magnitude > limit) and magnitude > 0.0:
             sticking[g] = False
-            if magnitude > 0.0:
-                slip_direction[g, 0] = px / magnitude
-                slip_direction[g, 1] = py / magnitude
-                slip_direction[g, 2] = pz / magnitude
+            slip_direction[g, 0] = px / magnitude
+            slip_direction[g, 1] = py / magnitude
+            slip_direction[g, 2] = pz / magnitude
