@@ -1,0 +1,419 @@
+"""UnfoldIR on the simulator: from a crumpled towel to a towel unfolded by lifting one edge
+(seed ``003_6657a2c65b0f0622.txt``, "Unfolding" and Figure 1.1-1.8).
+
+The stages, each returning a :class:`clothlab.pipeline.towel.Outcome`:
+
+1. ``grasp_highest``: the top camera's highest cloth point, grasped from above by gripper 0.
+2. ``grasp_lowest``: lifted to the hang height; the side depth camera's lowest point is
+   grasped by gripper 1, then gripper 0 lets go and the towel hangs from gripper 1.
+3. ``trace``: the "pretrace" finds the towel's silhouette edge a few centimetres below the
+   held point in the side camera's point cloud (its side nearest gripper 0); gripper 0 closes
+   its tactile fingertips on it as a sliding pinch (:meth:`clothlab.sim.ClothSim.close_pinch`)
+   and the tactile servo (:func:`clothlab.pipeline.tracing.tracing_step`) slides down along
+   the edge until the sensor reads a corner or the cloth is about to slip out, then grips.
+   The seed traces horizontally so that its arms reach along larger towels; floating grippers
+   need no reach, so this follows UnfoldIR's original downward tracing, along the edge.
+4. ``lay_down_traced``: both grasps brought level, the towel swept down onto the table so that
+   the traced edge lies on top; fails with ``edge_not_exposed`` unless the two grasps hold
+   two corners of one edge and the top camera sees both (a judgement the seed's authors made
+   by eye, made here from the simulator's state).
+5. ``detect_edge``: the keypoint detector's corners nearest the two laid-down grasps.
+6. ``grasp_edge``: both corners grasped from above.
+7. ``lift_unfold``: lifted by that edge so the towel hangs open, laid down flat.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from clothlab.perception.keypoints import KeypointDetector
+from clothlab.perception.tactile import estimate
+from clothlab.pipeline.towel import Outcome
+from clothlab.pipeline.towel_scene import GRIP_RADIUS, HANG_XY, TowelCell
+from clothlab.pipeline.tracing import CORNER, LOST, TRACING, TracingConfig, tracing_step
+from clothlab.render.tactile import TactileConfig, cell_centres, tactile_reading
+
+
+@dataclass(frozen=True)
+class UnfoldConfig:
+    """Settings of the simulated unfolding.
+
+    Attributes:
+        pinch_friction: Friction coefficient of the fingertips on cloth [-].
+        pinch_force: Grip force of the fingertips while tracing [N].
+        pinch_half_extents: Region the fingertips squeeze, along ``u, v, n`` [m]: the pads
+            (about 38 x 30 mm) plus half a vertex spacing, and the fingers' half thickness.
+        pretrace_depth: How far below the held point the tracing starts [m].
+        min_trace: Travel before a corner reading counts [m] (at the start the pads see the
+            held corner's own shape).
+        max_trace: Longest trace, in units of the towel's long side [-].
+        edge_offset: The pads' centre starts this far outside the edge [m].
+        corner_reach: A grasp within this distance (rest shape) of a corner holds it [m].
+        match_radius: A detected keypoint within this distance of a laid-down grasp is its
+            corner [m].
+        tracing: The tactile servo's gains and stopping rules.
+        sensor: The fingertip sensor.
+    """
+
+    pinch_friction: float = 0.4
+    pinch_force: float = 5.0
+    pinch_half_extents: tuple[float, float, float] = (0.031, 0.027, 0.015)
+    pretrace_depth: float = 0.07
+    min_trace: float = 0.08
+    max_trace: float = 1.5
+    edge_offset: float = 0.004
+    corner_reach: float = 0.04
+    match_radius: float = 0.05
+    tracing: TracingConfig = field(default_factory=lambda: TracingConfig(speed=0.04))
+    sensor: TactileConfig = field(default_factory=TactileConfig)
+
+
+def plane_normal(points: np.ndarray) -> np.ndarray:
+    """Unit normal of the best-fit plane of ``points`` [m], shape (N, 3) (least variance)."""
+    centred = points - points.mean(axis=0)
+    return np.linalg.svd(centred, full_matrices=False)[2][-1]
+
+
+def silhouette_edge(points: np.ndarray, hold: np.ndarray, depth: float, side: np.ndarray):
+    """The hanging towel's edge below a held point, from a side camera's point cloud.
+
+    Args:
+        points: Cloth points the camera sees [m], shape (N, 3).
+        hold: The held point [m], shape (3,).
+        depth: How far below it to find the edge [m].
+        side: Horizontal direction of the side to take the edge on, shape (3,).
+
+    Returns:
+        ``(point, rotation)``: the edge point [m] and the pads' frame there, columns ``u``
+        (down along the edge), ``v`` (out of the cloth, across the edge), ``n`` (the cloth's
+        normal); ``None`` if the camera sees too little cloth there.
+    """
+    near = points[np.linalg.norm(points - hold, axis=1) < depth + 0.08]
+    if len(near) < 10:
+        return None
+    normal = plane_normal(near)
+    across = np.cross([0.0, 0.0, 1.0], normal)
+    if np.linalg.norm(across) < 1e-6:
+        return None
+    across /= np.linalg.norm(across)
+    if np.dot(across, side) < 0:
+        across = -across
+    ends = []
+    for drop in (depth, depth + 0.03):
+        band = near[np.abs(near[:, 2] - (hold[2] - drop)) < 0.01]
+        if len(band) == 0:
+            return None
+        ends.append(band[np.argmax((band - hold) @ across)])
+    u = ends[1] - ends[0]
+    if np.linalg.norm(u) < 1e-6:
+        return None
+    u /= np.linalg.norm(u)
+    n = normal - np.dot(normal, u) * u
+    n /= np.linalg.norm(n)
+    v = np.cross(n, u)
+    if np.dot(v, across) < 0:  # v points out of the cloth, across the edge
+        n, v = -n, -v
+    return ends[0], np.column_stack([u, v, n])
+
+
+#: Seconds the towel hangs from the lowest-point grasp before the pretrace.
+HANG_SETTLE = 4.0
+
+
+class Unfolding:
+    """The unfolding stages on one :class:`TowelCell`; each method is one stage."""
+
+    def __init__(
+        self, cell: TowelCell, detector: KeypointDetector, config: UnfoldConfig | None = None
+    ):
+        self.cell = cell
+        self.detector = detector
+        self.config = config or UnfoldConfig()
+        self.laid_ends: np.ndarray | None = None  # world points of the traced edge's ends
+        self.edge_corners: np.ndarray | None = None  # detected corners to lift by
+
+    def _failed(self, failure: str, reason: str, **detail) -> Outcome:
+        return Outcome(False, failure, detail={"reason": reason, **detail})
+
+    def _diverged(self) -> Outcome | None:
+        if self.cell.diverged:
+            reasons = self.cell.sim.divergence_reasons[0]
+            return self._failed("other", f"simulation diverged: {reasons}")
+        return None
+
+    # ------------------------------------------------------------------ 1.1
+    def grasp_highest(self) -> Outcome:
+        cell = self.cell
+        points = cell.cloth_points("top")
+        points = points[points[:, 2] > 0.002]
+        if len(points) == 0:
+            return self._failed("other", "the top camera sees no cloth")
+        top = points[np.argmax(points[:, 2])] - [0.0, 0.0, 0.005]
+        if cell.grasp(0, top) == 0:
+            return self._failed("grip_lost", "the highest-point grasp closed on nothing")
+        cell.move([0], np.array([[*HANG_XY, cell.hang_height]]), 2.5)
+        cell.settle(1.5)
+        return self._diverged() or Outcome(True, detail={"highest": top.tolist()})
+
+    # ------------------------------------------------------------------ 1.2
+    def grasp_lowest(self) -> Outcome:
+        cell = self.cell
+        points = cell.cloth_points("side")
+        points = points[points[:, 2] > 0.02]
+        if len(points) == 0:
+            return self._failed("grip_lost", "the side camera sees no hanging cloth")
+        low = points[np.argmin(points[:, 2])] + [0.0, 0.0, 0.005]
+        if cell.jaw_grasp(1, low, approach=(0.0, 1.0, 0.0)) == 0:
+            return self._failed("grip_lost", "the lowest-point grasp closed on nothing")
+        cell.park(0)
+        cell.move([1], np.array([[HANG_XY[0] - 0.1, HANG_XY[1], cell.hang_height]]), 2.5)
+        # Hanging from its corner the towel opens under its weight; a crumpled one takes a
+        # few seconds (after 2 s the tactile reading at the edge was a scatter of folds).
+        cell.settle(HANG_SETTLE)
+        mesh = cell.sim.mesh
+        rest = mesh.rest_positions
+        held = cell.held(1)
+        to_corner = np.linalg.norm(
+            rest[held][:, None] - rest[mesh.corner_indices][None], axis=2
+        ).min()
+        return self._diverged() or Outcome(True, detail={"lowest_to_corner": float(to_corner)})
+
+    # ------------------------------------------------------------------ 1.3-1.4
+    def trace(self) -> Outcome:
+        cell, config = self.cell, self.config
+        hold = cell.sim.gripper_positions[0, 1]
+        edge = silhouette_edge(
+            cell.cloth_points("side"), hold, config.pretrace_depth, np.array([1.0, 0.0, 0.0])
+        )
+        if edge is None:
+            return self._failed("edge_not_exposed", "the pretrace found no edge below the grasp")
+        point, rotation = edge
+        u, v = rotation[:, 0], rotation[:, 1]
+        pad = self._centre_on_edge(point, rotation)
+        cell.teleport(0, pad)
+        pinched = cell.sim.close_pinch(
+            0, rotation, config.pinch_half_extents, config.pinch_friction, config.pinch_force
+        )[0]
+        if pinched == 0:
+            cell.park(0)
+            return self._failed("grip_lost", "the fingertips closed on no cloth")
+        centres = cell_centres(config.sensor)
+        start, dt = pad.copy(), cell.sim.config.frame_dt
+        max_frames = int(config.max_trace * cell.towel.length / config.tracing.speed / dt)
+        status = TRACING
+        for _ in range(max_frames):
+            reading = tactile_reading(
+                cell.positions, cell.sim.mesh.triangles, pad, rotation, config.sensor
+            )
+            command = tracing_step(reading, centres, config.tracing)
+            status = command.status
+            velocity = command.velocity
+            if status == CORNER and np.dot(pad - start, u) < config.min_trace:
+                status = TRACING
+                offset = float(command.estimate.centroid[1]) - config.tracing.reference
+                across = np.clip(
+                    config.tracing.gain * offset,
+                    -config.tracing.max_correction,
+                    config.tracing.max_correction,
+                )
+                velocity = np.array([config.tracing.speed, across])
+            if status != TRACING:
+                break
+            pad = pad + dt * (velocity[0] * u + velocity[1] * v)
+            targets = cell.sim.gripper_positions
+            targets[0, 0] = pad
+            cell.sim.set_gripper_targets(targets)
+            cell.step(1)
+        travelled = float(np.dot(pad - start, u))
+        cell.sim.open_grippers([0])
+        if status == LOST:
+            cell.park(0)
+            return self._failed("grip_lost", "the cloth left the fingertips", travelled=travelled)
+        # The trace ends with a firm grip where the pads are.
+        if cell.sim.close_grippers([0])[0, 0] == 0:
+            cell.park(0)
+            return self._failed("grip_lost", "no cloth under the pads at the end", status=status)
+        return self._diverged() or Outcome(
+            True, detail={"trace_status": status, "travelled": travelled}
+        )
+
+    def _centre_on_edge(self, point: np.ndarray, rotation: np.ndarray) -> np.ndarray:
+        """Where to close the fingertips: across the seen edge (along ``v``), the offset whose
+        tactile reading (the open fingertips read too) shows an edge with the cloth covering
+        closest to half the cells; the camera's edge is a pixel or two off."""
+        config, cell = self.config, self.cell
+        centres = cell_centres(config.sensor)
+        best, best_score = point + config.edge_offset * rotation[:, 1], np.inf
+        for offset in np.arange(0.012, -0.0201, -0.002):
+            pad = point + offset * rotation[:, 1]
+            reading = tactile_reading(
+                cell.positions, cell.sim.mesh.triangles, pad, rotation, config.sensor
+            )
+            found = estimate(reading, centres, config.tracing.min_contrast)
+            if found.threshold.has_edge and abs(found.dark_fraction - 0.5) < best_score:
+                best, best_score = pad, abs(found.dark_fraction - 0.5)
+        return best
+
+    # ------------------------------------------------------------------ 1.5
+    def lay_down_traced(self) -> Outcome:
+        cell = self.cell
+        self._lay_down(0.9 * self._rest_distance(), cell.hang_height)
+        ends = self._release_both()
+        outcome = self._diverged()
+        if outcome is not None:
+            return outcome
+        coverage = cell.coverage()
+        corners = self._held_corners(ends)
+        detail = {"held_corners": [int(c) for c in corners if c >= 0]}
+        if min(corners) < 0:
+            return Outcome(
+                False,
+                "edge_not_exposed",
+                coverage,
+                detail={"reason": "the traced grasps do not hold two corners", **detail},
+            )
+        rest = cell.sim.mesh.rest_positions[corners]
+        if np.min(np.abs(rest[0] - rest[1])) > 1e-6:
+            return Outcome(
+                False,
+                "edge_not_exposed",
+                coverage,
+                detail={"reason": "the grasped corners are diagonal, not one edge's", **detail},
+            )
+        if not np.all(cell.visible_corners(corners)):
+            return Outcome(
+                False,
+                "edge_not_exposed",
+                coverage,
+                detail={"reason": "the traced edge's corners are covered", **detail},
+            )
+        self.laid_ends = cell.positions[corners]
+        return Outcome(True, coverage=coverage, detail=detail)
+
+    def _lay_down(self, span: float, height: float) -> None:
+        """Brings the two grasps level ``span`` apart at ``height`` and sweeps the hanging
+        towel down onto the table, grasps leading, so that it lies flat behind them."""
+        cell = self.cell
+        hang = height - 0.05
+        drop = min(hang - 0.03, 1.1 * cell.towel.length)
+        start_y = HANG_XY[1] + 0.5 * drop
+        left = np.array([HANG_XY[0] - 0.5 * span, start_y, hang])
+        right = np.array([HANG_XY[0] + 0.5 * span, start_y, hang])
+        cell.move([1, 0], np.stack([left, right]), 1.5)
+        cell.settle(1.0)
+        lowered = [0.0, -drop, 0.03 - hang]
+        cell.move([1, 0], np.stack([left + lowered, right + lowered]), 2.5)
+
+    def _rest_distance(self) -> float:
+        """Shortest rest-shape distance between what the two grippers hold [m] (the towel is
+        flat at rest, so no path through it is shorter), less the spread of each grasp."""
+        rest = self.cell.sim.mesh.rest_positions
+        a, b = rest[self.cell.held(1)], rest[self.cell.held(0)]
+        if len(a) == 0 or len(b) == 0:
+            return 0.1
+        closest = float(np.linalg.norm(a[:, None] - b[None], axis=2).min())
+        return max(0.02, closest - 2.0 * GRIP_RADIUS)
+
+    def _release_both(self) -> list[np.ndarray]:
+        cell = self.cell
+        ends = [cell.held(1), cell.held(0)]
+        cell.sim.open_grippers()
+        up = cell.sim.gripper_positions[0] + [0.0, 0.0, 0.15]
+        cell.move([0, 1], up, 0.5)
+        cell.park(0)
+        cell.park(1)
+        cell.settle(1.0)
+        return ends
+
+    def _held_corners(self, held: list[np.ndarray]) -> list[int]:
+        """The corner each grasp held (within ``corner_reach`` in the rest shape), or -1."""
+        mesh = self.cell.sim.mesh
+        rest = mesh.rest_positions
+        found = []
+        for particles in held:
+            if len(particles) == 0:
+                found.append(-1)
+                continue
+            distance = np.linalg.norm(
+                rest[particles][:, None] - rest[mesh.corner_indices][None], axis=2
+            ).min(axis=0)
+            best = int(np.argmin(distance))
+            near = distance[best] <= self.config.corner_reach
+            found.append(int(mesh.corner_indices[best]) if near else -1)
+        return found
+
+    # ------------------------------------------------------------------ 1.5 (detector)
+    def detect_edge(self) -> Outcome:
+        found = detect_corners(self.cell, self.detector)
+        if self.laid_ends is None or len(found) < 2:
+            return self._failed("keypoint_miss", "fewer than two corners detected")
+        chosen = []
+        for end in self.laid_ends[:, :2]:
+            distance = np.linalg.norm(found - end, axis=1)
+            best = int(np.argmin(distance))
+            if distance[best] > self.config.match_radius:
+                return self._failed("keypoint_miss", "a corner of the traced edge was not detected")
+            chosen.append(found[best])
+        if np.linalg.norm(chosen[0] - chosen[1]) < 0.05:
+            return self._failed("keypoint_miss", "both ends matched one detection")
+        self.edge_corners = np.asarray(chosen)
+        return Outcome(True, detail={"edge_corners": self.edge_corners.tolist()})
+
+    # ------------------------------------------------------------------ 1.6
+    def grasp_edge(self) -> Outcome:
+        cell = self.cell
+        corners = self.edge_corners
+        inward = corners[::-1] - corners
+        inward /= np.linalg.norm(inward, axis=1, keepdims=True)
+        heights = cell.sim.surface_height(corners[None], 0.02)[0]
+        counts = []
+        for gripper, corner, towards, height in zip((1, 0), corners, inward, heights, strict=True):
+            point = np.array([*(corner + 0.01 * towards), height])
+            counts.append(cell.grasp(gripper, point))
+        if min(counts) == 0:
+            cell.park(0)
+            cell.park(1)
+            return self._failed("grip_lost", "a corner grasp closed on nothing", grasped=counts)
+        return Outcome(True, detail={"grasped": counts})
+
+    # ------------------------------------------------------------------ 1.7-1.8
+    def lift_unfold(self) -> Outcome:
+        cell = self.cell
+        a, b = cell.sim.gripper_positions[0, 1], cell.sim.gripper_positions[0, 0]
+        span = min(float(np.linalg.norm((b - a)[:2])), 0.95 * self._rest_distance())
+        height = min(cell.hang_height, max(cell.towel.width, cell.towel.length) + 0.2)
+        centre = 0.5 * (a + b)
+        left = np.array([centre[0], centre[1], height]) - 0.5 * span * _unit(b - a)
+        right = left + span * _unit(b - a)
+        cell.move([1, 0], np.stack([left, right]), 2.0)
+        if min(len(cell.held(0)), len(cell.held(1))) == 0:
+            return self._failed("grip_lost", "a corner slipped out during the lift")
+        cell.settle(1.0)
+        self._lay_down(span, height + 0.05)
+        self._release_both()
+        return self._diverged() or Outcome(True, coverage=self.cell.coverage())
+
+
+def _unit(vector: np.ndarray) -> np.ndarray:
+    flat = np.array([vector[0], vector[1], 0.0])
+    norm = np.linalg.norm(flat)
+    return flat / norm if norm > 1e-9 else np.array([1.0, 0.0, 0.0])
+
+
+def detect_corners(cell: TowelCell, detector: KeypointDetector) -> np.ndarray:
+    """Table points ``(x, y)`` [m] of the corners the detector finds in the top image,
+    strongest first, shape (K, 2)."""
+    output = cell.look("top")
+    camera = cell.renderer("top").camera
+    peaks = detector.detect(output.rgb[0], max_keypoints=4)
+    if len(peaks) == 0:
+        return np.zeros((0, 2))
+    columns = np.clip(np.rint(peaks[:, 0]).astype(int), 0, camera.width - 1)
+    rows = np.clip(np.rint(peaks[:, 1]).astype(int), 0, camera.height - 1)
+    depth = output.depth[0][rows, columns].astype(float)
+    return camera.deproject(peaks[:, :2], depth)[:, :2]
+
+
+__all__ = ["UnfoldConfig", "Unfolding", "detect_corners", "plane_normal", "silhouette_edge"]
