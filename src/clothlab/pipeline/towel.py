@@ -90,10 +90,12 @@ class Trial:
     Attributes:
         stages: Each stage run, in order, with its outcome (``align`` once per attempt).
         initial_coverage: Coverage of the crumpled towel before the first stage [-].
+        extra: Anything else logged with the trial (towel, timing; JSON-ready).
     """
 
     stages: list[tuple[str, Outcome]] = field(default_factory=list)
     initial_coverage: float | None = None
+    extra: dict = field(default_factory=dict)
 
     @property
     def success(self) -> bool:
@@ -128,6 +130,7 @@ class Trial:
             "success": self.success,
             "failure": self.failure,
             "coverage": {row: self.coverage(row) for row in COVERAGE_STAGES},
+            **self.extra,
         }
 
 

@@ -1,0 +1,224 @@
+"""Alignment and the two folds of seed 003's pipeline on the simulator (seed
+``003_6657a2c65b0f0622.txt``, "Folding" and Figure 1.9-1.16).
+
+- ``align``: the keypoint detector's four corners give the towel's pose; while it is turned
+  more than :attr:`FoldConfig.max_turn` or off-centre by more than
+  :attr:`FoldConfig.max_offset`, a short edge's two corners are grasped, lifted and the
+  towel is laid down again, centred and straight (the seed's repeated alignment).
+- ``fold_1``: orthogonal to the long edges. The corners of one short edge are grasped 1 cm
+  inside (the seed slides its grasps under the edges) and carried over the line halfway
+  along the long edges by a dual-arm fold arc (:func:`clothlab.primitives.fold_arc`: the
+  grasps rotated about the fold line, ending 4 cm higher, the distance between the grippers
+  constant), lowered onto the stack and released.
+- ``reposition``: the corners of the folded stack are detected again. The seed drags the
+  towel to the centre and turns it by 60 and 30 degrees here to keep its arms in reach;
+  floating grippers need none of that, but fold 1 drags the lower layer a few centimetres,
+  so fold 2 is planned on the stack as it lies.
+- ``fold_2``: orthogonal to the first, both layers grasped.
+
+A fold fails (``other``) if it does not roughly halve the covered area (coverage after it
+off from half the coverage before by more than :attr:`FoldConfig.halving_tolerance`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from clothlab.metrics import rectangularity
+from clothlab.perception.keypoints import KeypointDetector
+from clothlab.pipeline.towel import Outcome
+from clothlab.pipeline.towel_scene import HANG_XY, TowelCell
+from clothlab.pipeline.unfold_ir import Unfolding, detect_corners
+from clothlab.primitives.execute import follow
+from clothlab.primitives.fold_arcs import arc_duration, fold_arc, fold_retreat
+from clothlab.render import Camera, Renderer
+
+
+@dataclass(frozen=True)
+class FoldConfig:
+    """Settings of alignment and folding.
+
+    Attributes:
+        max_turn: Largest turn of the long edges from the table's y axis that counts as
+            aligned [rad].
+        max_offset: Largest distance of the towel's centre from the table's centre [m].
+        grasp_inset: Grasps lie this far inside the detected corners [m].
+        arc_speed: Mean gripper speed along a fold arc [m/s].
+        halving_tolerance: Allowed difference of a fold's coverage from half the coverage
+            before it [-].
+    """
+
+    max_turn: float = math.radians(10.0)
+    max_offset: float = 0.08
+    grasp_inset: float = 0.01
+    arc_speed: float = 0.2
+    halving_tolerance: float = 0.1
+
+
+def order_corners(points: np.ndarray) -> np.ndarray:
+    """Four corner points ``(x, y)`` counter-clockwise around their centre, the first edge
+    (corners 0-1) a short one, shape (4, 2)."""
+    points = np.asarray(points, dtype=float)
+    if points.shape != (4, 2):
+        raise ValueError(f"need four corners (4, 2), got {points.shape}")
+    centre = points.mean(axis=0)
+    ordered = points[np.argsort(np.arctan2(*(points - centre).T[::-1]))]
+    first = np.linalg.norm(ordered[1] - ordered[0])
+    second = np.linalg.norm(ordered[2] - ordered[1])
+    return ordered if first <= second else np.roll(ordered, -1, axis=0)
+
+
+def halving_fold(corners: np.ndarray, axis: np.ndarray):
+    """The fold that halves a rectangle along ``axis``: the two corners farthest along it are
+    grasped and carried onto the two nearest, over the line between them.
+
+    Returns:
+        ``(grasps, (line_a, line_b))``: the grasped corners (2, 2) and two points of the
+        fold line [m].
+    """
+    corners = np.asarray(corners, dtype=float)
+    axis = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
+    across = np.array([-axis[1], axis[0]])
+    order = np.argsort(corners @ axis)
+    targets, grasps = corners[order[:2]], corners[order[2:]]
+    grasps = grasps[np.argsort(grasps @ across)]
+    targets = targets[np.argsort(targets @ across)]
+    middles = 0.5 * (grasps + targets)
+    return grasps, (middles[0], middles[1])
+
+
+class Folding:
+    """The alignment and folding stages on one :class:`TowelCell`."""
+
+    def __init__(
+        self,
+        cell: TowelCell,
+        detector: KeypointDetector,
+        unfolding: Unfolding,
+        config: FoldConfig | None = None,
+    ):
+        self.cell = cell
+        self.detector = detector
+        self.unfolding = unfolding
+        self.config = config or FoldConfig()
+        self.corners: np.ndarray | None = None  # the flat towel's, before fold 1
+        self.stack: np.ndarray | None = None  # the stack's, before fold 2
+
+    def _corners(self) -> np.ndarray | None:
+        found = detect_corners(self.cell, self.detector)
+        return order_corners(found[:4]) if len(found) >= 4 else None
+
+    def align(self) -> Outcome:
+        corners = self._corners()
+        if corners is None:
+            return Outcome(False, "keypoint_miss", detail={"reason": "fewer than 4 corners"})
+        a, b, c, _ = corners
+        long_axis = c - b
+        turn = abs(math.atan2(long_axis[0], long_axis[1]))
+        turn = min(turn, math.pi - turn)
+        offset = float(np.linalg.norm(corners.mean(axis=0) - np.asarray(HANG_XY)))
+        detail = {"turn_deg": math.degrees(turn), "offset": offset}
+        if turn <= self.config.max_turn and offset <= self.config.max_offset:
+            self.corners = corners
+            return Outcome(True, coverage=self.cell.coverage(), detail=detail)
+        # Lift by the short edge a-b and lay the towel down again, centred and straight.
+        grasped = self._grasp_pair(np.stack([a, b]), layers=1)
+        if min(grasped) == 0:
+            return Outcome(False, "grip_lost", detail={**detail, "grasped": grasped})
+        unfolding = self.unfolding
+        span = min(float(np.linalg.norm(a - b)), 0.95 * unfolding._rest_distance())
+        height = min(self.cell.hang_height, self.cell.towel.length + 0.25)
+        unfolding._lay_down(span, height)
+        unfolding._release_both()
+        return Outcome(True, coverage=self.cell.coverage(), done=False, detail=detail)
+
+    def _grasp_pair(self, points: np.ndarray, layers: int) -> list[int]:
+        """Top-down grasps of gripper 1 and 0 at ``points`` (2, 2) moved
+        :attr:`FoldConfig.grasp_inset` towards each other; the particles each took."""
+        cell = self.cell
+        inward = points[::-1] - points
+        inward /= np.maximum(np.linalg.norm(inward, axis=1, keepdims=True), 1e-9)
+        targets = points + self.config.grasp_inset * inward
+        heights = cell.sim.surface_height(targets[None], 0.02)[0]
+        counts = []
+        for gripper, target, height in zip((1, 0), targets, heights, strict=True):
+            cell.teleport(gripper, [*target, height + 0.05])
+            cell.move([gripper], np.array([[*target, height]]), 0.3)
+            counts.append(int(cell.sim.close_grippers([gripper], layers=layers)[0, gripper]))
+        if min(counts) == 0:
+            cell.park(0)
+            cell.park(1)
+        return counts
+
+    def _fold(self, grasps: np.ndarray, line: tuple, layers: int) -> Outcome:
+        cell = self.cell
+        before = cell.coverage()
+        # Grasp inside the corners, towards the fold line's middle.
+        middle = 0.5 * (line[0] + line[1])
+        toward = middle - grasps
+        toward /= np.linalg.norm(toward, axis=1, keepdims=True)
+        points = grasps + self.config.grasp_inset * toward
+        counts = self._grasp_pair(points, layers=layers)
+        if min(counts) == 0:
+            return Outcome(False, "grip_lost", detail={"grasped": counts})
+        held = cell.sim.gripper_positions[0][[1, 0]]
+        height = float(cell.sim.surface_height(middle[None, None], 0.05)[0, 0])
+        point = np.array([line[0][0], line[0][1], height])
+        direction = np.append(line[1] - line[0], 0.0)
+        seconds = arc_duration(held, point, direction, speed=self.config.arc_speed)
+        path = fold_arc(held, point, direction, cell.frames_for(seconds))
+        follow(cell.sim, path[:, None], [1, 0], on_frame=cell._count)
+        lower = max(float(path[-1, :, 2].mean() - height) - 0.005, 0.0)
+        retreat = fold_retreat(path[-1], point, direction, 0.0, 30, lower=lower)
+        follow(cell.sim, retreat[:, None], [1, 0], on_frame=cell._count)
+        cell.park(0)
+        cell.park(1)
+        cell.settle(1.0)
+        if cell.diverged:
+            reason = cell.sim.divergence_reasons[0]
+            return Outcome(False, "other", detail={"reason": f"simulation diverged: {reason}"})
+        after = cell.coverage()
+        detail = {"grasped": counts}
+        if abs(after - 0.5 * before) > self.config.halving_tolerance:
+            detail["reason"] = f"the fold did not halve the towel ({before:.2f} -> {after:.2f})"
+            return Outcome(False, "other", after, detail=detail)
+        return Outcome(True, coverage=after, detail=detail)
+
+    def fold_1(self) -> Outcome:
+        corners = self.corners if self.corners is not None else self._corners()
+        if corners is None:
+            return Outcome(False, "keypoint_miss", detail={"reason": "fewer than 4 corners"})
+        self.corners = corners
+        _, b, c, _ = corners
+        grasps, line = halving_fold(corners, c - b)
+        return self._fold(grasps, line, layers=1)
+
+    def reposition(self) -> Outcome:
+        stack = self._corners()
+        if stack is None:
+            return Outcome(False, "keypoint_miss", detail={"reason": "fewer than 4 stack corners"})
+        self.stack = stack
+        return Outcome(True)
+
+    def fold_2(self) -> Outcome:
+        a, b, _, _ = self.corners
+        grasps, line = halving_fold(self.stack, b - a)
+        outcome = self._fold(grasps, line, layers=2)
+        detail = {**outcome.detail, **self.quality()}
+        return Outcome(outcome.ok, outcome.failure, outcome.coverage, detail=detail)
+
+    def quality(self) -> dict:
+        """The folded stack's rectangularity (top-down mask) and the spread of the towel's
+        four corners [m] (0 when all four lie on one another)."""
+        cell = self.cell
+        x = cell.positions
+        corners = x[cell.sim.mesh.corner_indices, :2]
+        spread = float(np.max(np.linalg.norm(corners[:, None] - corners[None], axis=2)))
+        extent = float(np.ptp(x[:, :2], axis=0).max()) + 0.1
+        centre = tuple(float(v) for v in x[:, :2].mean(axis=0))
+        camera = Camera.top_down(resolution=256, extent=extent, center=centre)
+        mask = Renderer(camera, cell.sim.mesh).render(cell.sim.positions).mask[0]
+        return {"rectangularity": float(rectangularity(mask)), "corner_spread": spread}

@@ -1,0 +1,108 @@
+"""One simulated run of seed 003's pipeline, crumpled towel to towel folded twice (seed
+``003_6657a2c65b0f0622.txt``): the state machine of :mod:`clothlab.pipeline.towel` driving
+the stages of :mod:`clothlab.pipeline.unfold_ir` and :mod:`clothlab.pipeline.towel_folding`.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from clothlab.cloth.towels import TOWELS, Towel
+from clothlab.perception.keypoints import KeypointDetector
+from clothlab.pipeline.towel import Trial, run_pipeline
+from clothlab.pipeline.towel_folding import FoldConfig, Folding
+from clothlab.pipeline.towel_scene import TowelCell
+from clothlab.pipeline.unfold_ir import UnfoldConfig, Unfolding
+
+#: Vertex spacing of the pipeline's towel meshes [m]: finer than the tactile pads would be
+#: best, but the engine's hanging strain grows with resolution (a 50 cm towel hanging from
+#: a corner: 1.0 % at 3.5 cm, 1.6 % at 2.5 cm, 6.1 % at 1.5 cm), so 2.5 cm, with the pinch
+#: region reaching half a spacing beyond the pads.
+PIPELINE_SPACING = 0.025
+
+
+def crumpled_starts(towel: Towel, count: int, seed: int) -> np.ndarray:
+    """``count`` crumpled states of a towel on the table [m], shape (count, P, 3); start
+    ``i`` depends only on ``(seed, i)``."""
+    from clothlab.scenes import generate_starts
+
+    return generate_starts(towel.spec(PIPELINE_SPACING), "crumpled", count, seed=seed).positions
+
+
+def trial_towels(trials: int) -> list[tuple[Towel, int]]:
+    """The towel of each trial and its start index: the 12 towels in turn (5 trials each for
+    the seed's 60)."""
+    return [(TOWELS[i % len(TOWELS)], i // len(TOWELS)) for i in range(trials)]
+
+
+def run_trial(
+    towel: Towel,
+    positions: np.ndarray,
+    detector: KeypointDetector,
+    *,
+    unfold: UnfoldConfig | None = None,
+    fold: FoldConfig | None = None,
+    max_alignments: int = 3,
+    on_stage: Callable[[str], None] | None = None,
+    on_frame: Callable[[TowelCell], None] | None = None,
+) -> tuple[Trial, TowelCell]:
+    """Runs the pipeline once on a towel lying at ``positions`` [m], shape (P, 3).
+
+    Args:
+        towel: The towel.
+        positions: Its crumpled state on the :data:`PIPELINE_SPACING` mesh.
+        detector: The corner keypoint detector.
+        unfold: Unfolding settings.
+        fold: Alignment and folding settings.
+        max_alignments: Most alignment attempts.
+        on_stage: Called with each stage's name as it starts (a video's caption).
+        on_frame: Called with the cell after every simulated frame (recording).
+
+    Returns:
+        ``(trial, cell)``: the logged trial (its stages' outcomes, coverage, timing in
+        ``trial.extra``) and the cell in its final state.
+    """
+    cell = TowelCell.create(towel, positions, PIPELINE_SPACING)
+    if on_frame is not None:
+        cell.on_frame = lambda: on_frame(cell)
+    unfolding = Unfolding(cell, detector, unfold)
+    folding = Folding(cell, detector, unfolding, fold)
+    stages = {
+        name: getattr(unfolding, name)
+        for name in (
+            "grasp_highest",
+            "grasp_lowest",
+            "trace",
+            "lay_down_traced",
+            "detect_edge",
+            "grasp_edge",
+            "lift_unfold",
+        )
+    }
+    stages.update(
+        {name: getattr(folding, name) for name in ("align", "fold_1", "reposition", "fold_2")}
+    )
+    if on_stage is not None:
+        stages = {name: _announced(name, step, on_stage) for name, step in stages.items()}
+    corners = cell.sim.mesh.corner_indices
+    visible = int(cell.visible_corners(corners).sum())
+    began = time.perf_counter()
+    trial = run_pipeline(stages, cell.coverage(), max_alignments)
+    trial.extra = {
+        "towel": towel.name,
+        "visible_corners_initially": visible,
+        "frames": cell.frames,
+        "seconds": time.perf_counter() - began,
+    }
+    return trial, cell
+
+
+def _announced(name: str, step, on_stage):
+    def run():
+        on_stage(name)
+        return step()
+
+    return run
