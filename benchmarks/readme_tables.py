@@ -30,7 +30,7 @@ from seed000_readme import fling_v1  # noqa: E402
 from seed000_unfold_readme import unfold_air  # noqa: E402
 from seed001_readme import fold_table1, tiago_fold  # noqa: E402
 from seed002_tables import SEED_NAMES, SEED_TABLE1, SEED_TABLE2  # noqa: E402
-from seed003_readme import keypoints  # noqa: E402
+from seed003_readme import keypoints, towel_pipeline  # noqa: E402
 from seed004_readme import pick  # noqa: E402
 
 SUCCESS_COVERAGE = 0.95  # FlattenConfig.success_coverage of the runs
@@ -310,6 +310,7 @@ TABLES: dict[str, Callable[[], str]] = {
     "unfold-air": lambda: unfold_air(load, _revision),
     "pick": lambda: pick(load, _revision),
     "keypoints": lambda: keypoints(load, _revision),
+    "towel-pipeline": lambda: towel_pipeline(load, _revision),
 }
 
 

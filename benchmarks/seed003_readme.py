@@ -32,3 +32,65 @@ def keypoints(load: Callable[[str], dict], revision: Callable[..., str]) -> str:
             )
     lines += ["", f"Measured at commit {revision(*results)}."]
     return "\n".join(lines)
+
+
+SUBSTEP_NAMES = {
+    "edge_tracing_and_unfolding": "Edge tracing & unfolding (Figure 1.1-1.8)",
+    "tracing_can_start": "Edge tracing can start (1.3)",
+    "edge_visible_after_tracing": "Edge visible after tracing (1.4-1.5)",
+    "corner_keypoints_detected": "Corner keypoints detected (1.5)",
+    "edge_grasped_for_lift": "Edge grasped for lift (1.6-1.8)",
+    "alignment": "Alignment (1.9-1.10)",
+    "folding": "Folding (1.11-1.16)",
+    "end_to_end_success": "End-to-end success",
+}
+COVERAGE_NAMES = {
+    "initial": "Initial",
+    "tracing_result": "Tracing result (1.5)",
+    "lift_result": "Lift result (1.8)",
+    "first_fold": "First fold (1.12)",
+    "second_fold": "Second fold (1.16)",
+}
+
+
+def _share(done: int, counted: int) -> str:
+    return f"{done}/{counted} ({100 * done / counted:.0f} %)" if counted else f"{done}/0"
+
+
+def towel_pipeline(load: Callable[[str], dict], revision: Callable[..., str]) -> str:
+    """Seed 003's Tables 1 and 2 and the failure modes, simulated beside the seed's."""
+    result = load("towel_pipeline")
+    seed = result["seed_tables"]
+    rows = {**result["substeps"], "end_to_end_success": result["end_to_end_success"]}
+    lines = ["| Table 1: substep | clothlab (simulated) | seed 003 (real robot) |", "|---|---|---|"]
+    for key, name in SUBSTEP_NAMES.items():
+        lines.append(f"| {name} | {_share(*rows[key])} | {_share(*seed['substeps'][key])} |")
+    lines += [
+        "",
+        "| Table 2: coverage at | clothlab (trials) | seed 003 (trials) |",
+        "|---|---|---|",
+    ]
+    for key, name in COVERAGE_NAMES.items():
+        row = result["coverage"][key]
+        mean = "–" if row["mean"] is None else f"{100 * row['mean']:.0f} %"
+        theirs = seed["coverage"][key]
+        lines.append(
+            f"| {name} | {mean} ({row['trials']}) | {100 * theirs[0]:.0f} % ({theirs[1]}) |"
+        )
+    lines += ["", "| trials ended by | clothlab | seed 003 |", "|---|---|---|"]
+    for mode, count in result["failures"].items():
+        theirs = seed["failures"].get(mode)
+        lines.append(
+            f"| {mode.replace('_', ' ')} | {count} | {'–' if theirs is None else theirs} |"
+        )
+    lines += [
+        "",
+        "| towel | trials through fold 2 | rectangularity | corner spread [cm] |",
+        "|---|---|---|---|",
+    ]
+    for name, folds in result["fold_quality"].items():
+        shape = sum(f["rectangularity"] for f in folds) / len(folds)
+        spread = sum(f["corner_spread"] for f in folds) / len(folds)
+        lines.append(f"| {name} | {len(folds)} | {shape:.2f} | {100 * spread:.1f} |")
+    lines += ["", f"Measured at commit {revision(result)}."]
+    return "\n".join(lines)

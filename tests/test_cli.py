@@ -92,6 +92,8 @@ def test_starts_command_prints_coverage(tmp_path, capsys):
         (["bench", "keypoints", "--detector", "telepathy"], "--detector"),
         (["bench", "keypoints", "--detector", "random", "--weights", "x.npz"], "--detector"),
         (["bench", "keypoints", "--first-seed", "2000000"], "--first-seed"),
+        (["bench", "towel-pipeline", "--trials", "0"], "--trials"),
+        (["bench", "towel-pipeline", "--seed", "-1"], "--seed"),
     ],
 )
 def test_bad_arguments_end_in_one_line_naming_the_flag(capsys, argv, flag):

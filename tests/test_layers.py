@@ -27,7 +27,7 @@ LAYERS = [
     {"data"},
     {"learning"},
     {"bench"},
-    {"demo", "demo_unfold", "demo_pick", "sweep", "measure", "cli", "cli_record"},
+    {"demo", "demo_unfold", "demo_pick", "demo_pipeline", "sweep", "measure", "cli", "cli_record"},
 ]
 RANK = {name: rank for rank, names in enumerate(LAYERS) for name in names}
 

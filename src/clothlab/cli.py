@@ -57,39 +57,9 @@ def _parse(commands: dict[str, type], argv: list[str], prog: str, description: s
 
 
 def _demo(config) -> None:
-    from rich.console import Console
+    from clothlab.demo import print_summary, run_demo
 
-    from clothlab.demo import run_demo
-    from clothlab.demo_pick import pick_lines
-
-    summary = run_demo(config)
-    console = Console()
-    if "pick" in summary:
-        console.print(pick_lines(list(summary.values()), config.out))
-        return
-    if "unfold_air" in summary:
-        trial = summary["unfold_air"]
-        outcome = "held by both grippers" if trial["grasp_success"] else trial["failure"]
-        console.print(
-            f"the {trial['policy']} grasp on {trial['item']}: {outcome}, stretched to coverage "
-            f"[bold]{trial['coverage']:.3f}[/bold]"
-        )
-        for name in ("unfold_air.gif", "metrics.json"):
-            console.print(f"  wrote {config.out / name}")
-        return
-    console.print(
-        f"{summary['policy']} flattened a {summary['init']} {summary['cloth']}: coverage "
-        f"{summary['initial_coverage']:.3f} -> [bold]{summary['final_coverage']:.3f}[/bold] in "
-        f"{summary['actions']} actions"
-    )
-    if "fling" in summary:
-        console.print(
-            f"the fling policy spread a {summary['fling']['cloth_length']:.2f} m cloth to coverage "
-            f"[bold]{summary['fling']['coverage']:.3f}[/bold]"
-        )
-    names = ["demo.gif", "steps.png", "coverage.png", "report.html", "metrics.json"]
-    for name in names + (["fling.gif"] if "fling" in summary else []):
-        console.print(f"  wrote {config.out / name}")
+    print_summary(config, run_demo(config))
 
 
 def _envs(_: Envs) -> None:

@@ -41,7 +41,8 @@ class DemoConfig(CommandConfig):
     """flatten (the flattening episode, and the fling unless --no-fling), unfold-air (one
     unfolding-in-the-air trial with the grasp-point network: unfold_air.gif, metrics.json) or
     pick (the PPO policies pick a held-out bottle, with the jaw and the five-finger hand, and a
-    crumpled cloth from the moving belt: pick.gif, pick_hand.gif, pick_textile.gif)."""
+    crumpled cloth from the moving belt: pick.gif, pick_hand.gif, pick_textile.gif) or
+    pipeline (seed 003's towel pipeline, crumpled to folded twice: pipeline.gif)."""
     item: int = 0
     """--stage unfold-air: the item (0-3 towels, 4-7 T-shirts; 2, 3, 6, 7 unseen in training)."""
     fps: int = 20
@@ -54,7 +55,7 @@ class DemoConfig(CommandConfig):
         require_flag("policy", self.policy in names, f"must be one of {names}", self.policy)
         require_flag("seed", self.seed >= 0, "must be >= 0", self.seed)
         require_flag("fps", self.fps > 0, "must be > 0", self.fps)
-        stages = ("flatten", "unfold-air", "pick")
+        stages = ("flatten", "unfold-air", "pick", "pipeline")
         require_flag("stage", self.stage in stages, f"must be one of {stages}", self.stage)
         require_flag("item", 0 <= self.item < 8, "must lie in [0, 8)", self.item)
 
@@ -69,6 +70,12 @@ def run_demo(config: DemoConfig) -> dict:
             "pick_hand": run_pick_segment(config.out, config.seed, config.fps, gripper="hand"),
             "pick_textile": run_pick_segment(config.out, config.seed, config.fps, "textile"),
         }
+        (config.out / "metrics.json").write_text(json.dumps(summary, indent=2))
+        return summary
+    if config.stage == "pipeline":
+        from clothlab.demo_pipeline import run_pipeline_segment
+
+        summary = {"pipeline": run_pipeline_segment(config.out, config.fps)}
         (config.out / "metrics.json").write_text(json.dumps(summary, indent=2))
         return summary
     if config.stage == "unfold-air":
@@ -262,3 +269,44 @@ img{{margin:0.5em}} table{{border-collapse:collapse}} td,th{{border:1px solid #c
 {fling}
 </body></html>
 """
+
+
+def print_summary(config: DemoConfig, summary: dict) -> None:
+    """Prints what the demo did and the files it wrote."""
+    from rich.console import Console
+
+    from clothlab.demo_pick import pick_lines
+
+    console = Console()
+    if "pick" in summary or "pipeline" in summary:
+        from clothlab.demo_pipeline import pipeline_lines
+
+        pick = "pick" in summary
+        values = list(summary.values())
+        console.print(
+            pick_lines(values, config.out) if pick else pipeline_lines(values[0], config.out)
+        )
+        return
+    if "unfold_air" in summary:
+        trial = summary["unfold_air"]
+        outcome = "held by both grippers" if trial["grasp_success"] else trial["failure"]
+        console.print(
+            f"the {trial['policy']} grasp on {trial['item']}: {outcome}, stretched to coverage "
+            f"[bold]{trial['coverage']:.3f}[/bold]"
+        )
+        for name in ("unfold_air.gif", "metrics.json"):
+            console.print(f"  wrote {config.out / name}")
+        return
+    console.print(
+        f"{summary['policy']} flattened a {summary['init']} {summary['cloth']}: coverage "
+        f"{summary['initial_coverage']:.3f} -> [bold]{summary['final_coverage']:.3f}[/bold] in "
+        f"{summary['actions']} actions"
+    )
+    if "fling" in summary:
+        console.print(
+            f"the fling policy spread a {summary['fling']['cloth_length']:.2f} m cloth to coverage "
+            f"[bold]{summary['fling']['coverage']:.3f}[/bold]"
+        )
+    names = ["demo.gif", "steps.png", "coverage.png", "report.html", "metrics.json"]
+    for name in names + (["fling.gif"] if "fling" in summary else []):
+        console.print(f"  wrote {config.out / name}")

@@ -54,6 +54,7 @@ SUITES: dict[str, str] = {
     "fold": "clothlab.bench.fold",
     "keypoints": "clothlab.bench.keypoints",
     "tiago-fold": "clothlab.bench.tiago_fold",
+    "towel-pipeline": "clothlab.bench.towel_pipeline",
     "pick": "clothlab.bench.pick",
     "unfold-air": "clothlab.bench.unfold_air",
 }

@@ -49,6 +49,8 @@ class FoldConfig:
         arc_speed: Mean gripper speed along a fold arc [m/s].
         halving_tolerance: Allowed difference of a fold's coverage from half the coverage
             before it [-].
+        corner_threshold: Least heatmap score of a corner when all four are needed (lower
+            than the edge detection's 0.3: four are known to be there) [-].
     """
 
     max_turn: float = math.radians(10.0)
@@ -56,6 +58,7 @@ class FoldConfig:
     grasp_inset: float = 0.01
     arc_speed: float = 0.2
     halving_tolerance: float = 0.1
+    corner_threshold: float = 0.1
 
 
 def order_corners(points: np.ndarray) -> np.ndarray:
@@ -108,7 +111,7 @@ class Folding:
         self.stack: np.ndarray | None = None  # the stack's, before fold 2
 
     def _corners(self) -> np.ndarray | None:
-        found = detect_corners(self.cell, self.detector)
+        found = detect_corners(self.cell, self.detector, self.config.corner_threshold)
         return order_corners(found[:4]) if len(found) >= 4 else None
 
     def align(self) -> Outcome:

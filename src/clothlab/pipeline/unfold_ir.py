@@ -402,12 +402,14 @@ def _unit(vector: np.ndarray) -> np.ndarray:
     return flat / norm if norm > 1e-9 else np.array([1.0, 0.0, 0.0])
 
 
-def detect_corners(cell: TowelCell, detector: KeypointDetector) -> np.ndarray:
-    """Table points ``(x, y)`` [m] of the corners the detector finds in the top image,
-    strongest first, shape (K, 2)."""
+def detect_corners(
+    cell: TowelCell, detector: KeypointDetector, threshold: float = 0.3
+) -> np.ndarray:
+    """Table points ``(x, y)`` [m] of the (at most four) corners the detector finds in the
+    top image with a heatmap score of at least ``threshold``, strongest first, shape (K, 2)."""
     output = cell.look("top")
     camera = cell.renderer("top").camera
-    peaks = detector.detect(output.rgb[0], max_keypoints=4)
+    peaks = detector.detect(output.rgb[0], threshold, max_keypoints=4)
     if len(peaks) == 0:
         return np.zeros((0, 2))
     columns = np.clip(np.rint(peaks[:, 0]).astype(int), 0, camera.width - 1)

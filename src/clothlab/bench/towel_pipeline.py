@@ -1,0 +1,142 @@
+"""``clothlab bench towel-pipeline``: seed 003's crumpled-to-folded towel pipeline in
+simulation, scored the seed's way (seed ``003_6657a2c65b0f0622.txt``, Tables 1-2).
+
+Trial ``i`` takes towel ``i mod 12`` of :data:`clothlab.cloth.towels.TOWELS` from crumpled
+start ``i div 12`` of the set with seed ``--seed`` (60 trials: 5 per towel, as the seed).
+Each trial runs the state machine once (:func:`clothlab.pipeline.towel_trial.run_trial`).
+Reported: ``end_to_end_success``, ``substeps`` (Table 1: each row counts the trials that got
+through the row before it), ``coverage`` (Table 2: mean coverage at each row over the trials
+that reached it, with their number), ``failures`` (trials ended by each failure mode), the
+fold quality per towel (rectangularity and corner spread after the second fold) and every
+trial's log.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+from clothlab.bench import Suite, git_revision
+from clothlab.checks import CommandConfig, require_flag, require_writable
+from clothlab.serialization import jsonable, machine
+
+#: The seed's Table 1 [successes, trials counted] and Table 2 [mean coverage, trials].
+SEED_SUBSTEPS = {
+    "edge_tracing_and_unfolding": [23, 60],
+    "tracing_can_start": [58, 60],
+    "edge_visible_after_tracing": [27, 58],
+    "corner_keypoints_detected": [25, 27],
+    "edge_grasped_for_lift": [23, 25],
+    "alignment": [18, 23],
+    "folding": [17, 18],
+    "end_to_end_success": [17, 60],
+}
+SEED_COVERAGE = {
+    "initial": [0.28, 60],
+    "tracing_result": [0.62, 53],
+    "lift_result": [0.97, 23],
+    "first_fold": [0.51, 18],
+    "second_fold": [0.27, 17],
+}
+SEED_FAILURES = {"grip_lost": 9, "failed_release": 6, "edge_not_exposed": 16}
+
+
+@dataclass
+class TowelPipelineBench(CommandConfig):
+    """Seed 003's towel pipeline, crumpled to folded twice, on the 12 towels (Tables 1-2)."""
+
+    trials: int = 60
+    """Trials; trial i takes towel i mod 12 (60: five per towel, as the seed)."""
+    seed: int = 0
+    """Seed of the crumpled starts."""
+    weights: Path | None = None
+    """A `clothlab train keypoints` file to use instead of the shipped detector."""
+    json: str | None = None
+    """Write the results as JSON to this path, or '-' for standard output."""
+    progress: bool = True
+    """Show a progress bar."""
+
+    def validate(self) -> None:
+        require_flag("trials", self.trials >= 1, "must be >= 1", self.trials)
+        require_flag("seed", self.seed >= 0, "must be >= 0", self.seed)
+        require_writable("json", self.json)
+
+
+def run_towel_pipeline_bench(args: TowelPipelineBench) -> dict:
+    """Runs the trials and tabulates them."""
+    from clothlab.perception.keypoints import DEFAULT_WEIGHTS, KeypointDetector
+    from clothlab.pipeline.towel import coverage_table, failure_counts, substep_table
+    from clothlab.pipeline.towel_trial import crumpled_starts, run_trial, trial_towels
+    from clothlab.progress import progress_bar
+
+    revision = git_revision()
+    detector = KeypointDetector.load(args.weights or DEFAULT_WEIGHTS)
+    plan = trial_towels(args.trials)
+    starts: dict[str, Any] = {}
+    for towel, _ in plan:
+        if towel.name not in starts:
+            count = sum(t.name == towel.name for t, _ in plan)
+            starts[towel.name] = crumpled_starts(towel, count, args.seed)
+    trials, logs = [], []
+    began = time.perf_counter()
+    with progress_bar(args.progress, "towel pipeline", len(plan)) as advance:
+        for n, (towel, index) in enumerate(plan):
+            trial, cell = run_trial(towel, starts[towel.name][index], detector)
+            trials.append(trial)
+            logs.append({"trial": n, "start": index, **trial.to_json()})
+            advance(1)
+    quality: dict[str, list] = {}
+    for log in logs:
+        last = log["outcomes"][-1]
+        if log["states"][-1] == "fold_2" and "rectangularity" in last:
+            quality.setdefault(log["towel"], []).append(
+                {
+                    "rectangularity": last["rectangularity"],
+                    "corner_spread": last["corner_spread"],
+                    "success": log["success"],
+                }
+            )
+    substeps = substep_table(trials)
+    return {
+        "end_to_end_success": substeps.pop("end_to_end_success"),
+        "substeps": substeps,
+        "coverage": coverage_table(trials),
+        "failures": failure_counts(trials),
+        "fold_quality": quality,
+        "seed_tables": {
+            "substeps": SEED_SUBSTEPS,
+            "coverage": SEED_COVERAGE,
+            "failures": SEED_FAILURES,
+        },
+        "trials": logs,
+        "seconds": time.perf_counter() - began,
+        "config": jsonable(asdict(args)),
+        "git_revision": revision,
+        "machine": machine(),
+    }
+
+
+def towel_pipeline_table(args: TowelPipelineBench, results: dict) -> Any:
+    """Table 1 beside the seed's, then the end-to-end row."""
+    from rich.table import Table
+
+    table = Table(title=f"towel pipeline: {args.trials} trials (seed 003 Table 1 beside)")
+    for column in ("substep", "clothlab", "seed 003"):
+        table.add_column(column)
+    rows = {**results["substeps"], "end_to_end_success": results["end_to_end_success"]}
+    for name, (done, counted) in rows.items():
+        seed = SEED_SUBSTEPS[name]
+        share = f" ({done / counted:.0%})" if counted else ""
+        table.add_row(name, f"{done}/{counted}{share}", f"{seed[0]}/{seed[1]}")
+    for name, row in results["coverage"].items():
+        mean = "-" if row["mean"] is None else f"{row['mean']:.0%}"
+        seed = SEED_COVERAGE[name]
+        table.add_row(
+            f"coverage: {name}", f"{mean} ({row['trials']})", f"{seed[0]:.0%} ({seed[1]})"
+        )
+    return table
+
+
+SUITE = Suite(TowelPipelineBench, run_towel_pipeline_bench, towel_pipeline_table, ())

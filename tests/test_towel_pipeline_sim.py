@@ -1,0 +1,130 @@
+"""Seed 003's towel pipeline on the simulator: the pretrace's geometry, tracing a hanging
+towel's edge with the tactile fingertips, the fold planning, one whole trial, and the
+benchmark's command line."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from clothlab.cloth.towels import towel
+from clothlab.perception.keypoints import KeypointDetector
+from clothlab.pipeline.towel_folding import halving_fold, order_corners
+from clothlab.pipeline.towel_scene import TowelCell
+from clothlab.pipeline.towel_trial import PIPELINE_SPACING, crumpled_starts, run_trial
+from clothlab.pipeline.unfold_ir import Unfolding, plane_normal, silhouette_edge
+
+
+def test_the_pretrace_finds_the_edge_of_a_hanging_sheet():
+    # A sheet in the plane y = 0.1, its right edge at x = 0.2, held at its top right corner.
+    xs, zs = np.meshgrid(np.linspace(-0.2, 0.2, 41), np.linspace(0.4, 1.0, 61))
+    points = np.column_stack([xs.ravel(), np.full(xs.size, 0.1), zs.ravel()])
+    hold = np.array([0.2, 0.1, 1.0])
+    assert abs(plane_normal(points) @ [0.0, 1.0, 0.0]) == pytest.approx(1.0)
+    point, rotation = silhouette_edge(points, hold, 0.07, np.array([1.0, 0.0, 0.0]))
+    assert point == pytest.approx([0.2, 0.1, 0.93], abs=0.011)
+    u, v, n = rotation.T
+    assert u == pytest.approx([0.0, 0.0, -1.0], abs=1e-6), "down along the edge"
+    assert v == pytest.approx([1.0, 0.0, 0.0], abs=1e-6), "out of the cloth"
+    assert np.allclose(rotation.T @ rotation, np.eye(3)) and np.linalg.det(rotation) > 0
+    assert abs(n[1]) == pytest.approx(1.0)
+    assert silhouette_edge(points[:5], hold, 0.07, np.array([1.0, 0.0, 0.0])) is None
+
+
+def test_tracing_a_hanging_towel_stops_at_the_next_corner():
+    # A kitchen towel hangs from one corner; the fingertips close on the edge 7 cm below
+    # it (found in the side camera's point cloud) and slide down it to the next corner.
+    item = towel("kitchen-towel-50x70")
+    cell = TowelCell.create(item, np.zeros((1, 3)).repeat(_particles(item), 0), PIPELINE_SPACING)
+    rest = cell.sim.mesh.rest_positions
+    corners = cell.sim.mesh.corner_indices
+    offset = rest - rest[corners[0]]
+    diagonal = (rest[corners[2]] - rest[corners[0]]) / np.linalg.norm(
+        rest[corners[2]] - rest[corners[0]]
+    )
+    down = offset @ diagonal
+    side = offset @ np.array([-diagonal[1], diagonal[0]])
+    hanging = np.column_stack([side - 0.1, 0.003 * np.sin(9 * down), cell.hang_height - down])
+    cell.sim.reset(hanging[None])
+    cell.teleport(1, hanging[corners[0]])
+    assert cell.sim.close_grippers([1])[0, 1] > 0
+    cell.settle(3.0)
+    outcome = Unfolding(cell, KeypointDetector.load()).trace()
+    assert outcome.ok and outcome.detail["trace_status"] == "corner"
+    assert outcome.detail["travelled"] > 0.2
+    pads = cell.sim.gripper_positions[0, 0]
+    nearest = np.linalg.norm(cell.positions[corners[1:]] - pads, axis=1).min()
+    assert nearest < 0.03, "the trace ends with the next corner between the fingertips"
+    assert cell.sim.grasped_counts[0, 0] > 0 and not cell.diverged
+
+
+def _particles(item) -> int:
+    from clothlab.cloth import build_mesh
+
+    return build_mesh(item.spec(PIPELINE_SPACING)).num_particles
+
+
+def test_fold_planning_halves_the_towel_along_the_asked_axis():
+    corners = np.array([[0.3, 0.5], [-0.3, 0.5], [-0.3, -0.5], [0.3, -0.5]])
+    ordered = order_corners(corners[[2, 0, 3, 1]])
+    assert np.linalg.norm(ordered[1] - ordered[0]) == pytest.approx(0.6), "short edge first"
+    grasps, (a, b) = halving_fold(ordered, np.array([0.0, 1.0]))
+    assert sorted(grasps[:, 1]) == [0.5, 0.5], "the far short edge is carried"
+    assert a[1] == pytest.approx(0.0) and b[1] == pytest.approx(0.0), "over the middle"
+    with pytest.raises(ValueError, match="four corners"):
+        order_corners(corners[:3])
+
+
+def test_one_trial_is_logged_and_repeats_exactly():
+    item = towel("washcloth-30x30")
+    start = crumpled_starts(item, 1, seed=0)[0]
+    detector = KeypointDetector.load()
+    seen = []
+    first, cell = run_trial(item, start, detector, on_stage=seen.append)
+    again, _ = run_trial(item, start, detector)
+    log = first.to_json()
+    assert log["states"] == seen and log["states"][0] == "grasp_highest"
+    assert _without_timing(log) == _without_timing(again.to_json()), "same start, same trial"
+    assert json.loads(json.dumps(log))["towel"] == item.name and log["frames"] > 0
+    assert 0.0 < log["coverage"]["initial"] <= 1.0
+    assert log["success"] or log["failure"] is not None
+
+
+def _without_timing(log: dict) -> dict:
+    return {k: v for k, v in log.items() if k != "seconds"}
+
+
+def test_the_benchmark_writes_the_seeds_tables_as_json(tmp_path):
+    from clothlab.cli import main
+
+    out = tmp_path / "towel.json"
+    main(["bench", "towel-pipeline", "--trials", "2", "--json", str(out), "--no-progress"])
+    results = json.loads(out.read_text())
+    assert results["end_to_end_success"][1] == 2 and len(results["trials"]) == 2
+    assert results["substeps"]["tracing_can_start"][1] == 2
+    assert set(results["coverage"]) == {
+        "initial",
+        "tracing_result",
+        "lift_result",
+        "first_fold",
+        "second_fold",
+    }
+    assert results["coverage"]["initial"]["trials"] == 2
+    assert sum(results["failures"].values()) + results["end_to_end_success"][0] == 2
+    assert [t["towel"] for t in results["trials"]] == ["washcloth-30x30", "napkin-40x40"]
+
+
+def test_the_pipeline_demo_films_the_whole_run(tmp_path, capsys):
+    import imageio.v3 as iio
+
+    from clothlab.cli import main
+
+    main(["demo", "--stage", "pipeline", "--out", str(tmp_path), "--no-progress"])
+    printed = capsys.readouterr().out
+    metrics = json.loads((tmp_path / "metrics.json").read_text())["pipeline"]
+    assert metrics["success"], "the demo's default trial folds the towel twice"
+    assert metrics["states"][-1] == "fold_2" and "folded twice" in printed
+    video = iio.imread(tmp_path / "pipeline.gif")
+    assert video.ndim == 4 and len(video) > 100
