@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pytest
 
+from clothlab.bench.towel_pipeline import SEED_SUBSTEPS
 from clothlab.pipeline.towel import (
     STAGES,
     Outcome,
@@ -104,17 +105,8 @@ def test_the_tables_count_like_the_seed():
         + [(None, "grip_lost")] * 17
     )
     trials = [run_pipeline(scripted(stage, mode)[0], initial_coverage=0.28) for stage, mode in plan]
-    table = substep_table(trials)
-    assert table == {
-        "tracing_can_start": [58, 60],
-        "edge_visible_after_tracing": [27, 58],
-        "corner_keypoints_detected": [25, 27],
-        "edge_grasped_for_lift": [23, 25],
-        "alignment": [18, 23],
-        "folding": [17, 18],
-        "edge_tracing_and_unfolding": [23, 60],
-        "end_to_end_success": [17, 60],
-    }
+    # The seed's Table 1, as the benchmark prints it beside the simulated one.
+    assert substep_table(trials) == SEED_SUBSTEPS
     coverage = coverage_table(trials)
     assert coverage["initial"]["trials"] == 60
     assert coverage["tracing_result"] == {"mean": pytest.approx(0.62), "trials": 53}

@@ -58,13 +58,12 @@ from clothlab.sim.layout import (
     THIN_CONTACT,
     THIN_SKIN,
 )
-from clothlab.sim.pinch import (
-    PINCH_FORCE,
-    TAUT_FACTOR,
-    hold_sticking,
-    project_pinches,
-    release_and_judge,
-    update_pinch_members,
+from clothlab.sim.pinch import TAUT_FACTOR
+from clothlab.sim.pinch_steps import (
+    pinch_after_limiter,
+    pinch_before_limiter,
+    pinch_frame_start,
+    pinch_work,
 )
 from clothlab.sim.stages import (
     frame_status,
@@ -116,18 +115,7 @@ def simulate_env(env, num_frames, state, topology, colliders, scratch, settings)
     bend_step = scratch.bend_step[env]
     reaction = state.reaction[env]
     num_grippers = grip0.shape[0]
-    pinched_to, pinch_frame = state.pinched_to[env], state.pinch_frame[env]
-    pinch_box, pinch_grip = state.pinch_box[env], state.pinch_grip[env]
-    has_pinch = False
-    for g in range(num_grippers):
-        if pinch_grip[g, PINCH_FORCE] > 0.0:
-            has_pinch = True
-    pinch_counts = np.zeros(num_grippers, dtype=np.int64)
-    pad_now = np.empty((num_grippers, 3))
-    pad_motion = np.empty((num_grippers, 3))
-    sticking = np.ones(num_grippers, dtype=np.bool_)
-    slip_direction = np.zeros((num_grippers, 3))
-    pull_before = np.zeros((num_grippers, 3))
+    pinch = pinch_work(state, env)
     collider_reaction = reaction[num_grippers:]
     x_backup, v_backup = scratch.x_backup[env], scratch.v_backup[env]
     num_substeps = int(settings[NUM_SUBSTEPS])
@@ -164,21 +152,8 @@ def simulate_env(env, num_frames, state, topology, colliders, scratch, settings)
         x_backup[:] = x
         v_backup[:] = v
         reaction[:] = 0.0
-        if has_pinch:
-            alpha_frame = frame / num_frames
-            for g in range(num_grippers):
-                for k in range(3):
-                    pad_now[g, k] = grip0[g, k] + alpha_frame * (grip1[g, k] - grip0[g, k])
-            update_pinch_members(
-                x,
-                attached_to,
-                pinched_to,
-                pad_now,
-                pinch_frame,
-                pinch_box,
-                pinch_grip,
-                pinch_counts,
-            )
+        if pinch.active:
+            pinch_frame_start(state, env, pinch, frame / num_frames)
         for sub in range(num_substeps):
             step_index = frame * num_substeps + sub
             alpha = (step_index + 1) / total_substeps
@@ -291,27 +266,8 @@ def simulate_env(env, num_frames, state, topology, colliders, scratch, settings)
             project_tethers(x, w, tether_anchors, tether_lengths, reaction, inv_dt)
             # Before strain limiting, so that a taut cloth slides through a pinch instead of
             # being overstretched by its friction.
-            if has_pinch:
-                for g in range(num_grippers):
-                    for k in range(3):
-                        pad_now[g, k] = grip0[g, k] + alpha * (grip1[g, k] - grip0[g, k])
-                        pad_motion[g, k] = (alpha - alpha_prev) * (grip1[g, k] - grip0[g, k])
-                project_pinches(
-                    x,
-                    x_prev,
-                    w,
-                    pinched_to,
-                    pad_now,
-                    pad_motion,
-                    pinch_frame,
-                    pinch_grip,
-                    sticking,
-                    slip_direction,
-                    False,
-                    dt,
-                    reaction,
-                )
-                hold_sticking(w, attached_to, pinched_to, sticking, reaction, pull_before)
+            if pinch.active:
+                pinch_before_limiter(state, env, x_prev, w, pinch, alpha, alpha_prev, dt)
             for sweep in range(strain_limiting_sweeps):
                 worst = limit_strain(
                     x,
@@ -327,41 +283,9 @@ def simulate_env(env, num_frames, state, topology, colliders, scratch, settings)
                 )
                 if worst <= 2.0 * strain_tolerance:
                     break
-            if has_pinch:
-                project_pinches(
-                    x,
-                    x_prev,
-                    w,
-                    pinched_to,
-                    pad_now,
-                    pad_motion,
-                    pinch_frame,
-                    pinch_grip,
-                    sticking,
-                    slip_direction,
-                    True,
-                    dt,
-                    reaction,
-                )
-                release_and_judge(
-                    x,
-                    w,
-                    inv_mass,
-                    attached_to,
-                    pinched_to,
-                    constraints,
-                    rest_length,
-                    TAUT_FACTOR * strain_tolerance,
-                    tether_anchors,
-                    tether_lengths,
-                    pad_now,
-                    pinch_frame,
-                    pinch_grip,
-                    sticking,
-                    reaction,
-                    pull_before,
-                    slip_direction,
-                    dt,
+            if pinch.active:
+                pinch_after_limiter(
+                    state, topology, env, x_prev, w, pinch, TAUT_FACTOR * strain_tolerance, dt
                 )
             # Constraint sweeps may have pushed particles back into supports and through
             # layers: the last word goes to non-penetration. First the supports at the cloth's
