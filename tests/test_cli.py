@@ -94,6 +94,7 @@ def test_starts_command_prints_coverage(tmp_path, capsys):
         (["bench", "keypoints", "--first-seed", "2000000"], "--first-seed"),
         (["bench", "towel-pipeline", "--trials", "0"], "--trials"),
         (["bench", "towel-pipeline", "--seed", "-1"], "--seed"),
+        (["bench", "towel-pipeline", "--weights", "missing.npz"], "--weights"),
     ],
 )
 def test_bad_arguments_end_in_one_line_naming_the_flag(capsys, argv, flag):

@@ -61,6 +61,13 @@ class TowelPipelineBench(CommandConfig):
     def validate(self) -> None:
         require_flag("trials", self.trials >= 1, "must be >= 1", self.trials)
         require_flag("seed", self.seed >= 0, "must be >= 0", self.seed)
+        if self.weights is not None:
+            require_flag(
+                "weights",
+                Path(self.weights).is_file(),
+                "must be a file written by `clothlab train keypoints`",
+                self.weights,
+            )
         require_writable("json", self.json)
 
 
