@@ -132,10 +132,10 @@ class Folding:
         if min(grasped) == 0:
             return Outcome(False, "grip_lost", detail={**detail, "grasped": grasped})
         unfolding = self.unfolding
-        span = min(float(np.linalg.norm(a - b)), 0.95 * unfolding._rest_distance())
+        span = min(float(np.linalg.norm(a - b)), 0.95 * unfolding.rest_distance())
         height = min(self.cell.hang_height, self.cell.towel.length + 0.25)
-        unfolding._lay_down(span, height)
-        unfolding._release_both()
+        unfolding.lay_down(span, height)
+        unfolding.release_both()
         return Outcome(True, coverage=self.cell.coverage(), done=False, detail=detail)
 
     def _grasp_pair(self, points: np.ndarray, layers: int) -> list[int]:

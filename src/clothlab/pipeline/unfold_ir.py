@@ -259,8 +259,8 @@ class Unfolding:
     # ------------------------------------------------------------------ 1.5
     def lay_down_traced(self) -> Outcome:
         cell = self.cell
-        self._lay_down(0.9 * self._rest_distance(), cell.hang_height)
-        ends = self._release_both()
+        self.lay_down(0.9 * self.rest_distance(), cell.hang_height)
+        ends = self.release_both()
         outcome = self._diverged()
         if outcome is not None:
             return outcome
@@ -292,7 +292,7 @@ class Unfolding:
         self.laid_ends = cell.positions[corners]
         return Outcome(True, coverage=coverage, detail=detail)
 
-    def _lay_down(self, span: float, height: float) -> None:
+    def lay_down(self, span: float, height: float) -> None:
         """Brings the two grasps level ``span`` apart at ``height`` and sweeps the hanging
         towel down onto the table, grasps leading, so that it lies flat behind them."""
         cell = self.cell
@@ -306,7 +306,7 @@ class Unfolding:
         lowered = [0.0, -drop, 0.03 - hang]
         cell.move([1, 0], np.stack([left + lowered, right + lowered]), 2.5)
 
-    def _rest_distance(self) -> float:
+    def rest_distance(self) -> float:
         """Shortest rest-shape distance between what the two grippers hold [m] (the towel is
         flat at rest, so no path through it is shorter), less the spread of each grasp."""
         rest = self.cell.sim.mesh.rest_positions
@@ -316,7 +316,9 @@ class Unfolding:
         closest = float(np.linalg.norm(a[:, None] - b[None], axis=2).min())
         return max(0.02, closest - 2.0 * GRIP_RADIUS)
 
-    def _release_both(self) -> list[np.ndarray]:
+    def release_both(self) -> list[np.ndarray]:
+        """Opens both grippers, lifts them clear and parks them; the particles gripper 1 and
+        gripper 0 held."""
         cell = self.cell
         ends = [cell.held(1), cell.held(0)]
         cell.sim.open_grippers()
@@ -382,7 +384,7 @@ class Unfolding:
     def lift_unfold(self) -> Outcome:
         cell = self.cell
         a, b = cell.sim.gripper_positions[0, 1], cell.sim.gripper_positions[0, 0]
-        span = min(float(np.linalg.norm((b - a)[:2])), 0.95 * self._rest_distance())
+        span = min(float(np.linalg.norm((b - a)[:2])), 0.95 * self.rest_distance())
         height = min(cell.hang_height, max(cell.towel.width, cell.towel.length) + 0.2)
         centre = 0.5 * (a + b)
         left = np.array([centre[0], centre[1], height]) - 0.5 * span * _unit(b - a)
@@ -391,8 +393,8 @@ class Unfolding:
         if min(len(cell.held(0)), len(cell.held(1))) == 0:
             return self._failed("grip_lost", "a corner slipped out during the lift")
         cell.settle(1.0)
-        self._lay_down(span, height + 0.05)
-        self._release_both()
+        self.lay_down(span, height + 0.05)
+        self.release_both()
         return self._diverged() or Outcome(True, coverage=self.cell.coverage())
 
 
