@@ -1,2 +1,4 @@
-"""Whole-task pipelines: the towel pipeline state machine (seed 003) and the tactile
-tracing servo its unfolding uses."""
+"""Whole-task pipelines: seed 003's towel pipeline, from a crumpled towel to a towel folded
+twice. The state machine and its tables (``towel``), the tactile tracing servo
+(``tracing``), the simulated work cell (``towel_scene``), UnfoldIR's stages (``unfold_ir``),
+alignment and the fold arcs (``towel_folding``) and one trial (``towel_trial``)."""

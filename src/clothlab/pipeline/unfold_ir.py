@@ -7,7 +7,7 @@ The stages, each returning a :class:`clothlab.pipeline.towel.Outcome`:
 2. ``grasp_lowest``: lifted to the hang height; the side depth camera's lowest point is
    grasped by gripper 1, then gripper 0 lets go and the towel hangs from gripper 1.
 3. ``trace``: the "pretrace" finds the towel's silhouette edge a few centimetres below the
-   held point in the side camera's point cloud (its side nearest gripper 0); gripper 0 closes
+   held point in the side camera's point cloud (on its +x side); gripper 0 closes
    its tactile fingertips on it as a sliding pinch (:meth:`clothlab.sim.ClothSim.close_pinch`)
    and the tactile servo (:func:`clothlab.pipeline.tracing.tracing_step`) slides down along
    the edge until the sensor reads a corner or the cloth is about to slip out, then grips.
