@@ -17,8 +17,8 @@ The stages, each returning a :class:`clothlab.pipeline.towel.Outcome`:
    the traced edge lies on top; fails with ``edge_not_exposed`` unless the trace followed
    the border from the held corner and the top camera sees both corners of that edge (a
    judgement the seed's authors made by eye, made here from the simulator's state).
-5. ``detect_edge``: the keypoint detector's corner where the held corner was let go, and the
-   first one beyond the tracing gripper's release along the line from it.
+5. ``detect_edge``: the keypoint detector's corners on the line through the two grippers'
+   release points, the outermost on each side.
 6. ``grasp_edge``: both corners grasped from above.
 7. ``lift_unfold``: lifted by that edge so the towel hangs open, laid down flat.
 """
@@ -52,8 +52,8 @@ class UnfoldConfig:
         max_trace: Longest trace, in units of the towel's long side [-].
         edge_offset: The pads' centre starts this far outside the edge [m].
         corner_reach: A grasp within this distance (rest shape) of a corner holds it [m].
-        match_radius: A detected keypoint within this distance of a laid-down grasp is its
-            corner [m].
+        match_radius: A detected keypoint within this distance of the line through the
+            laid-down grasps is on the exposed edge [m].
         tracing: The tactile servo's gains and stopping rules.
         sensor: The fingertip sensor.
     """
@@ -362,28 +362,26 @@ class Unfolding:
 
     # ------------------------------------------------------------------ 1.5 (detector)
     def detect_edge(self) -> Outcome:
-        """The exposed edge's corners among the detections: the one where gripper 1 let go
-        of the held corner, and the first beyond gripper 0's release along the line from it
-        (within :attr:`UnfoldConfig.match_radius` of the line)."""
+        """The exposed edge's corners among the detections: those within
+        :attr:`UnfoldConfig.match_radius` of the line through the two grippers' release
+        points, the outermost on each side of its middle (the grasps held points near the
+        corners, not always the corners, so each corner lies at or beyond its release)."""
         found = detect_corners(self.cell, self.detector)
         if len(found) < 2:
             return self._failed("keypoint_miss", "fewer than two corners detected")
         held, traced = self.release_points
-        distance = np.linalg.norm(found - held, axis=1)
-        first = int(np.argmin(distance))
-        if distance[first] > self.config.match_radius:
-            return self._failed("keypoint_miss", "the held corner was not detected")
-        direction = traced - found[first]
+        direction = traced - held
         reach = float(np.linalg.norm(direction))
         direction = direction / max(reach, 1e-9)
-        offsets = found - found[first]
+        offsets = found - held
         along = offsets @ direction
-        across = np.abs(offsets @ np.array([-direction[1], direction[0]]))
-        beyond = (along >= reach - self.config.match_radius) & (across <= self.config.match_radius)
-        beyond[first] = False
-        if not beyond.any():
-            return self._failed("keypoint_miss", "no corner detected along the traced edge")
-        second = int(np.flatnonzero(beyond)[np.argmin(along[beyond])])
+        on_line = np.abs(offsets @ np.array([-direction[1], direction[0]]))
+        on_line = on_line <= self.config.match_radius
+        near, far = on_line & (along < 0.5 * reach), on_line & (along >= 0.5 * reach)
+        if not near.any() or not far.any():
+            return self._failed("keypoint_miss", "a corner of the exposed edge was not detected")
+        first = int(np.flatnonzero(near)[np.argmin(along[near])])
+        second = int(np.flatnonzero(far)[np.argmax(along[far])])
         self.edge_corners = found[[first, second]]
         return Outcome(True, detail={"edge_corners": self.edge_corners.tolist()})
 
