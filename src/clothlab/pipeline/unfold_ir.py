@@ -14,11 +14,10 @@ The stages, each returning a :class:`clothlab.pipeline.towel.Outcome`:
    The seed traces horizontally so that its arms reach along larger towels; floating grippers
    need no reach, so this follows UnfoldIR's original downward tracing, along the edge.
 4. ``lay_down_traced``: both grasps brought level, the towel swept down onto the table so that
-   the traced edge lies on top; fails with ``edge_not_exposed`` unless the trace followed
-   the border from the held corner and the top camera sees both corners of that edge (a
-   judgement the seed's authors made by eye, made here from the simulator's state).
-5. ``detect_edge``: the keypoint detector's corners on the line through the two grippers'
-   release points, the outermost on each side.
+   the traced edge lies on top; fails with ``edge_not_exposed`` unless the two grasps hold
+   two corners of one edge and the top camera sees both (a judgement the seed's authors made
+   by eye, made here from the simulator's state).
+5. ``detect_edge``: the keypoint detector's corners nearest the two laid-down grasps.
 6. ``grasp_edge``: both corners grasped from above.
 7. ``lift_unfold``: lifted by that edge so the towel hangs open, laid down flat.
 """
@@ -52,8 +51,8 @@ class UnfoldConfig:
         max_trace: Longest trace, in units of the towel's long side [-].
         edge_offset: The pads' centre starts this far outside the edge [m].
         corner_reach: A grasp within this distance (rest shape) of a corner holds it [m].
-        match_radius: A detected keypoint within this distance of the line through the
-            laid-down grasps is on the exposed edge [m].
+        match_radius: A detected keypoint within this distance of a laid-down grasp is its
+            corner [m].
         tracing: The tactile servo's gains and stopping rules.
         sensor: The fingertip sensor.
     """
@@ -132,7 +131,7 @@ class Unfolding:
         self.cell = cell
         self.detector = detector
         self.config = config or UnfoldConfig()
-        self.release_points: np.ndarray | None = None  # where the traced towel was let go
+        self.laid_ends: np.ndarray | None = None  # world points of the traced edge's ends
         self.edge_corners: np.ndarray | None = None  # detected corners to lift by
 
     def _failed(self, failure: str, reason: str, **detail) -> Outcome:
@@ -261,50 +260,37 @@ class Unfolding:
     def lay_down_traced(self) -> Outcome:
         cell = self.cell
         self.lay_down(0.9 * self.rest_distance(), cell.hang_height)
-        self.release_points = cell.sim.gripper_positions[0][[1, 0], :2].copy()
         ends = self.release_both()
         outcome = self._diverged()
         if outcome is not None:
             return outcome
         coverage = cell.coverage()
-        edge = self._traced_edge(ends)
-        detail = {"traced_edge": [int(c) for c in edge]}
-        if min(edge) < 0:
+        corners = self._held_corners(ends)
+        detail = {"held_corners": [int(c) for c in corners if c >= 0]}
+        if min(corners) < 0:
             return Outcome(
                 False,
                 "edge_not_exposed",
                 coverage,
-                detail={"reason": "the trace did not follow an edge from a corner", **detail},
+                detail={"reason": "the traced grasps do not hold two corners", **detail},
             )
-        if not np.all(cell.visible_corners(np.asarray(edge))):
+        rest = cell.sim.mesh.rest_positions[corners]
+        if np.min(np.abs(rest[0] - rest[1])) > 1e-6:
+            return Outcome(
+                False,
+                "edge_not_exposed",
+                coverage,
+                detail={"reason": "the grasped corners are diagonal, not one edge's", **detail},
+            )
+        if not np.all(cell.visible_corners(corners)):
             return Outcome(
                 False,
                 "edge_not_exposed",
                 coverage,
                 detail={"reason": "the traced edge's corners are covered", **detail},
             )
+        self.laid_ends = cell.positions[corners]
         return Outcome(True, coverage=coverage, detail=detail)
-
-    def _traced_edge(self, held: list[np.ndarray]) -> tuple[int, int]:
-        """The two corners of the edge the trace followed (-1 where there is none): from the
-        corner gripper 1 held, along the towel's border through what gripper 0 held (within
-        a vertex spacing of it) to the border's other corner. The state judgement the seed's
-        authors made by eye."""
-        mesh = self.cell.sim.mesh
-        rest, corners = mesh.rest_positions, mesh.corner_indices
-        start = self._held_corners(held[:1])[0]
-        if start < 0 or len(held[1]) == 0:
-            return (start, -1)
-        reach = 0.6 * mesh.mean_edge_length
-        for axis in (0, 1):
-            off = np.abs(rest[held[1], axis] - rest[start, axis]).min()
-            along = np.abs(rest[held[1], 1 - axis] - rest[start, 1 - axis]).max()
-            if off <= reach and along > reach:
-                same = np.abs(rest[corners, axis] - rest[start, axis]) < 1e-9
-                others = [int(c) for c in corners[same] if c != start]
-                if others:
-                    return (start, others[0])
-        return (start, -1)
 
     def lay_down(self, span: float, height: float) -> None:
         """Brings the two grasps level ``span`` apart at ``height`` and sweeps the hanging
@@ -362,27 +348,19 @@ class Unfolding:
 
     # ------------------------------------------------------------------ 1.5 (detector)
     def detect_edge(self) -> Outcome:
-        """The exposed edge's corners among the detections: those within
-        :attr:`UnfoldConfig.match_radius` of the line through the two grippers' release
-        points, the outermost on each side of its middle (the grasps held points near the
-        corners, not always the corners, so each corner lies at or beyond its release)."""
         found = detect_corners(self.cell, self.detector)
-        if len(found) < 2:
+        if self.laid_ends is None or len(found) < 2:
             return self._failed("keypoint_miss", "fewer than two corners detected")
-        held, traced = self.release_points
-        direction = traced - held
-        reach = float(np.linalg.norm(direction))
-        direction = direction / max(reach, 1e-9)
-        offsets = found - held
-        along = offsets @ direction
-        on_line = np.abs(offsets @ np.array([-direction[1], direction[0]]))
-        on_line = on_line <= self.config.match_radius
-        near, far = on_line & (along < 0.5 * reach), on_line & (along >= 0.5 * reach)
-        if not near.any() or not far.any():
-            return self._failed("keypoint_miss", "a corner of the exposed edge was not detected")
-        first = int(np.flatnonzero(near)[np.argmin(along[near])])
-        second = int(np.flatnonzero(far)[np.argmax(along[far])])
-        self.edge_corners = found[[first, second]]
+        chosen = []
+        for end in self.laid_ends[:, :2]:
+            distance = np.linalg.norm(found - end, axis=1)
+            best = int(np.argmin(distance))
+            if distance[best] > self.config.match_radius:
+                return self._failed("keypoint_miss", "a corner of the traced edge was not detected")
+            chosen.append(found[best])
+        if np.linalg.norm(chosen[0] - chosen[1]) < 0.05:
+            return self._failed("keypoint_miss", "both ends matched one detection")
+        self.edge_corners = np.asarray(chosen)
         return Outcome(True, detail={"edge_corners": self.edge_corners.tolist()})
 
     # ------------------------------------------------------------------ 1.6
