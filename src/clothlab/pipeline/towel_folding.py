@@ -128,7 +128,7 @@ class Folding:
             self.corners = corners
             return Outcome(True, coverage=self.cell.coverage(), detail=detail)
         # Lift by the short edge a-b and lay the towel down again, centred and straight.
-        grasped = self._grasp_pair(np.stack([a, b]), layers=1)
+        grasped = self.cell.grasp_pair(np.stack([a, b]), self.config.grasp_inset)
         if min(grasped) == 0:
             return Outcome(False, "grip_lost", detail={**detail, "grasped": grasped})
         unfolding = self.unfolding
@@ -138,24 +138,6 @@ class Folding:
         unfolding.release_both()
         return Outcome(True, coverage=self.cell.coverage(), done=False, detail=detail)
 
-    def _grasp_pair(self, points: np.ndarray, layers: int) -> list[int]:
-        """Top-down grasps of gripper 1 and 0 at ``points`` (2, 2) moved
-        :attr:`FoldConfig.grasp_inset` towards each other; the particles each took."""
-        cell = self.cell
-        inward = points[::-1] - points
-        inward /= np.maximum(np.linalg.norm(inward, axis=1, keepdims=True), 1e-9)
-        targets = points + self.config.grasp_inset * inward
-        heights = cell.sim.surface_height(targets[None], 0.02)[0]
-        counts = []
-        for gripper, target, height in zip((1, 0), targets, heights, strict=True):
-            cell.teleport(gripper, [*target, height + 0.05])
-            cell.move([gripper], np.array([[*target, height]]), 0.3)
-            counts.append(int(cell.sim.close_grippers([gripper], layers=layers)[0, gripper]))
-        if min(counts) == 0:
-            cell.park(0)
-            cell.park(1)
-        return counts
-
     def _fold(self, grasps: np.ndarray, line: tuple, layers: int) -> Outcome:
         cell = self.cell
         before = cell.coverage()
@@ -164,7 +146,7 @@ class Folding:
         toward = middle - grasps
         toward /= np.linalg.norm(toward, axis=1, keepdims=True)
         points = grasps + self.config.grasp_inset * toward
-        counts = self._grasp_pair(points, layers=layers)
+        counts = self.cell.grasp_pair(points, self.config.grasp_inset, layers)
         if min(counts) == 0:
             return Outcome(False, "grip_lost", detail={"grasped": counts})
         held = cell.sim.gripper_positions[0][[1, 0]]

@@ -181,20 +181,34 @@ class TowelCell:
         it holds the free particles within :data:`GRIP_RADIUS` of the segment its fingers
         swept, from 5 cm back to ``past`` [m] beyond the point (a side grasp of a hanging
         tip, which a top-layer pinch at the seen surface point can miss by a vertex
-        spacing). The particles grasped."""
-        point = np.asarray(point, dtype=float)
+        spacing). The approach itself is not simulated: a moving hanging towel would swing
+        away from the point seen. The particles grasped."""
+        from clothlab.tasks.unfold_air_procedure import capsule_grasp
+
         approach = np.asarray(approach, dtype=float) / np.linalg.norm(approach)
-        back, end = point - 0.05 * approach, point + past * approach
-        self.teleport(gripper, end)  # the approach itself is not simulated: a moving
-        x = self.positions  # hanging towel would swing away from the point seen
-        segment = end - back
-        t = np.clip((x - back) @ segment / (segment @ segment), 0.0, 1.0)
-        closest = back + t[:, None] * segment
-        within = np.linalg.norm(x - closest, axis=1) <= GRIP_RADIUS
-        within &= self.sim.attachments[0] < 0
-        if within.any():
-            self.sim.clamp(gripper, within[None])
-        return int(within.sum())
+        tip = np.asarray(point, dtype=float) + past * approach
+        counts = capsule_grasp(
+            self.sim, gripper, tip[None], approach, 0.05 + past, GRIP_RADIUS, np.array([True])
+        )
+        return int(counts[0])
+
+    def grasp_pair(self, points: np.ndarray, inset: float, layers: int = 1) -> list[int]:
+        """Top-down grasps of gripper 1 and gripper 0 at table points ``points`` (2, 2) [m]
+        moved ``inset`` [m] towards each other, on the cloth surface there; the particles
+        each took. Both grippers are parked again if either closed on nothing."""
+        inward = points[::-1] - points
+        inward /= np.maximum(np.linalg.norm(inward, axis=1, keepdims=True), 1e-9)
+        targets = points + inset * inward
+        heights = self.sim.surface_height(targets[None], 0.02)[0]
+        counts = []
+        for gripper, target, height in zip((1, 0), targets, heights, strict=True):
+            self.teleport(gripper, [*target, height + 0.05])
+            self.move([gripper], np.array([[*target, height]]), 0.3)
+            counts.append(int(self.sim.close_grippers([gripper], layers=layers)[0, gripper]))
+        if min(counts) == 0:
+            self.park(0)
+            self.park(1)
+        return counts
 
     def held(self, gripper: int) -> np.ndarray:
         """Particles gripper ``gripper`` holds."""
