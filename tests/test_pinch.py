@@ -113,3 +113,24 @@ def test_opening_releases_and_bad_pinches_name_the_problem():
     if sim.grasped_counts[0, 1] > 0:
         with pytest.raises(ValueError, match="already holds"):
             sim.close_pinch(1, VERTICAL_PADS, (0.05, 0.03, 0.005), 0.5, 5.0)
+
+
+def test_cloth_joins_a_closed_pinch_only_along_the_fabric_it_holds():
+    from clothlab.sim.pinch import update_pinch_members
+
+    # Particle 0 is pinched; 1 (its neighbour) and 2 (another layer) come between the pads,
+    # 3 stays outside them.
+    x = np.array([[0.0, 0.0, 0.0], [0.01, 0.0, 0.0], [0.0, 0.01, 0.001], [0.2, 0.0, 0.0]])
+    edges = np.array([[0, 1], [2, 3]])
+    frame = np.eye(3)[None]
+    box = np.array([[0.03, 0.03, 0.005]])
+    grip = np.array([[0.5, 5.0]])
+    counts = np.zeros(1, dtype=np.int64)
+    free = np.full(4, -1)
+    pinched = np.array([0, -1, -1, -1])
+    args = (x, free, pinched, np.zeros((1, 3)), frame, box, grip, counts, edges)
+    update_pinch_members(*args, False)
+    assert pinched.tolist() == [0, 0, -1, -1] and counts[0] == 2
+    pinched[:] = -1
+    update_pinch_members(*args, True)
+    assert pinched.tolist() == [0, 0, 0, -1], "closing pads take all the cloth between them"

@@ -283,6 +283,8 @@ class GrippingMixin:
                 self._pinch_box[e],
                 self._pinch_grip[e],
                 counts,
+                self._topology.pairs,
+                True,
             )
             pinched[n] = counts[g]
         return pinched

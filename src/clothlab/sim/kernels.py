@@ -153,7 +153,7 @@ def simulate_env(env, num_frames, state, topology, colliders, scratch, settings)
         v_backup[:] = v
         reaction[:] = 0.0
         if pinch.active:
-            pinch_frame_start(state, env, pinch, frame / num_frames)
+            pinch_frame_start(state, topology, env, pinch, frame / num_frames)
         for sub in range(num_substeps):
             step_index = frame * num_substeps + sub
             alpha = (step_index + 1) / total_substeps

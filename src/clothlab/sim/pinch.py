@@ -8,7 +8,9 @@ that as two flat pads around a box (the space between the fingertips, in the pad
 ``u, v, n``, ``n`` the pads' normal):
 
 - Every frame, the free particles inside the box are *pinched*, those outside released, so
-  particles enter and leave as the pads move over the cloth. The box reaches along ``n`` as
+  particles enter and leave as the pads move over the cloth. Once the pads are closed, a
+  particle joins only next to one they held: fabric slides in along the held cloth, while
+  another layer of the towel would meet the fingers' outer faces. The box reaches along ``n`` as
   far as the fingers are thick: cloth there would be inside a finger (the fingers are not
   colliders), so it is squeezed between the pads instead, at most :data:`PRESS_SPEED`.
 - While a pinch *sticks*, its particles' motion along the pads relative to the pads is
@@ -22,6 +24,10 @@ that as two flat pads around a box (the space between the fingertips, in the pad
   the pads only along the slip direction: towards the grasp the cloth is taut to, else the
   nearest kinematically held particle, else the measured pull. The pads then pull on the
   cloth with the kinetic force ``friction * force``, and the next substep tests again.
+  (Letting the sliding pads pass over the cloth across the slip, so that a servo's
+  correction moves them relative to the edge, was tried: crumpled towels were traced
+  3-10 times farther, but on a towel hung flat the pads wandered into the cloth and
+  missed the corner, and the benchmark did not change beyond its noise.)
 
 Why not force-based friction alone (Macklin et al., "Unified particle physics for real-time
 applications", SIGGRAPH 2014, limit a correction to ``mu * depth``; here it would be
@@ -63,9 +69,14 @@ TETHER_SLACK = 0.01
 
 @nb.njit(cache=True, fastmath=FASTMATH)
 def update_pinch_members(
-    x, attached_to, pinched_to, grip, pinch_frame, pinch_box, pinch_grip, counts
+    x, attached_to, pinched_to, grip, pinch_frame, pinch_box, pinch_grip, counts, edges, closing
 ):
     """Pinches the free particles inside each closed pinch's box and releases the others.
+
+    Unless the pads are ``closing``, a particle joins a pinch only next to (an edge of
+    ``edges`` away from) one it held: cloth slides in between the closed fingertips along
+    the held fabric, while another layer of the towel would be stopped by the fingers' outer
+    faces (the fingers are not colliders).
 
     Args:
         x: Particle positions [m], shape (P, 3).
@@ -78,7 +89,10 @@ def update_pinch_members(
         pinch_grip: Friction coefficient and grip force [N] per gripper, shape (G, 2); a
             gripper with zero force has no closed pinch.
         counts: Pinched particles per gripper, shape (G,), rewritten.
+        edges: Particle pairs of the mesh's constraints, shape (C, 2).
+        closing: Whether the pads close now (every particle in the box is pinched).
     """
+    previous = pinched_to.copy()
     counts[:] = 0
     for i in range(x.shape[0]):
         pinched_to[i] = -1
@@ -99,6 +113,20 @@ def update_pinch_members(
                 pinched_to[i] = g
                 counts[g] += 1
                 break
+    if closing:
+        return
+    beside = np.zeros(x.shape[0], dtype=np.bool_)
+    for c in range(edges.shape[0]):
+        a, b = edges[c, 0], edges[c, 1]
+        if previous[a] >= 0 and pinched_to[b] == previous[a]:
+            beside[b] = True
+        if previous[b] >= 0 and pinched_to[a] == previous[b]:
+            beside[a] = True
+    for i in range(x.shape[0]):
+        g = pinched_to[i]
+        if g >= 0 and previous[i] != g and not beside[i]:
+            pinched_to[i] = -1
+            counts[g] -= 1
 
 
 @nb.njit(cache=True, fastmath=FASTMATH)

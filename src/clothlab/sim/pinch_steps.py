@@ -73,7 +73,7 @@ def _pads_at(state, env, work, alpha, alpha_prev):
 
 
 @nb.njit(cache=True, fastmath=FASTMATH)
-def pinch_frame_start(state, env, work, alpha):
+def pinch_frame_start(state, topology, env, work, alpha):
     """Membership at a frame's start, the pads at ``alpha`` of the call's motion."""
     _pads_at(state, env, work, alpha, alpha)
     update_pinch_members(
@@ -85,6 +85,8 @@ def pinch_frame_start(state, env, work, alpha):
         state.pinch_box[env],
         state.pinch_grip[env],
         work.counts,
+        topology.constraints,
+        False,
     )
 
 
