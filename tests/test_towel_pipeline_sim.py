@@ -14,7 +14,8 @@ from clothlab.perception.keypoints import KeypointDetector
 from clothlab.pipeline.towel_folding import halving_fold, order_corners
 from clothlab.pipeline.towel_scene import TowelCell
 from clothlab.pipeline.towel_trial import PIPELINE_SPACING, crumpled_starts, run_trial
-from clothlab.pipeline.unfold_ir import Unfolding, plane_normal, silhouette_edge
+from clothlab.pipeline.towel_views import plane_normal, silhouette_edge
+from clothlab.pipeline.unfold_ir import Unfolding
 
 
 def test_the_pretrace_finds_the_edge_of_a_hanging_sheet():
@@ -31,6 +32,17 @@ def test_the_pretrace_finds_the_edge_of_a_hanging_sheet():
     assert np.allclose(rotation.T @ rotation, np.eye(3)) and np.linalg.det(rotation) > 0
     assert abs(n[1]) == pytest.approx(1.0)
     assert silhouette_edge(points[:5], hold, 0.07, np.array([1.0, 0.0, 0.0])) is None
+
+
+def test_the_fingertips_count_the_layers_in_the_dark_cluster():
+    from clothlab.pipeline.unfold_ir import layers_under
+
+    t = 0.35
+    for layers in (1, 2, 3):
+        reading = np.r_[np.full(16, 255.0), np.full(16, 255.0 * t**layers)]
+        reading[0] = 200.0  # a noisy bright cell
+        assert layers_under(reading, 0.5 * (255 + 255 * t**layers), t) == layers
+    assert layers_under(np.full(32, 255.0), 128.0, t) == 0
 
 
 def test_tracing_a_hanging_towel_stops_at_the_next_corner():
@@ -114,6 +126,10 @@ def test_the_benchmark_writes_the_seeds_tables_as_json(tmp_path):
     assert results["coverage"]["initial"]["trials"] == 2
     assert sum(results["failures"].values()) + results["end_to_end_success"][0] == 2
     assert [t["towel"] for t in results["trials"]] == ["washcloth-30x30", "napkin-40x40"]
+    by_corners = results["by_visible_corners"]
+    assert sum(row["trials"] for row in by_corners.values()) == 2
+    for trial in results["trials"]:
+        assert by_corners[str(trial["visible_corners_initially"])]["trials"] >= 1
 
 
 def test_the_pipeline_demo_films_the_whole_run(tmp_path, capsys):

@@ -15,7 +15,7 @@ from clothlab.render import Camera, Renderer
 #: The demo's towel and start, by default a trial that gets through both folds (the benchmark
 #: says how often that happens: ``clothlab bench towel-pipeline``).
 DEMO_TOWEL = "guest-towel-30x50"
-DEMO_START_SEED = 3
+DEMO_START_SEED = 0
 DEMO_START = 1
 #: Gripper marks: the tactile gripper red, the other blue.
 MARK_COLORS = ((230, 40, 40), (40, 90, 230))

@@ -7,8 +7,8 @@ Each trial runs the state machine once (:func:`clothlab.pipeline.towel_trial.run
 Reported: ``end_to_end_success``, ``substeps`` (Table 1: each row counts the trials that got
 through the row before it), ``coverage`` (Table 2: mean coverage at each row over the trials
 that reached it, with their number), ``failures`` (trials ended by each failure mode), the
-fold quality per towel (rectangularity and corner spread after the second fold) and every
-trial's log.
+fold quality per towel (rectangularity and corner spread after the second fold), the
+outcomes by the corners visible at the start (``by_visible_corners``) and every trial's log.
 """
 
 from __future__ import annotations
@@ -107,6 +107,7 @@ def run_towel_pipeline_bench(args: TowelPipelineBench) -> dict:
             )
     substeps = substep_table(trials)
     return {
+        "by_visible_corners": visibility_table(logs),
         "end_to_end_success": substeps.pop("end_to_end_success"),
         "substeps": substeps,
         "coverage": coverage_table(trials),
@@ -123,6 +124,21 @@ def run_towel_pipeline_bench(args: TowelPipelineBench) -> dict:
         "git_revision": revision,
         "machine": machine(),
     }
+
+
+def visibility_table(logs: list[dict]) -> dict[str, dict[str, int]]:
+    """Trials by the corners the top camera saw at the start (0-4, the competition's way of
+    telling crumpled states apart), each with the edges exposed by tracing and the
+    end-to-end successes among them."""
+    table = {str(k): {"trials": 0, "edge_exposed": 0, "end_to_end": 0} for k in range(5)}
+    for log in logs:
+        row = table[str(log["visible_corners_initially"])]
+        row["trials"] += 1
+        row["edge_exposed"] += any(
+            o["stage"] == "lay_down_traced" and o["ok"] for o in log["outcomes"]
+        )
+        row["end_to_end"] += bool(log["success"])
+    return table
 
 
 def towel_pipeline_table(args: TowelPipelineBench, results: dict) -> Any:

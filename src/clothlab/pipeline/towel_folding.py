@@ -31,7 +31,8 @@ from clothlab.metrics import rectangularity
 from clothlab.perception.keypoints import KeypointDetector
 from clothlab.pipeline.towel import Outcome
 from clothlab.pipeline.towel_scene import HANG_XY, TowelCell
-from clothlab.pipeline.unfold_ir import Unfolding, detect_corners
+from clothlab.pipeline.towel_views import detect_corners
+from clothlab.pipeline.unfold_ir import Unfolding
 from clothlab.primitives.execute import follow
 from clothlab.primitives.fold_arcs import arc_duration, fold_arc, fold_retreat
 from clothlab.render import Camera, Renderer

@@ -24,6 +24,7 @@ The stages, each returning a :class:`clothlab.pipeline.towel.Outcome`:
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -32,6 +33,7 @@ from clothlab.perception.keypoints import KeypointDetector
 from clothlab.perception.tactile import estimate
 from clothlab.pipeline.towel import Outcome
 from clothlab.pipeline.towel_scene import GRIP_RADIUS, HANG_XY, TowelCell
+from clothlab.pipeline.towel_views import detect_corners, silhouette_edge
 from clothlab.pipeline.tracing import CORNER, LOST, TRACING, TracingConfig, tracing_step
 from clothlab.render.tactile import TactileConfig, cell_centres, tactile_reading
 
@@ -50,6 +52,9 @@ class UnfoldConfig:
             held corner's own shape).
         max_trace: Longest trace, in units of the towel's long side [-].
         edge_offset: The pads' centre starts this far outside the edge [m].
+        corner_advance: After a corner reading the pads slide on this far before gripping
+            [m]: the corner shows at the pads' leading side, and a grip there held the
+            cloth 5 cm from the corner.
         corner_reach: A grasp within this distance (rest shape) of a corner holds it [m].
         match_radius: A detected keypoint within this distance of a laid-down grasp is its
             corner [m].
@@ -64,58 +69,27 @@ class UnfoldConfig:
     min_trace: float = 0.08
     max_trace: float = 1.5
     edge_offset: float = 0.004
+    corner_advance: float = 0.015
     corner_reach: float = 0.04
     match_radius: float = 0.05
-    tracing: TracingConfig = field(default_factory=lambda: TracingConfig(speed=0.04))
+    # A towel's corners are right angles; on the pipeline's 2.5 cm mesh the readings of a
+    # crumpled edge kink by 45-50 degrees well before a corner.
+    tracing: TracingConfig = field(
+        default_factory=lambda: TracingConfig(speed=0.04, corner_angle=math.radians(60.0))
+    )
     sensor: TactileConfig = field(default_factory=TactileConfig)
 
 
-def plane_normal(points: np.ndarray) -> np.ndarray:
-    """Unit normal of the best-fit plane of ``points`` [m], shape (N, 3) (least variance)."""
-    centred = points - points.mean(axis=0)
-    return np.linalg.svd(centred, full_matrices=False)[2][-1]
-
-
-def silhouette_edge(points: np.ndarray, hold: np.ndarray, depth: float, side: np.ndarray):
-    """The hanging towel's edge below a held point, from a side camera's point cloud.
-
-    Args:
-        points: Cloth points the camera sees [m], shape (N, 3).
-        hold: The held point [m], shape (3,).
-        depth: How far below it to find the edge [m].
-        side: Horizontal direction of the side to take the edge on, shape (3,).
-
-    Returns:
-        ``(point, rotation)``: the edge point [m] and the pads' frame there, columns ``u``
-        (down along the edge), ``v`` (out of the cloth, across the edge), ``n`` (the cloth's
-        normal); ``None`` if the camera sees too little cloth there.
-    """
-    near = points[np.linalg.norm(points - hold, axis=1) < depth + 0.08]
-    if len(near) < 10:
-        return None
-    normal = plane_normal(near)
-    across = np.cross([0.0, 0.0, 1.0], normal)
-    if np.linalg.norm(across) < 1e-6:
-        return None
-    across /= np.linalg.norm(across)
-    if np.dot(across, side) < 0:
-        across = -across
-    ends = []
-    for drop in (depth, depth + 0.03):
-        band = near[np.abs(near[:, 2] - (hold[2] - drop)) < 0.01]
-        if len(band) == 0:
-            return None
-        ends.append(band[np.argmax((band - hold) @ across)])
-    u = ends[1] - ends[0]
-    if np.linalg.norm(u) < 1e-6:
-        return None
-    u /= np.linalg.norm(u)
-    n = normal - np.dot(normal, u) * u
-    n /= np.linalg.norm(n)
-    v = np.cross(n, u)
-    if np.dot(v, across) < 0:  # v points out of the cloth, across the edge
-        n, v = -n, -v
-    return ends[0], np.column_stack([u, v, n])
+def layers_under(reading: np.ndarray, level: float, transmission: float) -> int:
+    """Cloth layers between the fingertips in a reading's dark cluster (values below
+    ``level``): each layer keeps the fraction ``transmission`` of the light
+    (:mod:`clothlab.render.tactile`), so the cluster's median reads ``255 t**k``."""
+    values = np.asarray(reading, dtype=float)
+    dark = values[values < level]
+    if len(dark) == 0:
+        return 0
+    median = max(float(np.median(dark)), 1.0)
+    return max(1, round(math.log(median / 255.0) / math.log(transmission)))
 
 
 #: Seconds the towel hangs from the lowest-point grasp before the pretrace.
@@ -200,6 +174,7 @@ class Unfolding:
             cell.park(0)
             return self._failed("grip_lost", "the fingertips closed on no cloth")
         centres = cell_centres(config.sensor)
+        layers = None
         start, dt = pad.copy(), cell.sim.config.frame_dt
         max_frames = int(config.max_trace * cell.towel.length / config.tracing.speed / dt)
         status = TRACING
@@ -208,6 +183,9 @@ class Unfolding:
                 cell.positions, cell.sim.mesh.triangles, pad, rotation, config.sensor
             )
             command = tracing_step(reading, centres, config.tracing)
+            if layers is None:  # logged: tracing one layer works best (seed 003)
+                level = command.estimate.threshold.level
+                layers = layers_under(reading, level, config.sensor.layer_transmission)
             status = command.status
             velocity = command.velocity
             if status == CORNER and np.dot(pad - start, u) < config.min_trace:
@@ -221,11 +199,10 @@ class Unfolding:
                 velocity = np.array([config.tracing.speed, across])
             if status != TRACING:
                 break
-            pad = pad + dt * (velocity[0] * u + velocity[1] * v)
-            targets = cell.sim.gripper_positions
-            targets[0, 0] = pad
-            cell.sim.set_gripper_targets(targets)
-            cell.step(1)
+            pad = self._move_pads(pad + dt * (velocity[0] * u + velocity[1] * v))
+        if status == CORNER:  # on, until the corner is between the pads, not at their side
+            for _ in range(cell.frames_for(config.corner_advance / config.tracing.speed)):
+                pad = self._move_pads(pad + dt * config.tracing.speed * u)
         travelled = float(np.dot(pad - start, u))
         cell.sim.open_grippers([0])
         if status == LOST:
@@ -236,8 +213,16 @@ class Unfolding:
             cell.park(0)
             return self._failed("grip_lost", "no cloth under the pads at the end", status=status)
         return self._diverged() or Outcome(
-            True, detail={"trace_status": status, "travelled": travelled}
+            True, detail={"trace_status": status, "travelled": travelled, "layers": layers}
         )
+
+    def _move_pads(self, pad: np.ndarray) -> np.ndarray:
+        """Moves the tracing fingertips to ``pad`` [m] over one frame; returns ``pad``."""
+        targets = self.cell.sim.gripper_positions
+        targets[0, 0] = pad
+        self.cell.sim.set_gripper_targets(targets)
+        self.cell.step(1)
+        return pad
 
     def _centre_on_edge(self, point: np.ndarray, rotation: np.ndarray) -> np.ndarray:
         """Where to close the fingertips: across the seen edge (along ``v``), the offset whose
@@ -404,20 +389,4 @@ def _unit(vector: np.ndarray) -> np.ndarray:
     return flat / norm if norm > 1e-9 else np.array([1.0, 0.0, 0.0])
 
 
-def detect_corners(
-    cell: TowelCell, detector: KeypointDetector, threshold: float = 0.3
-) -> np.ndarray:
-    """Table points ``(x, y)`` [m] of the (at most four) corners the detector finds in the
-    top image with a heatmap score of at least ``threshold``, strongest first, shape (K, 2)."""
-    output = cell.look("top")
-    camera = cell.renderer("top").camera
-    peaks = detector.detect(output.rgb[0], threshold, max_keypoints=4)
-    if len(peaks) == 0:
-        return np.zeros((0, 2))
-    columns = np.clip(np.rint(peaks[:, 0]).astype(int), 0, camera.width - 1)
-    rows = np.clip(np.rint(peaks[:, 1]).astype(int), 0, camera.height - 1)
-    depth = output.depth[0][rows, columns].astype(float)
-    return camera.deproject(peaks[:, :2], depth)[:, :2]
-
-
-__all__ = ["UnfoldConfig", "Unfolding", "detect_corners", "plane_normal", "silhouette_edge"]
+__all__ = ["UnfoldConfig", "Unfolding", "layers_under"]
