@@ -92,5 +92,14 @@ def towel_pipeline(load: Callable[[str], dict], revision: Callable[..., str]) ->
         shape = sum(f["rectangularity"] for f in folds) / len(folds)
         spread = sum(f["corner_spread"] for f in folds) / len(folds)
         lines.append(f"| {name} | {len(folds)} | {shape:.2f} | {100 * spread:.1f} |")
+    lines += [
+        "",
+        "| corners visible at the start | trials | edge exposed | end to end |",
+        "|---|---|---|---|",
+    ]
+    for corners, row in result["by_visible_corners"].items():
+        lines.append(
+            f"| {corners} | {row['trials']} | {row['edge_exposed']} | {row['end_to_end']} |"
+        )
     lines += ["", f"Measured at commit {revision(result)}."]
     return "\n".join(lines)

@@ -13,6 +13,8 @@ The stages, each returning a :class:`clothlab.pipeline.towel.Outcome`:
    the edge until the sensor reads a corner or the cloth is about to slip out, then grips.
    The seed traces horizontally so that its arms reach along larger towels; floating grippers
    need no reach, so this follows UnfoldIR's original downward tracing, along the edge.
+   (Horizontal tracing was tried, the pinched edge first swung up level with the held
+   corner: in 4 of 4 trials the cloth slid out of the pads within 2 cm.)
 4. ``lay_down_traced``: both grasps brought level, the towel swept down onto the table so that
    the traced edge lies on top; fails with ``edge_not_exposed`` unless the two grasps hold
    two corners of one edge and the top camera sees both (a judgement the seed's authors made
