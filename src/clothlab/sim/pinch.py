@@ -26,7 +26,7 @@ that as two flat pads around a box (the space between the fingertips, in the pad
   cloth with the kinetic force ``friction * force``, and the next substep tests again.
   (Letting the sliding pads pass over the cloth across the slip, so that a servo's
   correction moves them relative to the edge, was tried: crumpled towels were traced
-  3-10 times farther, but on a towel hung flat the pads wandered into the cloth and
+  twice as far on average, but on a towel hung flat the pads wandered into the cloth and
   missed the corner, and the benchmark did not change beyond its noise.)
 
 Why not force-based friction alone (Macklin et al., "Unified particle physics for real-time
