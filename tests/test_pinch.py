@@ -118,19 +118,24 @@ def test_opening_releases_and_bad_pinches_name_the_problem():
 def test_cloth_joins_a_closed_pinch_only_along_the_fabric_it_holds():
     from clothlab.sim.pinch import update_pinch_members
 
-    # Particle 0 is pinched; 1 (its neighbour) and 2 (another layer) come between the pads,
-    # 3 stays outside them.
+    # Gripper 0's pads hold particle 0; 1 (its neighbour) and 2 (another layer) come between
+    # them, 3 stays outside. Gripper 1's pads are elsewhere, around particle 3.
     x = np.array([[0.0, 0.0, 0.0], [0.01, 0.0, 0.0], [0.0, 0.01, 0.001], [0.2, 0.0, 0.0]])
     edges = np.array([[0, 1], [2, 3]])
-    frame = np.eye(3)[None]
-    box = np.array([[0.03, 0.03, 0.005]])
-    grip = np.array([[0.5, 5.0]])
-    counts = np.zeros(1, dtype=np.int64)
+    frame = np.repeat(np.eye(3)[None], 2, axis=0)
+    box = np.array([[0.03, 0.03, 0.005], [0.01, 0.01, 0.005]])
+    pads = np.array([[0.0, 0.0, 0.0], [0.2, 0.0, 0.0]])
+    grip = np.array([[0.5, 5.0], [0.0, 0.0]])
+    counts = np.zeros(2, dtype=np.int64)
     free = np.full(4, -1)
     pinched = np.array([0, -1, -1, -1])
-    args = (x, free, pinched, np.zeros((1, 3)), frame, box, grip, counts, edges)
-    update_pinch_members(*args, False)
-    assert pinched.tolist() == [0, 0, -1, -1] and counts[0] == 2
-    pinched[:] = -1
-    update_pinch_members(*args, True)
+    args = (x, free, pinched, pads, frame, box, grip, counts, edges)
+    update_pinch_members(*args, -1)
+    assert pinched.tolist() == [0, 0, -1, -1] and counts.tolist() == [2, 0]
+    grip[1] = [0.5, 5.0]  # gripper 1 closes: it takes all between its pads, gripper 0 does not
+    update_pinch_members(*args, 1)
+    assert pinched.tolist() == [0, 0, -1, 1] and counts.tolist() == [2, 1]
+    pinched[:] = -1  # gripper 0 closes again; gripper 1 stays closed and takes no stranger
+    update_pinch_members(*args, 0)
     assert pinched.tolist() == [0, 0, 0, -1], "closing pads take all the cloth between them"
+    assert counts.tolist() == [3, 0]

@@ -35,13 +35,17 @@ def test_the_pretrace_finds_the_edge_of_a_hanging_sheet():
 
 
 def test_the_fingertips_count_the_layers_in_the_dark_cluster():
+    from clothlab.perception.tactile import adaptive_threshold
     from clothlab.pipeline.unfold_ir import layers_under
 
     t = 0.35
     for layers in (1, 2, 3):
         reading = np.r_[np.full(16, 255.0), np.full(16, 255.0 * t**layers)]
-        reading[0] = 200.0  # a noisy bright cell
-        assert layers_under(reading, 0.5 * (255 + 255 * t**layers), t) == layers
+        reading[16] = 255.0 * t ** (layers + 1)  # one cell behind a further layer
+        level = adaptive_threshold(reading).level
+        assert layers_under(reading, level, t) == layers
+    covered = np.full(32, 255.0 * t)  # cloth over every cell: no edge, one layer
+    assert layers_under(covered, adaptive_threshold(covered).level, t) == 1
     assert layers_under(np.full(32, 255.0), 128.0, t) == 0
 
 
@@ -126,10 +130,11 @@ def test_the_benchmark_writes_the_seeds_tables_as_json(tmp_path):
     assert results["coverage"]["initial"]["trials"] == 2
     assert sum(results["failures"].values()) + results["end_to_end_success"][0] == 2
     assert [t["towel"] for t in results["trials"]] == ["washcloth-30x30", "napkin-40x40"]
-    by_corners = results["by_visible_corners"]
-    assert sum(row["trials"] for row in by_corners.values()) == 2
-    for trial in results["trials"]:
-        assert by_corners[str(trial["visible_corners_initially"])]["trials"] >= 1
+    by_corners = results["by_visible_corners"].values()
+    assert sum(row["trials"] for row in by_corners) == 2
+    exposed = results["substeps"]["edge_visible_after_tracing"][0]
+    assert sum(row["edge_exposed"] for row in by_corners) == exposed
+    assert sum(row["end_to_end"] for row in by_corners) == results["end_to_end_success"][0]
 
 
 def test_the_pipeline_demo_films_the_whole_run(tmp_path, capsys):

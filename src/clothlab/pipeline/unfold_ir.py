@@ -84,13 +84,16 @@ class UnfoldConfig:
 
 def layers_under(reading: np.ndarray, level: float, transmission: float) -> int:
     """Cloth layers between the fingertips in a reading's dark cluster (values below
-    ``level``): each layer keeps the fraction ``transmission`` of the light
-    (:mod:`clothlab.render.tactile`), so the cluster's median reads ``255 t**k``."""
+    ``level``, or the whole reading if none is): each layer keeps the fraction
+    ``transmission`` of the light (:mod:`clothlab.render.tactile`), so the cluster's median
+    reads ``255 t**k``; 0 if it reads brighter than half a layer's attenuation."""
     values = np.asarray(reading, dtype=float)
     dark = values[values < level]
-    if len(dark) == 0:
-        return 0
+    if len(dark) == 0:  # one cluster: all open, or cloth over every cell
+        dark = values
     median = max(float(np.median(dark)), 1.0)
+    if median >= 255.0 * math.sqrt(transmission):
+        return 0
     return max(1, round(math.log(median / 255.0) / math.log(transmission)))
 
 
@@ -185,7 +188,9 @@ class Unfolding:
                 cell.positions, cell.sim.mesh.triangles, pad, rotation, config.sensor
             )
             command = tracing_step(reading, centres, config.tracing)
-            if layers is None:  # logged: tracing one layer works best (seed 003)
+            # Logged: tracing one layer works best (seed 003). Read as the pads close, before
+            # they squeeze the cloth, so layers farther apart than the sensor's reach read 1.
+            if layers is None:
                 level = command.estimate.threshold.level
                 layers = layers_under(reading, level, config.sensor.layer_transmission)
             status = command.status
@@ -205,7 +210,7 @@ class Unfolding:
         if status == CORNER:  # on, until the corner is between the pads, not at their side
             for _ in range(cell.frames_for(config.corner_advance / config.tracing.speed)):
                 pad = self._move_pads(pad + dt * config.tracing.speed * u)
-        travelled = float(np.dot(pad - start, u))
+        travelled = float(np.dot(pad - start, u))  # with the slide past a corner
         cell.sim.open_grippers([0])
         if status == LOST:
             cell.park(0)

@@ -233,8 +233,9 @@ class GrippingMixin:
 
         The cloth inside the box between the pads is pressed flat between them and held by
         Coulomb friction up to ``friction * force`` in all; pulled harder, it slides
-        through. Particles enter and leave the pinch every frame as the gripper moves (with
-        :meth:`set_gripper_targets`); :meth:`open_grippers` opens it.
+        through. Particles leave the pinch every frame as the gripper moves (with
+        :meth:`set_gripper_targets`), and enter it only next to cloth it holds (fabric
+        sliding in, not another layer); :meth:`open_grippers` opens it.
 
         Args:
             gripper: Index of the gripper; it must hold nothing.
@@ -284,7 +285,7 @@ class GrippingMixin:
                 self._pinch_grip[e],
                 counts,
                 self._topology.pairs,
-                True,
+                g,
             )
             pinched[n] = counts[g]
         return pinched

@@ -26,8 +26,8 @@ that as two flat pads around a box (the space between the fingertips, in the pad
   cloth with the kinetic force ``friction * force``, and the next substep tests again.
   (Letting the sliding pads pass over the cloth across the slip, so that a servo's
   correction moves them relative to the edge, was tried: crumpled towels were traced
-  twice as far on average, but on a towel hung flat the pads wandered into the cloth and
-  missed the corner, and the benchmark did not change beyond its noise.)
+  1.6-3 times as far on average, but on a towel hung flat the pads wandered into the
+  cloth and missed the corner, and the benchmark did not change beyond its noise.)
 
 Why not force-based friction alone (Macklin et al., "Unified particle physics for real-time
 applications", SIGGRAPH 2014, limit a correction to ``mu * depth``; here it would be
@@ -68,15 +68,29 @@ TETHER_SLACK = 0.01
 
 
 @nb.njit(cache=True, fastmath=FASTMATH)
+def _in_box(x, i, grip, pinch_frame, pinch_box, g):
+    """Whether particle ``i`` lies in the space between gripper ``g``'s pads."""
+    for axis in range(3):
+        offset = 0.0
+        for k in range(3):
+            offset += (x[i, k] - grip[g, k]) * pinch_frame[g, k, axis]
+        if abs(offset) > pinch_box[g, axis]:
+            return False
+    return True
+
+
+@nb.njit(cache=True, fastmath=FASTMATH)
 def update_pinch_members(
     x, attached_to, pinched_to, grip, pinch_frame, pinch_box, pinch_grip, counts, edges, closing
 ):
     """Pinches the free particles inside each closed pinch's box and releases the others.
 
-    Unless the pads are ``closing``, a particle joins a pinch only next to (an edge of
-    ``edges`` away from) one it held: cloth slides in between the closed fingertips along
-    the held fabric, while another layer of the towel would be stopped by the fingers' outer
-    faces (the fingers are not colliders).
+    A particle stays in the pinch that held it while it is inside that pinch's box. Into a
+    closed pinch (all but ``closing``), a particle joins only next to (an edge of ``edges``
+    away from) one that pinch held: cloth slides in between the closed fingertips along the
+    held fabric, while another layer of the towel would be stopped by the fingers' outer
+    faces (the fingers are not colliders). A layer joined to the held cloth (across a fold)
+    still slides in.
 
     Args:
         x: Particle positions [m], shape (P, 3).
@@ -90,7 +104,8 @@ def update_pinch_members(
             gripper with zero force has no closed pinch.
         counts: Pinched particles per gripper, shape (G,), rewritten.
         edges: Particle pairs of the mesh's constraints, shape (C, 2).
-        closing: Whether the pads close now (every particle in the box is pinched).
+        closing: The gripper whose pads close now (it takes every free particle between
+            them), or -1.
     """
     previous = pinched_to.copy()
     counts[:] = 0
@@ -98,23 +113,17 @@ def update_pinch_members(
         pinched_to[i] = -1
         if attached_to[i] >= 0:
             continue
-        for g in range(grip.shape[0]):
-            if pinch_grip[g, PINCH_FORCE] <= 0.0:
+        held = previous[i]
+        if held >= 0 and pinch_grip[held, PINCH_FORCE] > 0.0:
+            if _in_box(x, i, grip, pinch_frame, pinch_box, held):
+                pinched_to[i] = held
+                counts[held] += 1
                 continue
-            inside = True
-            for axis in range(3):
-                offset = 0.0
-                for k in range(3):
-                    offset += (x[i, k] - grip[g, k]) * pinch_frame[g, k, axis]
-                if abs(offset) > pinch_box[g, axis]:
-                    inside = False
-                    break
-            if inside:
+        for g in range(grip.shape[0]):
+            if pinch_grip[g, PINCH_FORCE] > 0.0 and _in_box(x, i, grip, pinch_frame, pinch_box, g):
                 pinched_to[i] = g
                 counts[g] += 1
                 break
-    if closing:
-        return
     beside = np.zeros(x.shape[0], dtype=np.bool_)
     for c in range(edges.shape[0]):
         a, b = edges[c, 0], edges[c, 1]
@@ -124,7 +133,7 @@ def update_pinch_members(
             beside[a] = True
     for i in range(x.shape[0]):
         g = pinched_to[i]
-        if g >= 0 and previous[i] != g and not beside[i]:
+        if g >= 0 and g != closing and previous[i] != g and not beside[i]:
             pinched_to[i] = -1
             counts[g] -= 1
 

@@ -86,7 +86,7 @@ def pinch_frame_start(state, topology, env, work, alpha):
         state.pinch_grip[env],
         work.counts,
         topology.constraints,
-        False,
+        -1,
     )
 
 
