@@ -55,6 +55,21 @@ def test_a_folded_corner_is_hidden():
     assert not views["visible"].all(), "some corners of wrapped/folded/crumpled towels hide"
 
 
+def test_laid_towels_come_from_the_pipeline_whatever_the_number_of_workers():
+    from clothlab.data.keypoints import kind_states
+    from clothlab.pipeline.towel_trial import PIPELINE_SPACING
+
+    item = towel("washcloth-30x30")
+    spec, one = kind_states(item, "laid", 2, seed=5, workers=1)
+    _, two = kind_states(item, "laid", 2, seed=5, workers=2)
+    assert np.array_equal(one, two), "state i depends on (towel, seed, i) only"
+    assert spec == item.spec(PIPELINE_SPACING) and one.shape[1] == 13 * 13
+    assert not np.array_equal(one[0], one[1])
+    assert np.all(one[..., 2] > -1e-6) and np.all(one[..., 2] < 0.1), "lying on the table"
+    views = render_views(spec, "laid", one, 1, 64, seed=5)
+    assert views["visible"].any() and views["mask"].any(axis=(1, 2)).all()
+
+
 def test_matching_pck_and_average_precision():
     truth = np.array([[10.0, 10.0], [50.0, 50.0]])
     detections = np.array([[11.0, 10.0, 0.9], [30.0, 30.0, 0.8], [50.0, 53.0, 0.7]])

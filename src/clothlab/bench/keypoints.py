@@ -39,10 +39,10 @@ class KeypointBench(CommandConfig):
     weights: Path | None = None
     """A `clothlab train keypoints` file to evaluate instead of the shipped one (net)."""
     states: int = 4
-    """States per towel and kind (12 towels; flat, deformed, hanging)."""
+    """States per towel and kind (12 towels; flat, deformed, hanging, laid)."""
     renders: int = 2
     """Images per state."""
-    kinds: tuple[str, ...] = ("flat", "deformed", "hanging")
+    kinds: tuple[str, ...] = ("flat", "deformed", "hanging", "laid")
     """Kinds of state."""
     first_seed: int = 0
     """Seed of the first state (below the recordings' seeds)."""
@@ -114,7 +114,7 @@ def _scores(detections: list, truths: list) -> dict:
 def run_keypoint_bench(args: KeypointBench) -> dict:
     """Renders the held-out images, runs the detector and scores it."""
     from clothlab.cloth.towels import TOWELS
-    from clothlab.data.keypoints import render_views, towel_states
+    from clothlab.data.keypoints import kind_states, render_views
     from clothlab.progress import progress_bar
 
     revision = git_revision()
@@ -123,10 +123,9 @@ def run_keypoint_bench(args: KeypointBench) -> dict:
     began = time.perf_counter()
     with progress_bar(args.progress, f"keypoints: {args.detector}", len(TOWELS)) as advance:
         for n, towel in enumerate(TOWELS):
-            spec = towel.spec()
             for kind in args.kinds:
                 seed = args.first_seed + 1000 * n
-                states = towel_states(spec, kind, args.states, seed)
+                spec, states = kind_states(towel, kind, args.states, seed)
                 views = render_views(spec, kind, states, args.renders, 256, seed)
                 for k in range(len(views["rgb"])):
                     rng = np.random.default_rng([seed, k, 3])

@@ -7,7 +7,11 @@ Each towel of :data:`clothlab.cloth.towels.TOWELS` is shown in three kinds of st
   folding);
 * ``deformed``: a wrapped, folded or crumpled start of the engine (corners folded in or
   hidden);
-* ``hanging``: held by one point 0.8 m up, seen from the side camera (unfolding).
+* ``hanging``: held by one point 0.8 m up, seen from the side camera (unfolding);
+* ``laid``: a crumpled towel taken through the towel pipeline's unfolding up to the lay-down
+  after tracing (:func:`clothlab.pipeline.towel_trial.traced_lay_down`), on the pipeline's
+  mesh: what the pipeline's corner detection sees before it grasps an edge to lift. These
+  take a few seconds of simulation each, so they are made in parallel processes.
 
 Every state is rendered ``renders`` times with domain randomization: random towel colours
 and patterns (stripes, checks), table colour, ambient light, and camera pose noise (2 cm,
@@ -32,7 +36,7 @@ import numpy as np
 from clothlab.checks import CommandConfig, require_flag
 from clothlab.serialization import jsonable
 
-KINDS = ("flat", "deformed", "hanging")
+KINDS = ("flat", "deformed", "hanging", "laid")
 #: Engine start kinds behind ``deformed``, drawn in turn.
 DEFORMED_STARTS = ("wrapped", "folded", "crumpled")
 #: Top-down camera height above the table [m] (seed 003: 120 cm above the robots).
@@ -58,7 +62,7 @@ class RecordKeypoints(CommandConfig):
     resolution: int = 256
     """Image side [px]."""
     kinds: tuple[str, ...] = KINDS
-    """State kinds to record: flat, deformed, hanging."""
+    """State kinds to record: flat, deformed, hanging, laid."""
     first_seed: int = RECORD_SEED
     """Seed of the first state."""
     progress: bool = True
@@ -161,6 +165,30 @@ def towel_states(spec, kind: str, count: int, seed: int) -> np.ndarray:
     return out
 
 
+def kind_states(towel, kind: str, count: int, seed: int, workers: int | None = None):
+    """``(spec, states)``: the towel's cloth spec and ``count`` states of ``kind`` [m], shape
+    (count, P, 3); state ``i`` depends only on ``(towel, kind, seed, i)``, not on ``workers``
+    (processes for the ``laid`` states; default: one per CPU)."""
+    if kind != "laid":
+        spec = towel.spec()
+        return spec, towel_states(spec, kind, count, seed)
+    import multiprocessing
+    import os
+    from concurrent.futures import ProcessPoolExecutor
+
+    from clothlab.pipeline.towel_trial import PIPELINE_SPACING, traced_lay_down
+
+    workers = min(count, workers or os.cpu_count() or 1)
+    if workers == 1:
+        states = [traced_lay_down(towel, seed, i) for i in range(count)]
+    else:
+        # Spawned, not forked: the parent's numba threads must not be copied mid-flight.
+        context = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(workers, mp_context=context) as pool:
+            states = list(pool.map(traced_lay_down, [towel] * count, [seed] * count, range(count)))
+    return towel.spec(PIPELINE_SPACING), np.stack(states)
+
+
 def render_views(spec, kind: str, states: np.ndarray, renders: int, resolution: int, seed: int):
     """Domain-randomized images of ``states`` with their corner labels: a dict of ``rgb``
     (N * renders, H, W, 3), ``mask`` (the cloth's pixels, for the engineered baseline),
@@ -210,10 +238,9 @@ def record_keypoints(config: RecordKeypoints) -> dict:
     total = len(TOWELS) * len(config.kinds)
     with progress_bar(config.progress, "record keypoints", total) as advance:
         for n, towel in enumerate(TOWELS):
-            spec = towel.spec()
             for kind in config.kinds:
                 seed = config.first_seed + 1000 * n
-                states = towel_states(spec, kind, config.states, seed)
+                spec, states = kind_states(towel, kind, config.states, seed)
                 views = render_views(spec, kind, states, config.renders, config.resolution, seed)
                 np.savez_compressed(config.out / f"{towel.name}_{kind}.npz", **views)
                 images += len(views["rgb"])

@@ -154,6 +154,13 @@ class Folding:
         height = float(cell.sim.surface_height(middle[None, None], 0.05)[0, 0])
         point = np.array([line[0][0], line[0][1], height])
         direction = np.append(line[1] - line[0], 0.0)
+        side = np.cross(direction, held - point)[:, 2]
+        if not (np.all(side > 0) or np.all(side < 0)):
+            # Corners detected out of place planned a line between the grasps, not beside.
+            cell.park(0)
+            cell.park(1)
+            reason = "the grasps do not lie on one side of the fold line the corners gave"
+            return Outcome(False, "keypoint_miss", detail={"reason": reason, "grasped": counts})
         seconds = arc_duration(held, point, direction, speed=self.config.arc_speed)
         path = fold_arc(held, point, direction, cell.frames_for(seconds))
         follow(cell.sim, path[:, None], [1, 0], on_frame=cell._count)

@@ -106,3 +106,30 @@ def _announced(name: str, step, on_stage):
         return step()
 
     return run
+
+
+#: The unfolding stages a laid-down state (:func:`traced_lay_down`) goes through.
+LAY_DOWN_STAGES = ("grasp_highest", "grasp_lowest", "trace", "lay_down_traced")
+
+
+def traced_lay_down(towel: Towel, seed: int, index: int) -> np.ndarray:
+    """Crumpled start ``index`` of set ``seed`` taken through the unfolding up to the lay-down
+    after tracing (:data:`LAY_DOWN_STAGES`), as the towel lies then [m], shape (P, 3), on the
+    :data:`PIPELINE_SPACING` mesh: the states the pipeline's corner detection looks at.
+
+    A stage that fails ends the run there, and a towel still held is let go onto the table.
+    Depends only on ``(towel, seed, index)``.
+    """
+    from clothlab.scenes import generate_starts
+
+    start = generate_starts(
+        towel.spec(PIPELINE_SPACING), "crumpled", indices=[index], seed=seed
+    ).positions[0]
+    cell = TowelCell.create(towel, start, PIPELINE_SPACING)
+    unfolding = Unfolding(cell, detector=None)  # no stage before detect_edge detects corners
+    for stage in LAY_DOWN_STAGES:
+        if not getattr(unfolding, stage)().ok:
+            if len(cell.held(0)) or len(cell.held(1)):
+                unfolding.release_both()
+            break
+    return cell.positions.copy()

@@ -16,10 +16,14 @@ The stages, each returning a :class:`clothlab.pipeline.towel.Outcome`:
    (Horizontal tracing was tried, the pinched edge first swung up level with the held
    corner: in 4 of 4 trials the cloth slid out of the pads within 2 cm.)
 4. ``lay_down_traced``: both grasps brought level, the towel swept down onto the table so that
-   the traced edge lies on top; fails with ``edge_not_exposed`` unless the two grasps hold
-   two corners of one edge and the top camera sees both (a judgement the seed's authors made
-   by eye, made here from the simulator's state).
-5. ``detect_edge``: the keypoint detector's corners nearest the two laid-down grasps.
+   the traced edge lies on top; fails with ``edge_not_exposed`` unless the top camera sees
+   an edge of the towel: both its corners and most of the outline between them (a judgement
+   the seed's authors made by eye, made here from the simulator's state,
+   :mod:`clothlab.pipeline.towel_judge`). Tracing that follows a fold, or slips off early,
+   can still expose one (the seed's Figure 1.5).
+5. ``detect_edge``: the keypoint detector's corners nearest the two laid-down grasps: the
+   corner the lowest-point grasp held, and the one the traced edge runs to. Fails with
+   ``keypoint_miss`` unless they are the two corners of one edge (judged, as above).
 6. ``grasp_edge``: both corners grasped from above.
 7. ``lift_unfold``: lifted by that edge so the towel hangs open, laid down flat.
 """
@@ -34,6 +38,7 @@ import numpy as np
 from clothlab.perception.keypoints import KeypointDetector
 from clothlab.perception.tactile import estimate
 from clothlab.pipeline.towel import Outcome
+from clothlab.pipeline.towel_judge import adjacent, corner_at, exposed_edges, held_corner
 from clothlab.pipeline.towel_scene import GRIP_RADIUS, HANG_XY, TowelCell
 from clothlab.pipeline.towel_views import detect_corners, silhouette_edge
 from clothlab.pipeline.tracing import CORNER, LOST, TRACING, TracingConfig, tracing_step
@@ -57,9 +62,10 @@ class UnfoldConfig:
         corner_advance: After a corner reading the pads slide on this far before gripping
             [m]: the corner shows at the pads' leading side, and a grip there held the
             cloth 5 cm from the corner.
-        corner_reach: A grasp within this distance (rest shape) of a corner holds it [m].
-        match_radius: A detected keypoint within this distance of a laid-down grasp is its
-            corner [m].
+        corner_reach: A grasp within this distance (rest shape) of a corner holds it, and a
+            detection this close to a corner finds it [m].
+        exposed_outline: An edge lies exposed after tracing when the top camera sees both
+            its corners and this fraction of the outline between them [-].
         tracing: The tactile servo's gains and stopping rules.
         sensor: The fingertip sensor.
     """
@@ -73,7 +79,7 @@ class UnfoldConfig:
     edge_offset: float = 0.004
     corner_advance: float = 0.015
     corner_reach: float = 0.04
-    match_radius: float = 0.05
+    exposed_outline: float = 0.75
     # A towel's corners are right angles; on the pipeline's 2.5 cm mesh the readings of a
     # crumpled edge kink by 45-50 degrees well before a corner.
     tracing: TracingConfig = field(
@@ -105,7 +111,10 @@ class Unfolding:
     """The unfolding stages on one :class:`TowelCell`; each method is one stage."""
 
     def __init__(
-        self, cell: TowelCell, detector: KeypointDetector, config: UnfoldConfig | None = None
+        self,
+        cell: TowelCell,
+        detector: KeypointDetector | None,
+        config: UnfoldConfig | None = None,
     ):
         self.cell = cell
         self.detector = detector
@@ -250,38 +259,29 @@ class Unfolding:
 
     # ------------------------------------------------------------------ 1.5
     def lay_down_traced(self) -> Outcome:
-        cell = self.cell
+        cell, config = self.cell, self.config
         self.lay_down(0.9 * self.rest_distance(), cell.hang_height)
         ends = self.release_both()
         outcome = self._diverged()
         if outcome is not None:
             return outcome
         coverage = cell.coverage()
-        corners = self._held_corners(ends)
-        detail = {"held_corners": [int(c) for c in corners if c >= 0]}
-        if min(corners) < 0:
+        mesh = cell.sim.mesh
+        corners = [held_corner(mesh, held, config.corner_reach) for held in ends]
+        exposed = exposed_edges(cell, config.exposed_outline)
+        detail = {
+            "held_corners": [int(c) for c in corners if c >= 0],
+            "exposed_edges": [[int(a), int(b)] for a, b in exposed],
+        }
+        if not exposed:
             return Outcome(
                 False,
                 "edge_not_exposed",
                 coverage,
-                detail={"reason": "the traced grasps do not hold two corners", **detail},
+                detail={"reason": "no edge lies exposed after tracing", **detail},
             )
-        rest = cell.sim.mesh.rest_positions[corners]
-        if np.min(np.abs(rest[0] - rest[1])) > 1e-6:
-            return Outcome(
-                False,
-                "edge_not_exposed",
-                coverage,
-                detail={"reason": "the grasped corners are diagonal, not one edge's", **detail},
-            )
-        if not np.all(cell.visible_corners(corners)):
-            return Outcome(
-                False,
-                "edge_not_exposed",
-                coverage,
-                detail={"reason": "the traced edge's corners are covered", **detail},
-            )
-        self.laid_ends = cell.positions[corners]
+        # Where the two grasps were laid down: the exposed edge is looked for there.
+        self.laid_ends = np.array([cell.positions[held].mean(axis=0) for held in ends])
         return Outcome(True, coverage=coverage, detail=detail)
 
     def lay_down(self, span: float, height: float) -> None:
@@ -321,39 +321,27 @@ class Unfolding:
         cell.settle(1.0)
         return ends
 
-    def _held_corners(self, held: list[np.ndarray]) -> list[int]:
-        """The corner each grasp held (within ``corner_reach`` in the rest shape), or -1."""
-        mesh = self.cell.sim.mesh
-        rest = mesh.rest_positions
-        found = []
-        for particles in held:
-            if len(particles) == 0:
-                found.append(-1)
-                continue
-            distance = np.linalg.norm(
-                rest[particles][:, None] - rest[mesh.corner_indices][None], axis=2
-            ).min(axis=0)
-            best = int(np.argmin(distance))
-            near = distance[best] <= self.config.corner_reach
-            found.append(int(mesh.corner_indices[best]) if near else -1)
-        return found
-
     # ------------------------------------------------------------------ 1.5 (detector)
     def detect_edge(self) -> Outcome:
-        found = detect_corners(self.cell, self.detector)
+        cell, config = self.cell, self.config
+        found = detect_corners(cell, self.detector)
         if self.laid_ends is None or len(found) < 2:
             return self._failed("keypoint_miss", "fewer than two corners detected")
-        chosen = []
-        for end in self.laid_ends[:, :2]:
-            distance = np.linalg.norm(found - end, axis=1)
-            best = int(np.argmin(distance))
-            if distance[best] > self.config.match_radius:
-                return self._failed("keypoint_miss", "a corner of the traced edge was not detected")
-            chosen.append(found[best])
-        if np.linalg.norm(chosen[0] - chosen[1]) < 0.05:
-            return self._failed("keypoint_miss", "both ends matched one detection")
-        self.edge_corners = np.asarray(chosen)
-        return Outcome(True, detail={"edge_corners": self.edge_corners.tolist()})
+        # The edge starts at the corner the lowest-point grasp held and runs on past the
+        # traced grasp: the detection nearest each laid-down grasp, a different one each.
+        first = int(np.argmin(np.linalg.norm(found - self.laid_ends[0, :2], axis=1)))
+        rest = np.delete(np.arange(len(found)), first)
+        second = int(rest[np.argmin(np.linalg.norm(found[rest] - self.laid_ends[1, :2], axis=1))])
+        chosen = found[[first, second]]
+        # Judged from the simulator's state (the seed's authors judged it by eye).
+        corners = [corner_at(cell, point, config.corner_reach) for point in chosen]
+        detail = {"edge_corners": chosen.tolist(), "corners": corners}
+        if min(corners) < 0:
+            return self._failed("keypoint_miss", "a chosen detection is no corner", **detail)
+        if not adjacent(cell.sim.mesh, *corners):
+            return self._failed("keypoint_miss", "the chosen corners are not one edge's", **detail)
+        self.edge_corners = chosen
+        return Outcome(True, detail=detail)
 
     # ------------------------------------------------------------------ 1.6
     def grasp_edge(self) -> Outcome:

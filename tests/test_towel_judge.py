@@ -1,0 +1,95 @@
+"""The evaluator's judgements of seed 003's pipeline (``clothlab.pipeline.towel_judge``): a
+towel's edges, which of them lie exposed, which corner a detection or a grasp finds, and
+the fold planning's refusal of corners that put the fold line between the grasps."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from clothlab.cloth.towels import towel
+from clothlab.pipeline.towel_judge import (
+    adjacent,
+    corner_at,
+    exposed_edges,
+    held_corner,
+    towel_edges,
+)
+from clothlab.pipeline.towel_scene import TowelCell
+from clothlab.pipeline.towel_trial import PIPELINE_SPACING
+
+
+def _flat_cell(name: str = "tea-towel-45x70") -> TowelCell:
+    item = towel(name)
+    cell = TowelCell.create(item, np.zeros((_particles(item), 3)), PIPELINE_SPACING)
+    cell.sim.reset(cell.sim.flat_positions())
+    return cell
+
+
+def _particles(item) -> int:
+    from clothlab.sim import ClothSim
+
+    return ClothSim(item.spec(PIPELINE_SPACING)).num_particles
+
+
+def test_a_towel_has_four_edges_along_its_outline():
+    cell = _flat_cell()
+    mesh = cell.sim.mesh
+    rest = mesh.rest_positions
+    edges = towel_edges(mesh)
+    assert len(edges) == 4
+    for a, b, outline in edges:
+        assert {a, b} <= set(outline.tolist())
+        side = np.linalg.norm(rest[b] - rest[a])
+        assert len(outline) == round(side / PIPELINE_SPACING) + 1
+        assert adjacent(mesh, a, b)
+    first, _, _, _ = (int(c) for c in mesh.corner_indices)
+    diagonal = max(
+        (int(c) for c in mesh.corner_indices),
+        key=lambda c: np.linalg.norm(rest[c] - rest[first]),
+    )
+    assert not adjacent(mesh, first, diagonal)
+
+
+def test_a_flat_towel_exposes_its_four_edges_and_a_folded_one_only_the_top_edge():
+    cell = _flat_cell()
+    assert len(exposed_edges(cell, 0.75)) == 4
+    # Folded in half across its length, the far half 3 cm above the near half.
+    x = cell.positions.copy()
+    far = x[:, 1] > 0
+    x[far, 1] = -x[far, 1]
+    x[far, 2] += 0.03
+    cell.sim.reset(x[None])
+    exposed = exposed_edges(cell, 0.75)
+    assert len(exposed) == 1
+    a, b = exposed[0]
+    assert np.all(x[[a, b], 2] > 0.02), "the folded-over edge, on top"
+
+
+def test_detections_and_grasps_find_the_corner_within_reach():
+    cell = _flat_cell()
+    mesh = cell.sim.mesh
+    corner = int(mesh.corner_indices[0])
+    point = cell.positions[corner, :2]
+    assert corner_at(cell, point + [0.03, 0.0], 0.04) == corner
+    assert corner_at(cell, point + [0.05, 0.0], 0.04) == -1
+    rest = mesh.rest_positions
+    near = np.flatnonzero(np.linalg.norm(rest - rest[corner], axis=1) < 0.03)
+    assert held_corner(mesh, near, 0.04) == corner
+    middle = np.array([int(np.argmin(np.linalg.norm(rest - rest.mean(axis=0), axis=1)))])
+    assert held_corner(mesh, middle, 0.04) == -1
+    assert held_corner(mesh, np.array([], dtype=int), 0.04) == -1
+
+
+def test_a_fold_line_between_the_grasps_is_a_keypoint_miss_not_a_crash():
+    from clothlab.pipeline.towel_folding import Folding
+    from clothlab.pipeline.unfold_ir import Unfolding
+
+    cell = _flat_cell()
+    corners = cell.positions[cell.sim.mesh.corner_indices, :2]
+    near = corners[np.argsort(corners[:, 1])[:2]]  # one short edge's two corners
+    line = (np.array([0.0, -0.5]), np.array([0.0, 0.5]))  # runs between them
+    folding = Folding(cell, None, Unfolding(cell, None))
+    outcome = folding._fold(near, line, layers=1)
+    assert not outcome.ok and outcome.failure == "keypoint_miss"
+    assert "one side of the fold line" in outcome.detail["reason"]
+    assert len(cell.held(0)) == len(cell.held(1)) == 0, "both grippers let go"
