@@ -5,6 +5,7 @@ the fold planning's refusal of corners that put the fold line between the grasps
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from clothlab.cloth.towels import towel
 from clothlab.pipeline.towel_judge import (
@@ -82,14 +83,65 @@ def test_detections_and_grasps_find_the_corner_within_reach():
 
 def test_a_fold_line_between_the_grasps_is_a_keypoint_miss_not_a_crash():
     from clothlab.pipeline.towel_folding import Folding
-    from clothlab.pipeline.unfold_ir import Unfolding
 
     cell = _flat_cell()
     corners = cell.positions[cell.sim.mesh.corner_indices, :2]
     near = corners[np.argsort(corners[:, 1])[:2]]  # one short edge's two corners
     line = (np.array([0.0, -0.5]), np.array([0.0, 0.5]))  # runs between them
-    folding = Folding(cell, None, Unfolding(cell, None))
+    folding = Folding(cell, None)
     outcome = folding._fold(near, line, layers=1)
     assert not outcome.ok and outcome.failure == "keypoint_miss"
     assert "one side of the fold line" in outcome.detail["reason"]
     assert len(cell.held(0)) == len(cell.held(1)) == 0, "both grippers let go"
+
+
+def test_each_repeated_alignment_moves_the_lay_down_by_how_far_off_the_last_one_ended(
+    monkeypatch,
+):
+    from types import SimpleNamespace
+
+    from clothlab.pipeline import towel_folding
+    from clothlab.pipeline.towel_folding import Folding
+
+    rectangle = np.array([[-0.15, -0.25], [0.15, -0.25], [0.15, 0.25], [-0.15, 0.25]])
+    seen = iter([rectangle + [0.0, 0.3], rectangle + [0.0, 0.12], rectangle + [0.0, 0.02]])
+    shifts = []
+    monkeypatch.setattr(
+        towel_folding,
+        "lay_down",
+        lambda cell, span, height, shift, stretch: shifts.append(np.array(shift)),
+    )
+    monkeypatch.setattr(towel_folding, "release_both", lambda cell: None)
+    monkeypatch.setattr(towel_folding, "rest_distance", lambda cell: 0.3)
+    cell = SimpleNamespace(
+        grasp_pair=lambda points, inset: [5, 5],
+        coverage=lambda: 1.0,
+        hang_height=0.73,
+        towel=SimpleNamespace(length=0.5),
+    )
+    folding = Folding(cell, None)
+    folding._corners = lambda: next(seen)
+    first = folding.align()  # laid down by lift_unfold: not corrected
+    second = folding.align()  # laid down by the first alignment, 12 cm off
+    third = folding.align()
+    assert not first.done and not second.done and third.ok and third.done
+    assert shifts[0] == pytest.approx([0.0, 0.0])
+    assert shifts[1] == pytest.approx([0.0, -0.12])
+
+
+def test_stretching_stops_when_the_edge_between_the_grasps_is_taut():
+    from clothlab.pipeline.towel_motions import edge_tension, stretch_apart
+
+    cell = _flat_cell("napkin-40x40")
+    corners = cell.positions[cell.sim.mesh.corner_indices, :2]
+    edge = corners[np.argsort(corners[:, 1])[:2]]  # two corners of one 40 cm edge
+    assert min(cell.grasp_pair(edge, 0.01)) > 0
+    # Lifted with the grasps 20 cm apart, the edge between them sags.
+    cell.move([1, 0], np.array([[-0.1, 0.0, 0.6], [0.1, 0.0, 0.6]]), 1.5)
+    cell.settle(1.0)
+    assert edge_tension(cell) < 0.5
+    span = stretch_apart(cell)
+    assert 0.37 < span < 0.39, "taut: the grasps lie 1 cm inside the 40 cm edge's corners"
+    assert edge_tension(cell) >= 1.0
+    assert np.max(cell.sim.edge_strain()) < 0.1
+    assert len(cell.held(0)) and len(cell.held(1))

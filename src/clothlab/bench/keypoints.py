@@ -39,10 +39,10 @@ class KeypointBench(CommandConfig):
     weights: Path | None = None
     """A `clothlab train keypoints` file to evaluate instead of the shipped one (net)."""
     states: int = 4
-    """States per towel and kind (12 towels; flat, deformed, hanging, laid)."""
+    """States per towel and kind (12 towels; flat, deformed, hanging, or laid on request)."""
     renders: int = 2
     """Images per state."""
-    kinds: tuple[str, ...] = ("flat", "deformed", "hanging", "laid")
+    kinds: tuple[str, ...] = ("flat", "deformed", "hanging")
     """Kinds of state."""
     first_seed: int = 0
     """Seed of the first state (below the recordings' seeds)."""

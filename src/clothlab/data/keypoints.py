@@ -37,6 +37,8 @@ from clothlab.checks import CommandConfig, require_flag
 from clothlab.serialization import jsonable
 
 KINDS = ("flat", "deformed", "hanging", "laid")
+#: The kinds the shipped detector was trained on (``laid`` is recorded on request).
+DEFAULT_KINDS = ("flat", "deformed", "hanging")
 #: Engine start kinds behind ``deformed``, drawn in turn.
 DEFORMED_STARTS = ("wrapped", "folded", "crumpled")
 #: Top-down camera height above the table [m] (seed 003: 120 cm above the robots).
@@ -61,8 +63,8 @@ class RecordKeypoints(CommandConfig):
     """Images per state, each with a new appearance, light and camera pose."""
     resolution: int = 256
     """Image side [px]."""
-    kinds: tuple[str, ...] = KINDS
-    """State kinds to record: flat, deformed, hanging, laid."""
+    kinds: tuple[str, ...] = DEFAULT_KINDS
+    """State kinds to record: flat, deformed, hanging, laid (not by default)."""
     first_seed: int = RECORD_SEED
     """Seed of the first state."""
     progress: bool = True

@@ -4,7 +4,10 @@
 - ``align``: the keypoint detector's four corners give the towel's pose; while it is turned
   more than :attr:`FoldConfig.max_turn` or off-centre by more than
   :attr:`FoldConfig.max_offset`, a short edge's two corners are grasped, lifted and the
-  towel is laid down again, centred and straight (the seed's repeated alignment).
+  towel is laid down again, centred and straight (the seed's repeated alignment). A towel
+  laid down by its short edge lands a little short of its length, off centre by about the
+  same amount each time, so each repeat moves the lay-down by how far off the last one
+  ended.
 - ``fold_1``: orthogonal to the long edges. The corners of one short edge are grasped 1 cm
   inside (the seed slides its grasps under the edges) and carried over the line halfway
   along the long edges by a dual-arm fold arc (:func:`clothlab.primitives.fold_arc`: the
@@ -30,9 +33,9 @@ import numpy as np
 from clothlab.metrics import rectangularity
 from clothlab.perception.keypoints import KeypointDetector
 from clothlab.pipeline.towel import Outcome
+from clothlab.pipeline.towel_motions import lay_down, release_both, rest_distance
 from clothlab.pipeline.towel_scene import HANG_XY, TowelCell
 from clothlab.pipeline.towel_views import detect_corners
-from clothlab.pipeline.unfold_ir import Unfolding
 from clothlab.primitives.execute import follow
 from clothlab.primitives.fold_arcs import arc_duration, fold_arc, fold_retreat
 from clothlab.render import Camera, Renderer
@@ -94,22 +97,27 @@ def halving_fold(corners: np.ndarray, axis: np.ndarray):
     return grasps, (middles[0], middles[1])
 
 
+#: Largest correction of the alignment's lay-down [m] (per axis): corners detected far out of
+#: place must not throw the towel off the table.
+MAX_SHIFT = 0.2
+
+
 class Folding:
     """The alignment and folding stages on one :class:`TowelCell`."""
 
     def __init__(
         self,
         cell: TowelCell,
-        detector: KeypointDetector,
-        unfolding: Unfolding,
+        detector: KeypointDetector | None,
         config: FoldConfig | None = None,
     ):
         self.cell = cell
         self.detector = detector
-        self.unfolding = unfolding
         self.config = config or FoldConfig()
         self.corners: np.ndarray | None = None  # the flat towel's, before fold 1
         self.stack: np.ndarray | None = None  # the stack's, before fold 2
+        self._relaid = False  # whether the towel lies as an alignment laid it down
+        self._shift = np.zeros(2)  # of the alignment's lay-down [m]
 
     def _corners(self) -> np.ndarray | None:
         found = detect_corners(self.cell, self.detector, self.config.corner_threshold)
@@ -123,20 +131,26 @@ class Folding:
         long_axis = c - b
         turn = abs(math.atan2(long_axis[0], long_axis[1]))
         turn = min(turn, math.pi - turn)
-        offset = float(np.linalg.norm(corners.mean(axis=0) - np.asarray(HANG_XY)))
+        off_centre = corners.mean(axis=0) - np.asarray(HANG_XY)
+        offset = float(np.linalg.norm(off_centre))
         detail = {"turn_deg": math.degrees(turn), "offset": offset}
         if turn <= self.config.max_turn and offset <= self.config.max_offset:
             self.corners = corners
             return Outcome(True, coverage=self.cell.coverage(), detail=detail)
+        if self._relaid:
+            # A towel laid down by its short edge lands short of full length, so it ends off
+            # centre by about the same amount every time: the next lay-down corrects for it.
+            self._shift = np.clip(self._shift - off_centre, -MAX_SHIFT, MAX_SHIFT)
+        self._relaid = True
         # Lift by the short edge a-b and lay the towel down again, centred and straight.
         grasped = self.cell.grasp_pair(np.stack([a, b]), self.config.grasp_inset)
         if min(grasped) == 0:
             return Outcome(False, "grip_lost", detail={**detail, "grasped": grasped})
-        unfolding = self.unfolding
-        span = min(float(np.linalg.norm(a - b)), 0.95 * unfolding.rest_distance())
+        span = min(float(np.linalg.norm(a - b)), 0.95 * rest_distance(self.cell))
         height = min(self.cell.hang_height, self.cell.towel.length + 0.25)
-        unfolding.lay_down(span, height)
-        unfolding.release_both()
+        lay_down(self.cell, span, height, shift=self._shift, stretch=True)
+        release_both(self.cell)
+        detail["shift"] = self._shift.tolist()
         return Outcome(True, coverage=self.cell.coverage(), done=False, detail=detail)
 
     def _fold(self, grasps: np.ndarray, line: tuple, layers: int) -> Outcome:

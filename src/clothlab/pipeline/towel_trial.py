@@ -14,6 +14,7 @@ from clothlab.cloth.towels import TOWELS, Towel
 from clothlab.perception.keypoints import KeypointDetector
 from clothlab.pipeline.towel import Trial, run_pipeline
 from clothlab.pipeline.towel_folding import FoldConfig, Folding
+from clothlab.pipeline.towel_motions import release_both
 from clothlab.pipeline.towel_scene import TowelCell
 from clothlab.pipeline.unfold_ir import UnfoldConfig, Unfolding
 
@@ -69,7 +70,7 @@ def run_trial(
     if on_frame is not None:
         cell.on_frame = lambda: on_frame(cell)
     unfolding = Unfolding(cell, detector, unfold)
-    folding = Folding(cell, detector, unfolding, fold)
+    folding = Folding(cell, detector, fold)
     stages = {
         name: getattr(unfolding, name)
         for name in (
@@ -130,6 +131,6 @@ def traced_lay_down(towel: Towel, seed: int, index: int) -> np.ndarray:
     for stage in LAY_DOWN_STAGES:
         if not getattr(unfolding, stage)().ok:
             if len(cell.held(0)) or len(cell.held(1)):
-                unfolding.release_both()
+                release_both(cell)
             break
     return cell.positions.copy()

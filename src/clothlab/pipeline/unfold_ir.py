@@ -17,7 +17,8 @@ The stages, each returning a :class:`clothlab.pipeline.towel.Outcome`:
    corner: in 4 of 4 trials the cloth slid out of the pads within 2 cm.)
 4. ``lay_down_traced``: both grasps brought level, the towel swept down onto the table so that
    the traced edge lies on top; fails with ``edge_not_exposed`` unless the top camera sees
-   an edge of the towel: both its corners and most of the outline between them (a judgement
+   an edge of the corner the lowest-point grasp held (of any corner if it held none): both
+   its corners and most of the outline between them (a judgement
    the seed's authors made by eye, made here from the simulator's state,
    :mod:`clothlab.pipeline.towel_judge`). Tracing that follows a fold, or slips off early,
    can still expose one (the seed's Figure 1.5).
@@ -39,7 +40,8 @@ from clothlab.perception.keypoints import KeypointDetector
 from clothlab.perception.tactile import estimate
 from clothlab.pipeline.towel import Outcome
 from clothlab.pipeline.towel_judge import adjacent, corner_at, exposed_edges, held_corner
-from clothlab.pipeline.towel_scene import GRIP_RADIUS, HANG_XY, TowelCell
+from clothlab.pipeline.towel_motions import lay_down, release_both, rest_distance
+from clothlab.pipeline.towel_scene import HANG_XY, TowelCell
 from clothlab.pipeline.towel_views import detect_corners, silhouette_edge
 from clothlab.pipeline.tracing import CORNER, LOST, TRACING, TracingConfig, tracing_step
 from clothlab.render.tactile import TactileConfig, cell_centres, tactile_reading
@@ -260,8 +262,8 @@ class Unfolding:
     # ------------------------------------------------------------------ 1.5
     def lay_down_traced(self) -> Outcome:
         cell, config = self.cell, self.config
-        self.lay_down(0.9 * self.rest_distance(), cell.hang_height)
-        ends = self.release_both()
+        lay_down(cell, 0.9 * rest_distance(cell), cell.hang_height)
+        ends = release_both(cell)
         outcome = self._diverged()
         if outcome is not None:
             return outcome
@@ -269,6 +271,8 @@ class Unfolding:
         mesh = cell.sim.mesh
         corners = [held_corner(mesh, held, config.corner_reach) for held in ends]
         exposed = exposed_edges(cell, config.exposed_outline)
+        if corners[0] >= 0:  # the edge to lift starts at the corner the lowest point held
+            exposed = [edge for edge in exposed if corners[0] in edge]
         detail = {
             "held_corners": [int(c) for c in corners if c >= 0],
             "exposed_edges": [[int(a), int(b)] for a, b in exposed],
@@ -278,48 +282,11 @@ class Unfolding:
                 False,
                 "edge_not_exposed",
                 coverage,
-                detail={"reason": "no edge lies exposed after tracing", **detail},
+                detail={"reason": "no edge of the held corner lies exposed", **detail},
             )
         # Where the two grasps were laid down: the exposed edge is looked for there.
         self.laid_ends = np.array([cell.positions[held].mean(axis=0) for held in ends])
         return Outcome(True, coverage=coverage, detail=detail)
-
-    def lay_down(self, span: float, height: float) -> None:
-        """Brings the two grasps level ``span`` apart at ``height`` and sweeps the hanging
-        towel down onto the table, grasps leading, so that it lies flat behind them."""
-        cell = self.cell
-        hang = height - 0.05
-        drop = min(hang - 0.03, 1.1 * cell.towel.length)
-        start_y = HANG_XY[1] + 0.5 * drop
-        left = np.array([HANG_XY[0] - 0.5 * span, start_y, hang])
-        right = np.array([HANG_XY[0] + 0.5 * span, start_y, hang])
-        cell.move([1, 0], np.stack([left, right]), 1.5)
-        cell.settle(1.0)
-        lowered = [0.0, -drop, 0.03 - hang]
-        cell.move([1, 0], np.stack([left + lowered, right + lowered]), 2.5)
-
-    def rest_distance(self) -> float:
-        """Shortest rest-shape distance between what the two grippers hold [m] (the towel is
-        flat at rest, so no path through it is shorter), less the spread of each grasp."""
-        rest = self.cell.sim.mesh.rest_positions
-        a, b = rest[self.cell.held(1)], rest[self.cell.held(0)]
-        if len(a) == 0 or len(b) == 0:
-            return 0.1
-        closest = float(np.linalg.norm(a[:, None] - b[None], axis=2).min())
-        return max(0.02, closest - 2.0 * GRIP_RADIUS)
-
-    def release_both(self) -> list[np.ndarray]:
-        """Opens both grippers, lifts them clear and parks them; the particles gripper 1 and
-        gripper 0 held."""
-        cell = self.cell
-        ends = [cell.held(1), cell.held(0)]
-        cell.sim.open_grippers()
-        up = cell.sim.gripper_positions[0] + [0.0, 0.0, 0.15]
-        cell.move([0, 1], up, 0.5)
-        cell.park(0)
-        cell.park(1)
-        cell.settle(1.0)
-        return ends
 
     # ------------------------------------------------------------------ 1.5 (detector)
     def detect_edge(self) -> Outcome:
@@ -364,7 +331,7 @@ class Unfolding:
     def lift_unfold(self) -> Outcome:
         cell = self.cell
         a, b = cell.sim.gripper_positions[0, 1], cell.sim.gripper_positions[0, 0]
-        span = min(float(np.linalg.norm((b - a)[:2])), 0.95 * self.rest_distance())
+        span = min(float(np.linalg.norm((b - a)[:2])), 0.95 * rest_distance(cell))
         height = min(cell.hang_height, max(cell.towel.width, cell.towel.length) + 0.2)
         centre = 0.5 * (a + b)
         left = np.array([centre[0], centre[1], height]) - 0.5 * span * _unit(b - a)
@@ -373,8 +340,10 @@ class Unfolding:
         if min(len(cell.held(0)), len(cell.held(1))) == 0:
             return self._failed("grip_lost", "a corner slipped out during the lift")
         cell.settle(1.0)
-        self.lay_down(span, height + 0.05)
-        self.release_both()
+        # Pulled apart until the edge is taut: detected on a crumpled edge, the corners lie
+        # closer than the edge is long, and a slack edge hangs folded.
+        lay_down(cell, span, height + 0.05, stretch=True)
+        release_both(cell)
         return self._diverged() or Outcome(True, coverage=self.cell.coverage())
 
 

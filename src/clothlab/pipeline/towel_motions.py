@@ -1,0 +1,106 @@
+"""Two-gripper motions the stages of seed 003's towel pipeline share: laying a held towel down
+onto the table, stretching the edge between the grasps taut, letting go (seed
+``003_6657a2c65b0f0622.txt``, Figure 1.5, 1.7-1.8 and 1.9-1.10).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from clothlab.pipeline.towel_scene import GRIP_RADIUS, HANG_XY, TowelCell
+
+#: Pull of the cloth on the two grasps along the line between them at which the edge
+#: between them is taut [N]. A 40 cm napkin held 1 cm inside two corners reads under 0.1 N
+#: while the edge sags; the pull passes 1 N at 38.4 cm, where the edge is straight, and 2 N
+#: 4 mm further on, where the cloth next to the grasps is stretched 15 %.
+TAUT_TENSION = 1.0
+#: Farthest the grasps are moved apart when stretching [m] (the longest towel edge is 1.1 m).
+MAX_SPAN = 1.2
+#: How far each grasp moves outward per stretching step [m], and the step's length [s].
+STRETCH_STEP = 0.002
+STRETCH_STEP_SECONDS = 0.04
+
+
+def edge_tension(cell: TowelCell) -> float:
+    """Pull of the cloth on grippers 0 and 1 towards each other, along the horizontal line
+    between them, averaged over both [N] (negative when the cloth pushes them apart)."""
+    grips = cell.sim.gripper_positions[0]
+    forces = cell.sim.gripper_forces[0]
+    apart = grips[0] - grips[1]
+    apart[2] = 0.0
+    norm = float(np.linalg.norm(apart))
+    if norm < 1e-9:
+        return 0.0
+    apart /= norm
+    return 0.5 * float(forces[1] @ apart - forces[0] @ apart)
+
+
+def stretch_apart(cell: TowelCell, tension: float = TAUT_TENSION, max_span: float = MAX_SPAN):
+    """Moves grippers 0 and 1 apart along the horizontal line between them until the cloth
+    pulls them back with ``tension`` [N] (the edge between the grasps is taut) or they are
+    ``max_span`` [m] apart; the span reached [m]. A force reading, as a robot's wrist
+    force-torque sensors give: the span needs no knowledge of the towel's size."""
+    frames = cell.frames_for(STRETCH_STEP_SECONDS)
+    span = 0.0
+    for _ in range(int(max_span / STRETCH_STEP) + 1):  # each step widens by 2 STRETCH_STEP
+        grips = cell.sim.gripper_positions
+        apart = grips[0, 0] - grips[0, 1]
+        apart[2] = 0.0
+        span = float(np.linalg.norm(apart))
+        if span >= max_span or edge_tension(cell) >= tension or span < 1e-9:
+            return span
+        outward = STRETCH_STEP * apart / span
+        grips[0, 0] += outward
+        grips[0, 1] -= outward
+        cell.sim.set_gripper_targets(grips)
+        cell.step(frames)
+    return span
+
+
+def lay_down(
+    cell: TowelCell, span: float, height: float, shift=(0.0, 0.0), stretch: bool = False
+) -> None:
+    """Brings grippers 1 (left) and 0 (right) level ``span`` [m] apart at ``height`` [m] and
+    sweeps the hanging towel down onto the table, grasps leading, so that it lies flat behind
+    them; the whole motion moved by ``shift`` [m] ``(x, y)``. With ``stretch`` the grasps are
+    first pulled apart until the edge between them is taut (:func:`stretch_apart`)."""
+    hang = height - 0.05
+    drop = min(hang - 0.03, 1.1 * cell.towel.length)
+    x, y = HANG_XY[0] + shift[0], HANG_XY[1] + shift[1] + 0.5 * drop
+    left = np.array([x - 0.5 * span, y, hang])
+    right = np.array([x + 0.5 * span, y, hang])
+    cell.move([1, 0], np.stack([left, right]), 1.5)
+    cell.settle(1.0)
+    if stretch:
+        wide = stretch_apart(cell)
+        left = np.array([x - 0.5 * wide, y, hang])
+        right = np.array([x + 0.5 * wide, y, hang])
+    lowered = [0.0, -drop, 0.03 - hang]
+    cell.move([1, 0], np.stack([left + lowered, right + lowered]), 2.5)
+
+
+def rest_distance(cell: TowelCell) -> float:
+    """Shortest rest-shape distance between what the two grippers hold [m] (the towel is
+    flat at rest, so no path through it is shorter), less the spread of each grasp."""
+    rest = cell.sim.mesh.rest_positions
+    a, b = rest[cell.held(1)], rest[cell.held(0)]
+    if len(a) == 0 or len(b) == 0:
+        return 0.1
+    closest = float(np.linalg.norm(a[:, None] - b[None], axis=2).min())
+    return max(0.02, closest - 2.0 * GRIP_RADIUS)
+
+
+def release_both(cell: TowelCell) -> list[np.ndarray]:
+    """Opens both grippers, lifts them clear and parks them; the particles gripper 1 and
+    gripper 0 held."""
+    ends = [cell.held(1), cell.held(0)]
+    cell.sim.open_grippers()
+    up = cell.sim.gripper_positions[0] + [0.0, 0.0, 0.15]
+    cell.move([0, 1], up, 0.5)
+    cell.park(0)
+    cell.park(1)
+    cell.settle(1.0)
+    return ends
+
+
+__all__ = ["edge_tension", "lay_down", "release_both", "rest_distance", "stretch_apart"]
