@@ -17,8 +17,7 @@ The stages, each returning a :class:`clothlab.pipeline.towel.Outcome`:
    corner: in 4 of 4 trials the cloth slid out of the pads within 2 cm.)
 4. ``lay_down_traced``: both grasps brought level, the towel swept down onto the table so that
    the traced edge lies on top; fails with ``edge_not_exposed`` unless the top camera sees
-   an edge of the corner the lowest-point grasp held (of any corner if it held none): both
-   its corners and most of the outline between them (a judgement
+   an edge of the towel: both its corners and most of the outline between them (a judgement
    the seed's authors made by eye, made here from the simulator's state,
    :mod:`clothlab.pipeline.towel_judge`). Tracing that follows a fold, or slips off early,
    can still expose one (the seed's Figure 1.5).
@@ -270,9 +269,9 @@ class Unfolding:
         coverage = cell.coverage()
         mesh = cell.sim.mesh
         corners = [held_corner(mesh, held, config.corner_reach) for held in ends]
+        # Any edge: the edge the detector then picks need not start at the held corner (if
+        # that corner was not detected), and an edge lifted by two corners unfolds the towel.
         exposed = exposed_edges(cell, config.exposed_outline)
-        if corners[0] >= 0:  # the edge to lift starts at the corner the lowest point held
-            exposed = [edge for edge in exposed if corners[0] in edge]
         detail = {
             "held_corners": [int(c) for c in corners if c >= 0],
             "exposed_edges": [[int(a), int(b)] for a, b in exposed],
@@ -282,7 +281,7 @@ class Unfolding:
                 False,
                 "edge_not_exposed",
                 coverage,
-                detail={"reason": "no edge of the held corner lies exposed", **detail},
+                detail={"reason": "no edge lies exposed after tracing", **detail},
             )
         # Where the two grasps were laid down: the exposed edge is looked for there.
         self.laid_ends = np.array([cell.positions[held].mean(axis=0) for held in ends])
