@@ -267,6 +267,10 @@ class Unfolding:
         if outcome is not None:
             return outcome
         coverage = cell.coverage()
+        if min(len(held) for held in ends) == 0:
+            return Outcome(
+                False, "grip_lost", coverage, detail={"reason": "a grasp let go while laying down"}
+            )
         mesh = cell.sim.mesh
         corners = [held_corner(mesh, held, config.corner_reach) for held in ends]
         # Any edge: the edge the detector then picks need not start at the held corner (if
@@ -290,6 +294,8 @@ class Unfolding:
     # ------------------------------------------------------------------ 1.5 (detector)
     def detect_edge(self) -> Outcome:
         cell, config = self.cell, self.config
+        if self.detector is None:
+            raise ValueError("detect_edge needs a keypoint detector; this Unfolding has none")
         found = detect_corners(cell, self.detector)
         if self.laid_ends is None or len(found) < 2:
             return self._failed("keypoint_miss", "fewer than two corners detected")
