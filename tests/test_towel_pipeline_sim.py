@@ -101,7 +101,10 @@ def test_one_trial_is_logged_and_repeats_exactly():
     first, cell = run_trial(item, start, detector, on_stage=seen.append)
     again, _ = run_trial(item, start, detector)
     log = first.to_json()
-    assert log["states"] == seen and log["states"][0] == "grasp_highest"
+    ran = log["states"]
+    if log["outcomes"][-1].get("reason", "").startswith("still misaligned"):
+        ran = ran[:-1]  # the machine's verdict after the last alignment, not a stage it ran
+    assert ran == seen and ran[0] == "grasp_highest"
     assert _without_timing(log) == _without_timing(again.to_json()), "same start, same trial"
     assert json.loads(json.dumps(log))["towel"] == item.name and log["frames"] > 0
     assert 0.0 < log["coverage"]["initial"] <= 1.0
