@@ -57,13 +57,14 @@ def held_corner(mesh: ClothMesh, particles: np.ndarray, reach: float) -> int:
 def exposed_edges(cell: TowelCell, min_outline: float) -> list[tuple[int, int]]:
     """Edges of the towel lying on the table that the top camera sees: both corners and at
     least the fraction ``min_outline`` of the outline between them [-]."""
-    found = []
-    for a, b, outline in towel_edges(cell.sim.mesh):
-        seen = cell.visible_corners(outline)
-        ends = cell.visible_corners(np.array([a, b]))
-        if ends.all() and seen.mean() >= min_outline:
-            found.append((a, b))
-    return found
+    edges = towel_edges(cell.sim.mesh)
+    particles = np.unique(np.concatenate([outline for _, _, outline in edges]))
+    seen = dict(zip(particles.tolist(), cell.visible_corners(particles).tolist(), strict=True))
+    return [
+        (a, b)
+        for a, b, outline in edges
+        if seen[a] and seen[b] and np.mean([seen[p] for p in outline.tolist()]) >= min_outline
+    ]
 
 
 def corner_at(cell: TowelCell, point: np.ndarray, reach: float) -> int:
