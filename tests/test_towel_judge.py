@@ -145,3 +145,32 @@ def test_stretching_stops_when_the_edge_between_the_grasps_is_taut():
     assert edge_tension(cell) >= 1.0
     assert np.max(cell.sim.edge_strain()) < 0.1
     assert len(cell.held(0)) and len(cell.held(1))
+
+
+def test_the_outline_runs_straight_along_an_edge_but_not_across_the_towel():
+    from clothlab.pipeline.towel_views import CornerDetections, outline_evidence
+
+    cloth = np.zeros((100, 100), dtype=bool)
+    cloth[20:80, 20:80] = True
+    pixels = np.array([[20.0, 20.0], [79.0, 20.0], [79.0, 79.0]])  # (u, v)
+    found = CornerDetections(np.zeros((3, 2)), pixels, np.ones(3), cloth, 200.0)
+    assert outline_evidence(found, 0, 1) == 1.0  # the top edge: table above, cloth below
+    assert outline_evidence(found, 1, 2) == 1.0
+    assert outline_evidence(found, 0, 2) == 0.0  # the diagonal: cloth on both sides
+    assert outline_evidence(found, 0, 0) == 0.0
+
+
+@pytest.mark.parametrize(
+    ("width", "length", "degrees", "expected"),
+    [(0.3, 0.5, 5.0, 5.0), (0.3, 0.5, 88.0, 88.0), (0.4, 0.4, 88.0, 2.0), (0.4, 0.4, 30.0, 30.0)],
+)
+def test_a_square_towel_turned_a_quarter_is_aligned_and_an_oblong_one_is_not(
+    width, length, degrees, expected
+):
+    from clothlab.pipeline.towel_folding import order_corners, towel_turn
+
+    half = 0.5 * np.array([[-width, -length], [width, -length], [width, length], [-width, length]])
+    angle = np.radians(degrees)
+    turn = np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
+    corners = order_corners(half @ turn.T + [0.1, -0.05])
+    assert np.degrees(towel_turn(corners)) == pytest.approx(expected, abs=1e-6)

@@ -54,7 +54,10 @@ class FoldConfig:
         halving_tolerance: Allowed difference of a fold's coverage from half the coverage
             before it [-].
         corner_threshold: Least heatmap score of a corner when all four are needed (lower
-            than the edge detection's 0.3: four are known to be there) [-].
+            than the edge detection's 0.2: four are known to be there) [-].
+        square_ratio: A towel whose detected short edges are at least this fraction of its
+            long ones is aligned with either pair of edges along the table's y axis [-]
+            (the square towels' ratio is 1, the others' 0.35-0.71).
     """
 
     max_turn: float = math.radians(10.0)
@@ -63,6 +66,7 @@ class FoldConfig:
     arc_speed: float = 0.2
     halving_tolerance: float = 0.1
     corner_threshold: float = 0.1
+    square_ratio: float = 0.8
 
 
 def order_corners(points: np.ndarray) -> np.ndarray:
@@ -76,6 +80,22 @@ def order_corners(points: np.ndarray) -> np.ndarray:
     first = np.linalg.norm(ordered[1] - ordered[0])
     second = np.linalg.norm(ordered[2] - ordered[1])
     return ordered if first <= second else np.roll(ordered, -1, axis=0)
+
+
+def towel_turn(corners: np.ndarray, square_ratio: float = 0.8) -> float:
+    """How far a towel's long edges (corners 1-2 of :func:`order_corners`) are turned from
+    the table's y axis [rad], in [0, pi/2]; a towel whose short edges are at least
+    ``square_ratio`` of its long ones is taken for a square, whose either pair of edges
+    counts, in [0, pi/4]."""
+    a, b, c, d = np.asarray(corners, dtype=float)
+    long_axis = c - b
+    turn = abs(math.atan2(long_axis[0], long_axis[1]))
+    turn = min(turn, math.pi - turn)
+    short = np.linalg.norm(b - a) + np.linalg.norm(d - c)
+    long = np.linalg.norm(c - b) + np.linalg.norm(a - d)
+    if short >= square_ratio * long:
+        turn = min(turn, 0.5 * math.pi - turn)
+    return turn
 
 
 def halving_fold(corners: np.ndarray, axis: np.ndarray):
@@ -128,9 +148,7 @@ class Folding:
         if corners is None:
             return Outcome(False, "keypoint_miss", detail={"reason": "fewer than 4 corners"})
         a, b, c, _ = corners
-        long_axis = c - b
-        turn = abs(math.atan2(long_axis[0], long_axis[1]))
-        turn = min(turn, math.pi - turn)
+        turn = towel_turn(corners, self.config.square_ratio)
         off_centre = corners.mean(axis=0) - np.asarray(HANG_XY)
         offset = float(np.linalg.norm(off_centre))
         detail = {"turn_deg": math.degrees(turn), "offset": offset}

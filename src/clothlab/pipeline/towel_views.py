@@ -4,6 +4,8 @@ corner keypoints in the top camera's image."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from clothlab.perception.keypoints import KeypointDetector
@@ -58,20 +60,87 @@ def silhouette_edge(points: np.ndarray, hold: np.ndarray, depth: float, side: np
     return ends[0], np.column_stack([u, v, n])
 
 
+@dataclass(frozen=True)
+class CornerDetections:
+    """The corners the keypoint detector finds in one top image, strongest first.
+
+    Attributes:
+        points: Table points ``(x, y)`` [m], shape (K, 2).
+        pixels: Their pixels ``(u, v)`` in the image [px], shape (K, 2).
+        scores: Their heatmap scores [-], shape (K,).
+        cloth: The image's cloth pixels (the towel's segmentation), shape (H, W) bool.
+        pixels_per_metre: Image scale at the cloth's median depth [px/m].
+    """
+
+    points: np.ndarray
+    pixels: np.ndarray
+    scores: np.ndarray
+    cloth: np.ndarray
+    pixels_per_metre: float
+
+    def __len__(self) -> int:
+        return len(self.points)
+
+
+def corner_detections(
+    cell: TowelCell, detector: KeypointDetector, threshold: float = 0.3, max_corners: int = 4
+) -> CornerDetections:
+    """The (at most ``max_corners``) corners with a heatmap score of at least ``threshold``
+    the detector finds in the top camera's image."""
+    output = cell.look("top")
+    camera = cell.renderer("top").camera
+    peaks = detector.detect(output.rgb[0], threshold, max_keypoints=max_corners)
+    columns = np.clip(np.rint(peaks[:, 0]).astype(int), 0, camera.width - 1)
+    rows = np.clip(np.rint(peaks[:, 1]).astype(int), 0, camera.height - 1)
+    depth = output.depth[0][rows, columns].astype(float)
+    points = camera.deproject(peaks[:, :2], depth)[:, :2] if len(peaks) else np.zeros((0, 2))
+    seen = output.depth[0][output.mask[0] & (output.depth[0] > 0)]
+    if camera.projection != "pinhole":
+        scale = float(camera.fx)
+    else:
+        scale = float(camera.fx) / (float(np.median(seen)) if len(seen) else 1.0)
+    return CornerDetections(points, peaks[:, :2], peaks[:, 2], output.mask[0].copy(), scale)
+
+
 def detect_corners(
     cell: TowelCell, detector: KeypointDetector, threshold: float = 0.3
 ) -> np.ndarray:
     """Table points ``(x, y)`` [m] of the (at most four) corners the detector finds in the
     top image with a heatmap score of at least ``threshold``, strongest first, shape (K, 2)."""
-    output = cell.look("top")
-    camera = cell.renderer("top").camera
-    peaks = detector.detect(output.rgb[0], threshold, max_keypoints=4)
-    if len(peaks) == 0:
-        return np.zeros((0, 2))
-    columns = np.clip(np.rint(peaks[:, 0]).astype(int), 0, camera.width - 1)
-    rows = np.clip(np.rint(peaks[:, 1]).astype(int), 0, camera.height - 1)
-    depth = output.depth[0][rows, columns].astype(float)
-    return camera.deproject(peaks[:, :2], depth)[:, :2]
+    return corner_detections(cell, detector, threshold).points
 
 
-__all__ = ["detect_corners", "plane_normal", "silhouette_edge"]
+def outline_evidence(
+    detections: CornerDetections, first: int, second: int, offset: float = 0.02
+) -> float:
+    """How much the segment between two detections looks like an exposed edge of the towel:
+    the fraction of points along its middle 70 % with cloth ``offset`` [m] to one side and
+    table to the other (the side that holds for more of them) [-], in [0, 1]. A crease or a
+    fold corner inside the crumpled towel has cloth on both sides."""
+    start, end = detections.pixels[first], detections.pixels[second]
+    along = end - start
+    length = float(np.linalg.norm(along))
+    if length < 1e-6:
+        return 0.0
+    across = np.array([-along[1], along[0]]) / length * offset * detections.pixels_per_metre
+    samples = start + np.linspace(0.15, 0.85, 24)[:, None] * along
+    cloth = detections.cloth
+    height, width = cloth.shape
+
+    def on_cloth(points: np.ndarray) -> np.ndarray:
+        columns = np.clip(np.rint(points[:, 0]).astype(int), 0, width - 1)
+        rows = np.clip(np.rint(points[:, 1]).astype(int), 0, height - 1)
+        return cloth[rows, columns]
+
+    left, right = on_cloth(samples + across), on_cloth(samples - across)
+    return float(max(np.mean(left & ~right), np.mean(right & ~left)))
+
+
+__all__ = [
+    "CornerDetections",
+    "corner_detections",
+    "detect_corners",
+    "outline_evidence",
+    "plane_normal",
+    "silhouette_edge",
+]

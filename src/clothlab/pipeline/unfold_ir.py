@@ -21,9 +21,10 @@ The stages, each returning a :class:`clothlab.pipeline.towel.Outcome`:
    the seed's authors made by eye, made here from the simulator's state,
    :mod:`clothlab.pipeline.towel_judge`). Tracing that follows a fold, or slips off early,
    can still expose one (the seed's Figure 1.5).
-5. ``detect_edge``: the keypoint detector's corners nearest the two laid-down grasps: the
-   corner the lowest-point grasp held, and the one the traced edge runs to. Fails with
-   ``keypoint_miss`` unless they are the two corners of one edge (judged, as above).
+5. ``detect_edge``: of the keypoint detector's corners, the one nearest where the
+   lowest-point grasp (a corner) was laid down, and the one the towel's outline runs
+   straight to from there in the top image (cloth on one side, table on the other). Fails
+   with ``keypoint_miss`` unless they are the two corners of one edge (judged, as above).
 6. ``grasp_edge``: both corners grasped from above.
 7. ``lift_unfold``: lifted by that edge so the towel hangs open, laid down flat.
 """
@@ -41,7 +42,7 @@ from clothlab.pipeline.towel import Outcome
 from clothlab.pipeline.towel_judge import adjacent, corner_at, exposed_edges, held_corner
 from clothlab.pipeline.towel_motions import lay_down, release_both, rest_distance
 from clothlab.pipeline.towel_scene import HANG_XY, TowelCell
-from clothlab.pipeline.towel_views import detect_corners, silhouette_edge
+from clothlab.pipeline.towel_views import corner_detections, outline_evidence, silhouette_edge
 from clothlab.pipeline.tracing import CORNER, LOST, TRACING, TracingConfig, tracing_step
 from clothlab.render.tactile import TactileConfig, cell_centres, tactile_reading
 
@@ -67,6 +68,10 @@ class UnfoldConfig:
             detection this close to a corner finds it [m].
         exposed_outline: An edge lies exposed after tracing when the top camera sees both
             its corners and this fraction of the outline between them [-].
+        edge_threshold: Least heatmap score of a corner of the exposed edge [-].
+        edge_candidates: Most detections the exposed edge's second corner is chosen from.
+        min_edge: Least distance between the exposed edge's two corners [m] (the shortest
+            towel edge is 0.3 m).
         tracing: The tactile servo's gains and stopping rules.
         sensor: The fingertip sensor.
     """
@@ -81,6 +86,9 @@ class UnfoldConfig:
     corner_advance: float = 0.015
     corner_reach: float = 0.04
     exposed_outline: float = 0.75
+    edge_threshold: float = 0.2
+    edge_candidates: int = 6
+    min_edge: float = 0.15
     # A towel's corners are right angles; on the pipeline's 2.5 cm mesh the readings of a
     # crumpled edge kink by 45-50 degrees well before a corner.
     tracing: TracingConfig = field(
@@ -296,18 +304,33 @@ class Unfolding:
         cell, config = self.cell, self.config
         if self.detector is None:
             raise ValueError("detect_edge needs a keypoint detector; this Unfolding has none")
-        found = detect_corners(cell, self.detector)
+        found = corner_detections(
+            cell, self.detector, config.edge_threshold, config.edge_candidates
+        )
         if self.laid_ends is None or len(found) < 2:
             return self._failed("keypoint_miss", "fewer than two corners detected")
-        # The edge starts at the corner the lowest-point grasp held and runs on past the
-        # traced grasp: the detection nearest each laid-down grasp, a different one each.
-        first = int(np.argmin(np.linalg.norm(found - self.laid_ends[0, :2], axis=1)))
-        rest = np.delete(np.arange(len(found)), first)
-        second = int(rest[np.argmin(np.linalg.norm(found[rest] - self.laid_ends[1, :2], axis=1))])
-        chosen = found[[first, second]]
+        points = found.points
+        # The edge starts at the corner the lowest-point grasp held (the detection nearest
+        # where it was laid down) and ends at the other detection the towel's outline runs
+        # straight to; detections nearer than an edge can be long are not its other end.
+        first = int(np.argmin(np.linalg.norm(points - self.laid_ends[0, :2], axis=1)))
+        apart = np.linalg.norm(points - points[first], axis=1)
+        others = [k for k in range(len(points)) if k != first and apart[k] >= config.min_edge]
+        if not others:
+            return self._failed("keypoint_miss", "no second corner an edge's length away")
+        evidence = {k: outline_evidence(found, first, k) for k in others}
+        second = max(
+            others,
+            key=lambda k: (evidence[k], -np.linalg.norm(points[k] - self.laid_ends[1, :2])),
+        )
+        chosen = points[[first, second]]
         # Judged from the simulator's state (the seed's authors judged it by eye).
         corners = [corner_at(cell, point, config.corner_reach) for point in chosen]
-        detail = {"edge_corners": chosen.tolist(), "corners": corners}
+        detail = {
+            "edge_corners": chosen.tolist(),
+            "corners": corners,
+            "outline_evidence": evidence[second],
+        }
         if min(corners) < 0:
             return self._failed("keypoint_miss", "a chosen detection is no corner", **detail)
         if not adjacent(cell.sim.mesh, *corners):
