@@ -174,3 +174,18 @@ def test_a_square_towel_turned_a_quarter_is_aligned_and_an_oblong_one_is_not(
     turn = np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
     corners = order_corners(half @ turn.T + [0.1, -0.05])
     assert np.degrees(towel_turn(corners)) == pytest.approx(expected, abs=1e-6)
+
+
+def test_the_four_corners_are_the_detections_the_outline_follows_not_the_strongest():
+    from clothlab.pipeline.towel_folding import outlined_quadrilateral
+    from clothlab.pipeline.towel_views import CornerDetections
+
+    cloth = np.zeros((100, 100), dtype=bool)
+    cloth[20:80, 30:70] = True
+    crease = [50.0, 45.0]  # a corner-like fold inside the towel, detected strongest
+    pixels = np.array([crease, [30.0, 20.0], [69.0, 20.0], [69.0, 79.0], [30.0, 79.0]])
+    scores = np.array([0.9, 0.5, 0.4, 0.3, 0.2])
+    found = CornerDetections(pixels / 100.0, pixels, scores, cloth, 200.0)
+    assert sorted(outlined_quadrilateral(found).tolist()) == [1, 2, 3, 4]
+    three = CornerDetections(pixels[:3] / 100.0, pixels[:3], scores[:3], cloth, 200.0)
+    assert outlined_quadrilateral(three) is None

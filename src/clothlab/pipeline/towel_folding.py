@@ -1,7 +1,8 @@
 """Alignment and the two folds of seed 003's pipeline on the simulator (seed
 ``003_6657a2c65b0f0622.txt``, "Folding" and Figure 1.9-1.16).
 
-- ``align``: the keypoint detector's four corners give the towel's pose; while it is turned
+- ``align``: four of the keypoint detector's corners give the towel's pose (of up to eight
+  detections, the four whose quadrilateral the towel's outline follows); while it is turned
   more than :attr:`FoldConfig.max_turn` or off-centre by more than
   :attr:`FoldConfig.max_offset`, a short edge's two corners are grasped, lifted and the
   towel is laid down again, centred and straight (the seed's repeated alignment). A towel
@@ -25,6 +26,7 @@ off from half the coverage before by more than :attr:`FoldConfig.halving_toleran
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 
@@ -35,7 +37,7 @@ from clothlab.perception.keypoints import KeypointDetector
 from clothlab.pipeline.towel import Outcome
 from clothlab.pipeline.towel_motions import lay_down, release_both, rest_distance
 from clothlab.pipeline.towel_scene import HANG_XY, TowelCell
-from clothlab.pipeline.towel_views import detect_corners
+from clothlab.pipeline.towel_views import CornerDetections, corner_detections, outline_evidence
 from clothlab.primitives.execute import follow
 from clothlab.primitives.fold_arcs import arc_duration, fold_arc, fold_retreat
 from clothlab.render import Camera, Renderer
@@ -55,6 +57,7 @@ class FoldConfig:
             before it [-].
         corner_threshold: Least heatmap score of a corner when all four are needed (lower
             than the edge detection's 0.2: four are known to be there) [-].
+        corner_candidates: Most detections the four corners are chosen from.
         square_ratio: A towel whose detected short edges are at least this fraction of its
             long ones is aligned with either pair of edges along the table's y axis [-]
             (the square towels' ratio is 1, the others' 0.35-0.71).
@@ -66,6 +69,7 @@ class FoldConfig:
     arc_speed: float = 0.2
     halving_tolerance: float = 0.1
     corner_threshold: float = 0.1
+    corner_candidates: int = 8
     square_ratio: float = 0.8
 
 
@@ -96,6 +100,25 @@ def towel_turn(corners: np.ndarray, square_ratio: float = 0.8) -> float:
     if short >= square_ratio * long:
         turn = min(turn, 0.5 * math.pi - turn)
     return turn
+
+
+def outlined_quadrilateral(found: CornerDetections) -> np.ndarray | None:
+    """The four detections whose quadrilateral the towel's outline follows best: the most
+    :func:`~clothlab.pipeline.towel_views.outline_evidence` along its four sides (then the
+    strongest), as indices into ``found``, shape (4,); ``None`` with fewer than four. A
+    crease or a fold inside the towel detected as a corner puts a side across the cloth."""
+    if len(found) < 4:
+        return None
+    best, best_key = None, None
+    for subset in itertools.combinations(range(len(found)), 4):
+        chosen = np.array(subset)
+        offsets = found.points[chosen] - found.points[chosen].mean(axis=0)
+        chosen = chosen[np.argsort(np.arctan2(offsets[:, 1], offsets[:, 0]))]
+        sides = [outline_evidence(found, chosen[k], chosen[(k + 1) % 4]) for k in range(4)]
+        key = (round(float(np.mean(sides)), 6), float(found.scores[chosen].sum()))
+        if best_key is None or key > best_key:
+            best, best_key = chosen, key
+    return best
 
 
 def halving_fold(corners: np.ndarray, axis: np.ndarray):
@@ -140,8 +163,12 @@ class Folding:
         self._shift = np.zeros(2)  # of the alignment's lay-down [m]
 
     def _corners(self) -> np.ndarray | None:
-        found = detect_corners(self.cell, self.detector, self.config.corner_threshold)
-        return order_corners(found[:4]) if len(found) >= 4 else None
+        config = self.config
+        found = corner_detections(
+            self.cell, self.detector, config.corner_threshold, config.corner_candidates
+        )
+        chosen = outlined_quadrilateral(found)
+        return None if chosen is None else order_corners(found.points[chosen])
 
     def align(self) -> Outcome:
         corners = self._corners()

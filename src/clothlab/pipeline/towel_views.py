@@ -102,14 +102,6 @@ def corner_detections(
     return CornerDetections(points, peaks[:, :2], peaks[:, 2], output.mask[0].copy(), scale)
 
 
-def detect_corners(
-    cell: TowelCell, detector: KeypointDetector, threshold: float = 0.3
-) -> np.ndarray:
-    """Table points ``(x, y)`` [m] of the (at most four) corners the detector finds in the
-    top image with a heatmap score of at least ``threshold``, strongest first, shape (K, 2)."""
-    return corner_detections(cell, detector, threshold).points
-
-
 def outline_evidence(
     detections: CornerDetections, first: int, second: int, offset: float = 0.02
 ) -> float:
@@ -139,7 +131,6 @@ def outline_evidence(
 __all__ = [
     "CornerDetections",
     "corner_detections",
-    "detect_corners",
     "outline_evidence",
     "plane_normal",
     "silhouette_edge",
