@@ -57,16 +57,25 @@ def stretch_apart(cell: TowelCell, tension: float = TAUT_TENSION, max_span: floa
     return span
 
 
+def hanging_depth(cell: TowelCell) -> float:
+    """How far the towel hangs below the higher of grippers 0 and 1 [m]: the side depth
+    camera's lowest cloth point."""
+    seen = cell.cloth_points("side")
+    top = float(cell.sim.gripper_positions[0, :2, 2].max())
+    return top - float(seen[:, 2].min()) if len(seen) else 0.0
+
+
 def lay_down(
     cell: TowelCell, span: float, height: float, shift=(0.0, 0.0), stretch: bool = False
 ) -> None:
     """Brings grippers 1 (left) and 0 (right) level ``span`` [m] apart at ``height`` [m] and
     sweeps the hanging towel down onto the table, grasps leading, so that it lies flat behind
-    them; the whole motion moved by ``shift`` [m] ``(x, y)``. With ``stretch`` the grasps are
-    first pulled apart until the edge between them is taut (:func:`stretch_apart`)."""
+    them, centred on the table's middle moved by ``shift`` [m] ``(x, y)``. With ``stretch``
+    the grasps are first pulled apart until the edge between them is taut
+    (:func:`stretch_apart`). How far the towel hangs (the side camera's lowest point, not its
+    size: an oblong towel may hang by either edge) sets how far the sweep goes."""
     hang = height - 0.05
-    drop = min(hang - 0.03, 1.1 * cell.towel.length)
-    x, y = HANG_XY[0] + shift[0], HANG_XY[1] + shift[1] + 0.5 * drop
+    x, y = HANG_XY[0] + shift[0], HANG_XY[1] + shift[1]
     left = np.array([x - 0.5 * span, y, hang])
     right = np.array([x + 0.5 * span, y, hang])
     cell.move([1, 0], np.stack([left, right]), 1.5)
@@ -75,8 +84,14 @@ def lay_down(
         wide = stretch_apart(cell)
         left = np.array([x - 0.5 * wide, y, hang])
         right = np.array([x + 0.5 * wide, y, hang])
+    depth = hanging_depth(cell)
+    drop = min(hang - 0.03, 1.1 * depth)
+    # The towel comes to lie behind the grasps' end, about as long as it hung.
+    back = [0.0, drop - 0.5 * depth, 0.0]
+    cell.move([1, 0], np.stack([left + back, right + back]), 1.0)
+    cell.settle(0.5)
     lowered = [0.0, -drop, 0.03 - hang]
-    cell.move([1, 0], np.stack([left + lowered, right + lowered]), 2.5)
+    cell.move([1, 0], np.stack([left + back + lowered, right + back + lowered]), 2.5)
 
 
 def rest_distance(cell: TowelCell) -> float:
@@ -103,4 +118,11 @@ def release_both(cell: TowelCell) -> list[np.ndarray]:
     return ends
 
 
-__all__ = ["edge_tension", "lay_down", "release_both", "rest_distance", "stretch_apart"]
+__all__ = [
+    "edge_tension",
+    "hanging_depth",
+    "lay_down",
+    "release_both",
+    "rest_distance",
+    "stretch_apart",
+]
