@@ -189,3 +189,23 @@ def test_the_four_corners_are_the_detections_the_outline_follows_not_the_stronge
     assert sorted(outlined_quadrilateral(found).tolist()) == [1, 2, 3, 4]
     three = CornerDetections(pixels[:3] / 100.0, pixels[:3], scores[:3], cloth, 200.0)
     assert outlined_quadrilateral(three) is None
+
+
+@pytest.mark.parametrize("edge", ["short", "long"])
+def test_a_towel_lifted_by_either_edge_is_laid_down_flat_on_the_table_centre(edge):
+    from clothlab.pipeline.towel_motions import lay_down, release_both
+    from clothlab.pipeline.towel_scene import HANG_XY
+
+    cell = _flat_cell("guest-towel-30x50")
+    corners = cell.positions[cell.sim.mesh.corner_indices, :2]
+    apart = np.linalg.norm(corners[0] - corners[1:], axis=1)
+    other = 1 + int(np.argmin(apart) if edge == "short" else np.argsort(apart)[1])
+    pair = corners[[0, other]]
+    pair = pair[np.argsort(pair[:, 0])]  # gripper 1 left, gripper 0 right
+    assert min(cell.grasp_pair(pair, 0.01)) > 0
+    length = float(np.linalg.norm(pair[1] - pair[0]))
+    lay_down(cell, length - 0.02, 0.8, stretch=True)
+    release_both(cell)
+    centre = cell.positions[:, :2].mean(axis=0)
+    assert np.linalg.norm(centre - np.asarray(HANG_XY)) < 0.06, f"{edge} edge: off centre"
+    assert cell.coverage() > 0.85

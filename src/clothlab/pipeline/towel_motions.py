@@ -69,11 +69,12 @@ def lay_down(
     cell: TowelCell, span: float, height: float, shift=(0.0, 0.0), stretch: bool = False
 ) -> None:
     """Brings grippers 1 (left) and 0 (right) level ``span`` [m] apart at ``height`` [m] and
-    sweeps the hanging towel down onto the table, grasps leading, so that it lies flat behind
-    them, centred on the table's middle moved by ``shift`` [m] ``(x, y)``. With ``stretch``
-    the grasps are first pulled apart until the edge between them is taut
-    (:func:`stretch_apart`). How far the towel hangs (the side camera's lowest point, not its
-    size: an oblong towel may hang by either edge) sets how far the sweep goes."""
+    sweeps the hanging towel down onto the table at 45 degrees, grasps leading, so that it
+    lies flat behind them, centred on the table's middle moved by ``shift`` [m] ``(x, y)``.
+    With ``stretch`` the grasps are first pulled apart until the edge between them is taut
+    (:func:`stretch_apart`). Where the sweep starts follows from how far the towel hangs (the
+    side camera's lowest point, not the towel's size: an oblong towel may hang by either
+    edge)."""
     hang = height - 0.05
     x, y = HANG_XY[0] + shift[0], HANG_XY[1] + shift[1]
     left = np.array([x - 0.5 * span, y, hang])
@@ -84,12 +85,12 @@ def lay_down(
         wide = stretch_apart(cell)
         left = np.array([x - 0.5 * wide, y, hang])
         right = np.array([x + 0.5 * wide, y, hang])
-    depth = hanging_depth(cell)
-    drop = min(hang - 0.03, 1.1 * depth)
-    # The towel comes to lie behind the grasps' end, about as long as it hung.
-    back = [0.0, drop - 0.5 * depth, 0.0]
+    # A sweep as long as it is deep: once the towel touches the table, the grasps move on as
+    # far as they go down, so the rest of it lies flat behind them, about as long as it hung.
+    drop = hang - 0.03
+    back = [0.0, drop - 0.5 * hanging_depth(cell), 0.0]
     cell.move([1, 0], np.stack([left + back, right + back]), 1.0)
-    cell.settle(0.5)
+    cell.settle(1.0)
     lowered = [0.0, -drop, 0.03 - hang]
     cell.move([1, 0], np.stack([left + back + lowered, right + back + lowered]), 2.5)
 
