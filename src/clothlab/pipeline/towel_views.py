@@ -81,6 +81,40 @@ class CornerDetections:
     def __len__(self) -> int:
         return len(self.points)
 
+    def with_corner(self, point: np.ndarray, pixel: np.ndarray) -> CornerDetections:
+        """These detections and one more, known otherwise, at ``point`` [m] ``(x, y)`` and
+        ``pixel`` [px] ``(u, v)`` (score 0)."""
+        return CornerDetections(
+            np.vstack([self.points, np.reshape(point, (1, 2))]),
+            np.vstack([self.pixels, np.reshape(pixel, (1, 2))]),
+            np.append(self.scores, 0.0),
+            self.cloth,
+            self.pixels_per_metre,
+        )
+
+
+def edge_ends(
+    found: CornerDetections, start: np.ndarray, towards: np.ndarray, min_length: float
+) -> tuple[int, int, float] | None:
+    """The two detections of the edge that starts near ``start`` [m] ``(x, y)``: the one
+    nearest it, and of those at least ``min_length`` [m] from that one, the one the towel's
+    outline runs straight to (:func:`outline_evidence`; ties: the one nearest ``towards``).
+
+    Returns:
+        ``(first, second, evidence)`` (indices into ``found``), or ``None`` without a second.
+    """
+    if len(found) < 2:
+        return None
+    points = found.points
+    first = int(np.argmin(np.linalg.norm(points - start, axis=1)))
+    apart = np.linalg.norm(points - points[first], axis=1)
+    others = [k for k in range(len(found)) if k != first and apart[k] >= min_length]
+    if not others:
+        return None
+    evidence = {k: outline_evidence(found, first, k) for k in others}
+    second = max(others, key=lambda k: (evidence[k], -np.linalg.norm(points[k] - towards)))
+    return first, second, evidence[second]
+
 
 def corner_detections(
     cell: TowelCell, detector: KeypointDetector, threshold: float = 0.3, max_corners: int = 4
@@ -131,6 +165,7 @@ def outline_evidence(
 __all__ = [
     "CornerDetections",
     "corner_detections",
+    "edge_ends",
     "outline_evidence",
     "plane_normal",
     "silhouette_edge",

@@ -42,7 +42,7 @@ from clothlab.pipeline.towel import Outcome
 from clothlab.pipeline.towel_judge import adjacent, corner_at, exposed_edges, held_corner
 from clothlab.pipeline.towel_motions import lay_down, release_both, rest_distance
 from clothlab.pipeline.towel_scene import HANG_XY, TowelCell
-from clothlab.pipeline.towel_views import corner_detections, outline_evidence, silhouette_edge
+from clothlab.pipeline.towel_views import corner_detections, edge_ends, silhouette_edge
 from clothlab.pipeline.tracing import CORNER, LOST, TRACING, TracingConfig, tracing_step
 from clothlab.render.tactile import TactileConfig, cell_centres, tactile_reading
 
@@ -72,6 +72,8 @@ class UnfoldConfig:
         edge_candidates: Most detections the exposed edge's second corner is chosen from.
         min_edge: Least distance between the exposed edge's two corners [m] (the shortest
             towel edge is 0.3 m).
+        held_reach: A detection this close to where the lowest-point grasp let go is its
+            corner; with none, that point is [m].
         tracing: The tactile servo's gains and stopping rules.
         sensor: The fingertip sensor.
     """
@@ -89,6 +91,7 @@ class UnfoldConfig:
     edge_threshold: float = 0.2
     edge_candidates: int = 6
     min_edge: float = 0.15
+    held_reach: float = 0.03
     # A towel's corners are right angles; on the pipeline's 2.5 cm mesh the readings of a
     # crumpled edge kink by 45-50 degrees well before a corner.
     tracing: TracingConfig = field(
@@ -307,29 +310,27 @@ class Unfolding:
         found = corner_detections(
             cell, self.detector, config.edge_threshold, config.edge_candidates
         )
-        if self.laid_ends is None or len(found) < 2:
-            return self._failed("keypoint_miss", "fewer than two corners detected")
-        points = found.points
-        # The edge starts at the corner the lowest-point grasp held (the detection nearest
-        # where it was laid down) and ends at the other detection the towel's outline runs
-        # straight to; detections nearer than an edge can be long are not its other end.
-        first = int(np.argmin(np.linalg.norm(points - self.laid_ends[0, :2], axis=1)))
-        apart = np.linalg.norm(points - points[first], axis=1)
-        others = [k for k in range(len(points)) if k != first and apart[k] >= config.min_edge]
-        if not others:
+        if self.laid_ends is None:
+            return self._failed("keypoint_miss", "nothing was laid down to look at")
+        # The edge starts at the corner the lowest-point grasp held, where it was laid down:
+        # a detection there, or that point itself if the detector missed it (the robot knows
+        # where it let go), and ends at the detection the towel's outline runs straight to.
+        held, traced = self.laid_ends[0, :2], self.laid_ends[1, :2]
+        if len(found) == 0 or np.linalg.norm(found.points - held, axis=1).min() > config.held_reach:
+            pixel = cell.renderer("top").camera.project(self.laid_ends[:1])[0][0]
+            found = found.with_corner(held, pixel)
+        ends = edge_ends(found, held, traced, config.min_edge)
+        if ends is None:
             return self._failed("keypoint_miss", "no second corner an edge's length away")
-        evidence = {k: outline_evidence(found, first, k) for k in others}
-        second = max(
-            others,
-            key=lambda k: (evidence[k], -np.linalg.norm(points[k] - self.laid_ends[1, :2])),
-        )
+        first, second, evidence = ends
+        points = found.points
         chosen = points[[first, second]]
         # Judged from the simulator's state (the seed's authors judged it by eye).
         corners = [corner_at(cell, point, config.corner_reach) for point in chosen]
         detail = {
             "edge_corners": chosen.tolist(),
             "corners": corners,
-            "outline_evidence": evidence[second],
+            "outline_evidence": evidence,
         }
         if min(corners) < 0:
             return self._failed("keypoint_miss", "a chosen detection is no corner", **detail)
