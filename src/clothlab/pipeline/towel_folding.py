@@ -5,10 +5,9 @@
   detections, the four whose quadrilateral the towel's outline follows); while it is turned
   more than :attr:`FoldConfig.max_turn` or off-centre by more than
   :attr:`FoldConfig.max_offset`, a short edge's two corners are grasped, lifted and the
-  towel is laid down again, centred and straight (the seed's repeated alignment). A towel
-  laid down by its short edge lands a little short of its length, off centre by about the
-  same amount each time, so each repeat moves the lay-down by how far off the last one
-  ended.
+  towel is laid down again, centred and straight (the seed's repeated alignment). A
+  lay-down can still end off centre (the towel hangs crooked, or lands a little short of its
+  length), so each repeat moves the lay-down by how far off the last one ended.
 - ``fold_1``: orthogonal to the long edges. The corners of one short edge are grasped 1 cm
   inside (the seed slides its grasps under the edges) and carried over the line halfway
   along the long edges by a dual-arm fold arc (:func:`clothlab.primitives.fold_arc`: the
@@ -183,8 +182,7 @@ class Folding:
             self.corners = corners
             return Outcome(True, coverage=self.cell.coverage(), detail=detail)
         if self._relaid:
-            # A towel laid down by its short edge lands short of full length, so it ends off
-            # centre by about the same amount every time: the next lay-down corrects for it.
+            # A lay-down that ended off centre tends to do so again: the next one corrects.
             self._shift = np.clip(self._shift - off_centre, -MAX_SHIFT, MAX_SHIFT)
         self._relaid = True
         # Lift by the short edge a-b and lay the towel down again, centred and straight.
