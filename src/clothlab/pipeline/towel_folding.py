@@ -173,7 +173,7 @@ class Folding:
         corners = self._corners()
         if corners is None:
             return Outcome(False, "keypoint_miss", detail={"reason": "fewer than 4 corners"})
-        a, b, c, _ = corners
+        a, b = corners[:2]  # a short edge
         turn = towel_turn(corners, self.config.square_ratio)
         off_centre = corners.mean(axis=0) - np.asarray(HANG_XY)
         offset = float(np.linalg.norm(off_centre))
