@@ -72,14 +72,20 @@ class FoldConfig:
     square_ratio: float = 0.8
 
 
+def counter_clockwise(points: np.ndarray) -> np.ndarray:
+    """The order of points ``(x, y)`` counter-clockwise around their centre (from the -x
+    axis), indices, shape (K,)."""
+    offsets = points - points.mean(axis=0)
+    return np.argsort(np.arctan2(offsets[:, 1], offsets[:, 0]))
+
+
 def order_corners(points: np.ndarray) -> np.ndarray:
     """Four corner points ``(x, y)`` counter-clockwise around their centre, the first edge
     (corners 0-1) a short one, shape (4, 2)."""
     points = np.asarray(points, dtype=float)
     if points.shape != (4, 2):
         raise ValueError(f"need four corners (4, 2), got {points.shape}")
-    centre = points.mean(axis=0)
-    ordered = points[np.argsort(np.arctan2(*(points - centre).T[::-1]))]
+    ordered = points[counter_clockwise(points)]
     first = np.linalg.norm(ordered[1] - ordered[0])
     second = np.linalg.norm(ordered[2] - ordered[1])
     return ordered if first <= second else np.roll(ordered, -1, axis=0)
@@ -108,12 +114,18 @@ def outlined_quadrilateral(found: CornerDetections) -> np.ndarray | None:
     crease or a fold inside the towel detected as a corner puts a side across the cloth."""
     if len(found) < 4:
         return None
+    evidence: dict[tuple[int, int], float] = {}  # of a side, shared by the quadrilaterals
+
+    def side(first: int, second: int) -> float:
+        if (first, second) not in evidence:
+            evidence[first, second] = outline_evidence(found, first, second)
+        return evidence[first, second]
+
     best, best_key = None, None
     for subset in itertools.combinations(range(len(found)), 4):
         chosen = np.array(subset)
-        offsets = found.points[chosen] - found.points[chosen].mean(axis=0)
-        chosen = chosen[np.argsort(np.arctan2(offsets[:, 1], offsets[:, 0]))]
-        sides = [outline_evidence(found, chosen[k], chosen[(k + 1) % 4]) for k in range(4)]
+        chosen = chosen[counter_clockwise(found.points[chosen])]
+        sides = [side(int(chosen[k]), int(chosen[(k + 1) % 4])) for k in range(4)]
         key = (round(float(np.mean(sides)), 6), float(found.scores[chosen].sum()))
         if best_key is None or key > best_key:
             best, best_key = chosen, key

@@ -77,22 +77,20 @@ def lay_down(
     edge)."""
     hang = height - 0.05
     x, y = HANG_XY[0] + shift[0], HANG_XY[1] + shift[1]
-    left = np.array([x - 0.5 * span, y, hang])
-    right = np.array([x + 0.5 * span, y, hang])
-    cell.move([1, 0], np.stack([left, right]), 1.5)
+
+    def level(apart: float) -> np.ndarray:  # grippers 1 and 0, shape (2, 3)
+        return np.array([[x - 0.5 * apart, y, hang], [x + 0.5 * apart, y, hang]])
+
+    cell.move([1, 0], level(span), 1.5)
     cell.settle(1.0)
-    if stretch:
-        wide = stretch_apart(cell)
-        left = np.array([x - 0.5 * wide, y, hang])
-        right = np.array([x + 0.5 * wide, y, hang])
+    grasps = level(stretch_apart(cell)) if stretch else level(span)
     # A sweep as long as it is deep: once the towel touches the table, the grasps move on as
     # far as they go down, so the rest of it lies flat behind them, about as long as it hung.
     drop = hang - 0.03
-    back = [0.0, drop - 0.5 * hanging_depth(cell), 0.0]
-    cell.move([1, 0], np.stack([left + back, right + back]), 1.0)
+    grasps += [0.0, drop - 0.5 * hanging_depth(cell), 0.0]
+    cell.move([1, 0], grasps, 1.0)
     cell.settle(1.0)
-    lowered = [0.0, -drop, 0.03 - hang]
-    cell.move([1, 0], np.stack([left + back + lowered, right + back + lowered]), 2.5)
+    cell.move([1, 0], grasps + [0.0, -drop, 0.03 - hang], 2.5)
 
 
 def rest_distance(cell: TowelCell) -> float:

@@ -307,11 +307,11 @@ class Unfolding:
         cell, config = self.cell, self.config
         if self.detector is None:
             raise ValueError("detect_edge needs a keypoint detector; this Unfolding has none")
+        if self.laid_ends is None:
+            return self._failed("keypoint_miss", "nothing was laid down to look at")
         found = corner_detections(
             cell, self.detector, config.edge_threshold, config.edge_candidates
         )
-        if self.laid_ends is None:
-            return self._failed("keypoint_miss", "nothing was laid down to look at")
         # The edge starts at the corner the lowest-point grasp held, where it was laid down:
         # a detection there, or that point itself if the detector missed it (the robot knows
         # where it let go), and ends at the detection the towel's outline runs straight to.
