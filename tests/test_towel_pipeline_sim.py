@@ -34,6 +34,30 @@ def test_the_pretrace_finds_the_edge_of_a_hanging_sheet():
     assert silhouette_edge(points[:5], hold, 0.07, np.array([1.0, 0.0, 0.0])) is None
 
 
+def test_the_pads_frame_follows_the_cloth_at_the_edge_not_the_whole_sheet():
+    # A sheet in the plane y = 0.1 whose last 8 cm turn by 60 degrees about a vertical line
+    # at x = 0.1 (a hanging towel is far from flat): the pads must close across that flap.
+    zs = np.linspace(0.8, 1.0, 41)
+    flat = [(x, 0.1, z) for x in np.linspace(-0.4, 0.1, 101) for z in zs]
+    turn = np.radians(60.0)
+    flap = [
+        (0.1 + s * np.cos(turn), 0.1 + s * np.sin(turn), z)
+        for s in np.linspace(0.005, 0.08, 16)
+        for z in zs
+    ]
+    points = np.array(flat + flap)
+    hold = np.array([0.08, 0.1, 1.0])
+    point, rotation = silhouette_edge(points, hold, 0.07, np.array([1.0, 0.0, 0.0]))
+    tip = [0.1 + 0.08 * np.cos(turn), 0.1 + 0.08 * np.sin(turn)]
+    assert point[:2] == pytest.approx(tip, abs=0.006)
+    u, v, n = rotation.T
+    assert u == pytest.approx([0.0, 0.0, -1.0], abs=1e-6)
+    assert v == pytest.approx([np.cos(turn), np.sin(turn), 0.0], abs=0.02), "out of the flap"
+    assert abs(n @ [-np.sin(turn), np.cos(turn), 0.0]) == pytest.approx(1.0, abs=1e-3)
+    # The plane of all the cloth is the sheet's: its frame would close across the flap.
+    assert abs(plane_normal(points) @ [0.0, 1.0, 0.0]) > 0.95
+
+
 def test_the_fingertips_count_the_layers_in_the_dark_cluster():
     from clothlab.perception.tactile import adaptive_threshold
     from clothlab.pipeline.unfold_ir import layers_under

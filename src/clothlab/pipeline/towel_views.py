@@ -18,7 +18,14 @@ def plane_normal(points: np.ndarray) -> np.ndarray:
     return np.linalg.svd(centred, full_matrices=False)[2][-1]
 
 
-def silhouette_edge(points: np.ndarray, hold: np.ndarray, depth: float, side: np.ndarray):
+def silhouette_edge(
+    points: np.ndarray,
+    hold: np.ndarray,
+    depth: float,
+    side: np.ndarray,
+    patch: float = 0.03,
+    min_patch_points: int = 6,
+):
     """The hanging towel's edge below a held point, from a side camera's point cloud.
 
     Args:
@@ -26,6 +33,11 @@ def silhouette_edge(points: np.ndarray, hold: np.ndarray, depth: float, side: np
         hold: The held point [m], shape (3,).
         depth: How far below it to find the edge [m].
         side: Horizontal direction of the side to take the edge on, shape (3,).
+        patch: The pads' frame comes from the points within this distance of the edge
+            point [m]: a crumpled towel hangs far from flat, and the plane of all the cloth
+            below the grasp was up to 90 degrees off the cloth at the edge (the pads then
+            closed across the fabric and felt a thin strip of it).
+        min_patch_points: With fewer points there, the plane of all of them is used.
 
     Returns:
         ``(point, rotation)``: the edge point [m] and the pads' frame there, columns ``u``
@@ -52,10 +64,19 @@ def silhouette_edge(points: np.ndarray, hold: np.ndarray, depth: float, side: np
     if np.linalg.norm(u) < 1e-6:
         return None
     u /= np.linalg.norm(u)
+    local = near[np.linalg.norm(near - ends[0], axis=1) < patch]
+    seen_locally = len(local) >= min_patch_points
+    if seen_locally:
+        local_normal = plane_normal(local)
+        if np.linalg.norm(local_normal - np.dot(local_normal, u) * u) > 0.1:
+            normal = local_normal
     n = normal - np.dot(normal, u) * u
     n /= np.linalg.norm(n)
     v = np.cross(n, u)
-    if np.dot(v, across) < 0:  # v points out of the cloth, across the edge
+    # v points out of the cloth, across the edge: away from the cloth next to the edge point
+    # (or, with too little of it seen, along the side the edge was taken on).
+    inward = local.mean(axis=0) - ends[0] if seen_locally else -across
+    if np.dot(v, inward) > 0:
         n, v = -n, -v
     return ends[0], np.column_stack([u, v, n])
 

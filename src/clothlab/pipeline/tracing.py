@@ -1,6 +1,6 @@
 """Tactile edge tracing: slide along a cloth edge held between IR fingertips until a corner.
 
-Seed ``003_6657a2c65b0f0622.txt`` (UnfoldIR): the gripper slides horizontally along the edge
+Seed ``003_6657a2c65b0f0622.txt`` (UnfoldIR): the gripper slides along the edge
 at constant speed while a proportional controller keeps the dark cluster's centroid at a fixed
 height in the sensor grid, ``v_perp = K_p (v_c - v_ref)``; tracing stops when the two-line fit
 of the edge finds a corner, or when the cloth is about to slip out of the fingertips. There
