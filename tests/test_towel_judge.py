@@ -112,12 +112,10 @@ def test_each_repeated_alignment_moves_the_lay_down_by_how_far_off_the_last_one_
         lambda cell, span, height, shift, stretch: shifts.append(np.array(shift)),
     )
     monkeypatch.setattr(towel_folding, "release_both", lambda cell: None)
-    monkeypatch.setattr(towel_folding, "rest_distance", lambda cell: 0.3)
     cell = SimpleNamespace(
         grasp_pair=lambda points, inset: [5, 5],
         coverage=lambda: 1.0,
         hang_height=0.73,
-        towel=SimpleNamespace(length=0.5),
     )
     folding = Folding(cell, None)
     folding._corners = lambda: next(seen)

@@ -58,6 +58,22 @@ def test_the_pads_frame_follows_the_cloth_at_the_edge_not_the_whole_sheet():
     assert abs(plane_normal(points) @ [0.0, 1.0, 0.0]) > 0.95
 
 
+def test_tracing_and_its_lay_down_never_read_the_towels_true_size():
+    # A robot does not know which towel it holds: every height, span and trace limit must
+    # come from what the cameras, the fingertips and its own kinematics measure.
+    class UnknownTowel:
+        def __getattr__(self, name):
+            raise AssertionError(f"a stage read the towel's {name}")
+
+    item = towel("kitchen-towel-50x70")
+    cell = TowelCell.create(item, crumpled_starts(item, 1, 0)[0], PIPELINE_SPACING)
+    cell.towel = UnknownTowel()
+    unfolding = Unfolding(cell, None)
+    stages = (unfolding.grasp_highest, unfolding.grasp_lowest, unfolding.trace)
+    assert all(stage().ok for stage in stages)
+    assert unfolding.lay_down_traced().coverage > 0
+
+
 def test_the_fingertips_count_the_layers_in_the_dark_cluster():
     from clothlab.perception.tactile import adaptive_threshold
     from clothlab.pipeline.unfold_ir import layers_under

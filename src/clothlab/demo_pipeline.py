@@ -22,14 +22,15 @@ MARK_COLORS = ((230, 40, 40), (40, 90, 230))
 
 
 def front_view(width: int = 320, height: int = 240) -> Camera:
-    """A camera 2 m in front of the table, 1.2 m up, looking at a point 0.5 m above its centre."""
-    eye, target = np.array([0.0, -2.0, 1.2]), np.array([0.0, 0.0, 0.5])
+    """A camera 2.6 m in front of the table, 1 m up, looking at a point 0.7 m above its centre:
+    the table and a towel held up at :data:`clothlab.pipeline.towel_scene.HANG_HEIGHT`."""
+    eye, target = np.array([0.0, -2.6, 1.0]), np.array([0.0, 0.0, 0.7])
     forward = (target - eye) / np.linalg.norm(target - eye)
     right = np.cross(forward, [0.0, 0.0, 1.0])
     right /= np.linalg.norm(right)
     down = np.cross(forward, right)
     rotation = np.column_stack([right, down, forward])
-    return Camera.pinhole(width, height, 1.2 * width, tuple(eye), tuple(rotation.ravel()))
+    return Camera.pinhole(width, height, 1.0 * width, tuple(eye), tuple(rotation.ravel()))
 
 
 def run_pipeline_segment(

@@ -34,7 +34,7 @@ import numpy as np
 from clothlab.metrics import rectangularity
 from clothlab.perception.keypoints import KeypointDetector
 from clothlab.pipeline.towel import Outcome
-from clothlab.pipeline.towel_motions import lay_down, release_both, rest_distance
+from clothlab.pipeline.towel_motions import lay_down, release_both
 from clothlab.pipeline.towel_scene import HANG_XY, TowelCell
 from clothlab.pipeline.towel_views import CornerDetections, corner_detections, outline_evidence
 from clothlab.primitives.execute import follow
@@ -201,8 +201,11 @@ class Folding:
         grasped = self.cell.grasp_pair(np.stack([a, b]), self.config.grasp_inset)
         if min(grasped) == 0:
             return Outcome(False, "grip_lost", detail={**detail, "grasped": grasped})
-        span = min(float(np.linalg.norm(a - b)), 0.95 * rest_distance(self.cell))
-        height = min(self.cell.hang_height, self.cell.towel.length + 0.25)
+        # The towel's length as detected (its longest side), not as made: lifted by a short
+        # edge it hangs about that far.
+        length = max(float(np.linalg.norm(corners[k] - corners[k - 1])) for k in range(4))
+        height = min(self.cell.hang_height, length + 0.25)
+        span = 0.9 * float(np.linalg.norm(a - b))  # then stretched taut
         lay_down(self.cell, span, height, shift=self._shift, stretch=True)
         release_both(self.cell)
         detail["shift"] = self._shift.tolist()

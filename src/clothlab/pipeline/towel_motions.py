@@ -16,6 +16,8 @@ from clothlab.pipeline.towel_scene import GRIP_RADIUS, HANG_XY, TowelCell
 TAUT_TENSION = 1.0
 #: Farthest the grasps are moved apart when stretching [m] (the longest towel edge is 1.1 m).
 MAX_SPAN = 1.2
+#: A lay-down's sweep starts with the hanging towel this far above the table [m].
+LAY_CLEARANCE = 0.2
 #: How far each grasp moves outward per stretching step [m], and the step's length [s].
 STRETCH_STEP = 0.002
 STRETCH_STEP_SECONDS = 0.04
@@ -72,36 +74,35 @@ def lay_down(
     sweeps the hanging towel down onto the table at 45 degrees, grasps leading, so that it
     lies flat behind them, centred on the table's middle moved by ``shift`` [m] ``(x, y)``.
     With ``stretch`` the grasps are first pulled apart until the edge between them is taut
-    (:func:`stretch_apart`). Where the sweep starts follows from how far the towel hangs (the
-    side camera's lowest point, not the towel's size: an oblong towel may hang by either
-    edge)."""
-    hang = height - 0.05
+    (:func:`stretch_apart`). The sweep starts :data:`LAY_CLEARANCE` above where the towel
+    hangs to, and as far back as half that depth (the side camera's lowest point, not the
+    towel's size: an oblong towel may hang by either edge)."""
     x, y = HANG_XY[0] + shift[0], HANG_XY[1] + shift[1]
 
-    def level(apart: float) -> np.ndarray:  # grippers 1 and 0, shape (2, 3)
+    def level(apart: float, hang: float) -> np.ndarray:  # grippers 1 and 0, shape (2, 3)
         return np.array([[x - 0.5 * apart, y, hang], [x + 0.5 * apart, y, hang]])
 
-    cell.move([1, 0], level(span), 1.5)
+    hang = height - 0.05
+    cell.move([1, 0], level(span, hang), 1.5)
     cell.settle(1.0)
-    grasps = level(stretch_apart(cell)) if stretch else level(span)
+    apart = stretch_apart(cell) if stretch else span
+    depth = hanging_depth(cell)
+    lowered = max(0.0, hang - (depth + LAY_CLEARANCE))
+    hang -= lowered
     # A sweep as long as it is deep: once the towel touches the table, the grasps move on as
     # far as they go down, so the rest of it lies flat behind them, about as long as it hung.
     drop = hang - 0.03
-    grasps += [0.0, drop - 0.5 * hanging_depth(cell), 0.0]
-    cell.move([1, 0], grasps, 1.0)
+    grasps = level(apart, hang) + [0.0, drop - 0.5 * depth, 0.0]
+    cell.move([1, 0], grasps, 1.0 + 2.0 * lowered)  # 0.5 m/s down at most
     cell.settle(1.0)
     cell.move([1, 0], grasps + [0.0, -drop, 0.03 - hang], 2.5)
 
 
-def rest_distance(cell: TowelCell) -> float:
-    """Shortest rest-shape distance between what the two grippers hold [m] (the towel is
-    flat at rest, so no path through it is shorter), less the spread of each grasp."""
-    rest = cell.sim.mesh.rest_positions
-    a, b = rest[cell.held(1)], rest[cell.held(0)]
-    if len(a) == 0 or len(b) == 0:
-        return 0.1
-    closest = float(np.linalg.norm(a[:, None] - b[None], axis=2).min())
-    return max(0.02, closest - 2.0 * GRIP_RADIUS)
+def grasp_distance(cell: TowelCell) -> float:
+    """How much cloth lies between what grippers 0 and 1 hold, at least [m]: the distance
+    between the grippers (the robot's kinematics) less each grasp's reach."""
+    grips = cell.sim.gripper_positions[0]
+    return max(0.02, float(np.linalg.norm(grips[0] - grips[1])) - 2.0 * GRIP_RADIUS)
 
 
 def release_both(cell: TowelCell) -> list[np.ndarray]:
@@ -119,9 +120,9 @@ def release_both(cell: TowelCell) -> list[np.ndarray]:
 
 __all__ = [
     "edge_tension",
+    "grasp_distance",
     "hanging_depth",
     "lay_down",
     "release_both",
-    "rest_distance",
     "stretch_apart",
 ]

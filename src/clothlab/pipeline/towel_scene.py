@@ -29,6 +29,9 @@ TOP_CAMERA_HEIGHT = 1.2
 TOP_VIEW_EXTENT = 1.3
 #: Where the towel hangs while it is held up: above the table's centre [m] (x, y).
 HANG_XY = (0.0, 0.0)
+#: Height at which a gripper holds a towel up [m]: the largest towel's diagonal (1.25 m) and
+#: 15 cm to spare, the same for every towel (a robot does not know which towel it holds).
+HANG_HEIGHT = 1.4
 #: The side camera's distance from the hanging towel [m].
 SIDE_DISTANCE = 1.8
 #: Reach of the grippers' fingertips [m]: about a vertex spacing of the pipeline's meshes.
@@ -63,7 +66,7 @@ class TowelCell:
     Attributes:
         towel: The towel.
         sim: Its simulator (one environment, two grippers).
-        hang_height: Height at which a gripper holds the towel up [m]: above its diagonal.
+        hang_height: Height at which a gripper holds the towel up [m] (:data:`HANG_HEIGHT`).
         on_frame: Called after every simulated frame (recording a video).
         frames: Frames simulated so far.
     """
@@ -82,7 +85,7 @@ class TowelCell:
         grippers = [GripperSpec(radius=GRIP_RADIUS), GripperSpec(radius=GRIP_RADIUS)]
         sim = ClothSim(towel.spec(spacing), grippers=grippers)
         sim.reset(np.asarray(positions, dtype=float)[None])
-        cell = cls(towel, sim, float(np.hypot(towel.width, towel.length)) + 0.15)
+        cell = cls(towel, sim, HANG_HEIGHT)
         cell.park(0)
         cell.park(1)
         return cell

@@ -40,7 +40,12 @@ from clothlab.perception.keypoints import KeypointDetector
 from clothlab.perception.tactile import estimate
 from clothlab.pipeline.towel import Outcome
 from clothlab.pipeline.towel_judge import adjacent, corner_at, exposed_edges, held_corner
-from clothlab.pipeline.towel_motions import lay_down, release_both, rest_distance
+from clothlab.pipeline.towel_motions import (
+    grasp_distance,
+    hanging_depth,
+    lay_down,
+    release_both,
+)
 from clothlab.pipeline.towel_scene import HANG_XY, TowelCell
 from clothlab.pipeline.towel_views import corner_detections, edge_ends, silhouette_edge
 from clothlab.pipeline.tracing import CORNER, LOST, TRACING, TracingConfig, tracing_step
@@ -59,7 +64,7 @@ class UnfoldConfig:
         pretrace_depth: How far below the held point the tracing starts [m].
         min_trace: Travel before a corner reading counts [m] (at the start the pads see the
             held corner's own shape).
-        max_trace: Longest trace, in units of the towel's long side [-].
+        max_trace: Longest trace [m] (the longest towel edge is 1.1 m).
         edge_offset: The pads' centre starts this far outside the edge [m].
         corner_advance: After a corner reading the pads slide on this far before gripping
             [m]: the corner shows at the pads' leading side, and a grip there held the
@@ -83,7 +88,7 @@ class UnfoldConfig:
     pinch_half_extents: tuple[float, float, float] = (0.031, 0.027, 0.015)
     pretrace_depth: float = 0.07
     min_trace: float = 0.08
-    max_trace: float = 1.5
+    max_trace: float = 1.2
     edge_offset: float = 0.004
     corner_advance: float = 0.015
     corner_reach: float = 0.04
@@ -202,7 +207,7 @@ class Unfolding:
         centres = cell_centres(config.sensor)
         layers = None
         start, dt = pad.copy(), cell.sim.config.frame_dt
-        max_frames = int(config.max_trace * cell.towel.length / config.tracing.speed / dt)
+        max_frames = int(config.max_trace / config.tracing.speed / dt)
         status = TRACING
         for _ in range(max_frames):
             reading = tactile_reading(
@@ -272,7 +277,8 @@ class Unfolding:
     # ------------------------------------------------------------------ 1.5
     def lay_down_traced(self) -> Outcome:
         cell, config = self.cell, self.config
-        lay_down(cell, 0.9 * rest_distance(cell), cell.hang_height)
+        # The traced edge hangs taut between the grasps: as long as they are apart.
+        lay_down(cell, 0.9 * grasp_distance(cell), cell.hang_height)
         ends = release_both(cell)
         outcome = self._diverged()
         if outcome is not None:
@@ -360,8 +366,10 @@ class Unfolding:
     def lift_unfold(self) -> Outcome:
         cell = self.cell
         a, b = cell.sim.gripper_positions[0, 1], cell.sim.gripper_positions[0, 0]
-        span = min(float(np.linalg.norm((b - a)[:2])), 0.95 * rest_distance(cell))
-        height = min(cell.hang_height, max(cell.towel.width, cell.towel.length) + 0.2)
+        # A little closer than detected (the stretch below finds the taut span): corners
+        # detected off the towel's true corners may lie farther apart than its edge is long.
+        span = 0.9 * float(np.linalg.norm((b - a)[:2]))
+        height = cell.hang_height
         centre = 0.5 * (a + b)
         left = np.array([centre[0], centre[1], height]) - 0.5 * span * _unit(b - a)
         right = left + span * _unit(b - a)
@@ -369,9 +377,11 @@ class Unfolding:
         if min(len(cell.held(0)), len(cell.held(1))) == 0:
             return self._failed("grip_lost", "a corner slipped out during the lift")
         cell.settle(1.0)
-        # Pulled apart until the edge is taut: detected on a crumpled edge, the corners lie
+        # Laid down from as high as the towel hangs (the side camera's lowest point), and
+        # pulled apart until the edge is taut: detected on a crumpled edge, the corners lie
         # closer than the edge is long, and a slack edge hangs folded.
-        lay_down(cell, span, height + 0.05, stretch=True)
+        lay_height = min(height, hanging_depth(cell) + 0.25)
+        lay_down(cell, span, lay_height, stretch=True)
         release_both(cell)
         return self._diverged() or Outcome(True, coverage=self.cell.coverage())
 
