@@ -10,6 +10,7 @@ import numpy as np
 
 from clothlab.perception.keypoints import KeypointDetector
 from clothlab.pipeline.towel_scene import TowelCell
+from clothlab.render.camera import pixel_indices
 
 
 def plane_normal(points: np.ndarray) -> np.ndarray:
@@ -145,9 +146,7 @@ def corner_detections(
     output = cell.look("top")
     camera = cell.renderer("top").camera
     peaks = detector.detect(output.rgb[0], threshold, max_keypoints=max_corners)
-    columns = np.clip(np.rint(peaks[:, 0]).astype(int), 0, camera.width - 1)
-    rows = np.clip(np.rint(peaks[:, 1]).astype(int), 0, camera.height - 1)
-    depth = output.depth[0][rows, columns].astype(float)
+    depth = output.depth[0][pixel_indices(peaks[:, :2], output.depth[0].shape)].astype(float)
     points = camera.deproject(peaks[:, :2], depth)[:, :2] if len(peaks) else np.zeros((0, 2))
     seen = output.depth[0][output.mask[0] & (output.depth[0] > 0)]
     if camera.projection != "pinhole":
@@ -172,14 +171,8 @@ def outline_evidence(
     across = np.array([-along[1], along[0]]) / length * offset * detections.pixels_per_metre
     samples = start + np.linspace(0.15, 0.85, 24)[:, None] * along
     cloth = detections.cloth
-    height, width = cloth.shape
-
-    def on_cloth(points: np.ndarray) -> np.ndarray:
-        columns = np.clip(np.rint(points[:, 0]).astype(int), 0, width - 1)
-        rows = np.clip(np.rint(points[:, 1]).astype(int), 0, height - 1)
-        return cloth[rows, columns]
-
-    left, right = on_cloth(samples + across), on_cloth(samples - across)
+    left = cloth[pixel_indices(samples + across, cloth.shape)]
+    right = cloth[pixel_indices(samples - across, cloth.shape)]
     return float(max(np.mean(left & ~right), np.mean(right & ~left)))
 
 

@@ -21,6 +21,7 @@ import numpy as np
 
 from clothlab.metrics import mask_corners
 from clothlab.policies.base import PerEnvPolicy
+from clothlab.render.camera import pixel_indices
 
 
 class FlattenPolicy(PerEnvPolicy):
@@ -47,8 +48,7 @@ def _visible(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Pixels of ``points`` and whether each is on top (seen by the depth camera)."""
     pixels, point_depth = context.camera.project(points)
-    u = np.clip(np.rint(pixels[:, 0]).astype(int), 0, context.camera.width - 1)
-    v = np.clip(np.rint(pixels[:, 1]).astype(int), 0, context.camera.height - 1)
+    v, u = pixel_indices(pixels, (context.camera.height, context.camera.width))
     inside = (
         (pixels[:, 0] >= 0)
         & (pixels[:, 0] <= context.camera.width - 1)

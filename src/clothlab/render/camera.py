@@ -232,6 +232,14 @@ class Camera:
         return np.asarray(depth, dtype=float) ** 2 / (self.fx * self.fy)
 
 
+def pixel_indices(pixels: np.ndarray, shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+    """``(rows, columns)`` of the pixels of an image of ``shape`` (H, W) nearest points
+    ``(u, v)`` [px], shape (K, 2), clipped to the image: index an image with the result."""
+    columns = np.clip(np.rint(pixels[:, 0]).astype(int), 0, shape[1] - 1)
+    rows = np.clip(np.rint(pixels[:, 1]).astype(int), 0, shape[0] - 1)
+    return rows, columns
+
+
 def _check_points(points) -> np.ndarray:
     points = np.asarray(points, dtype=float)
     if points.shape[-1:] != (3,):
