@@ -210,18 +210,22 @@ def test_a_towel_lifted_by_either_edge_is_laid_down_flat_on_the_table_centre(edg
 
 
 def test_the_exposed_edge_runs_from_the_held_corner_along_the_outline():
-    from clothlab.pipeline.towel_views import CornerDetections, edge_ends
+    from clothlab.pipeline.towel_views import CornerDetections, edge_ends, outline_evidence
 
     cloth = np.zeros((100, 100), dtype=bool)
     cloth[20:80, 20:80] = True
     pixels = np.array([[79.0, 79.0], [50.0, 50.0], [20.0, 79.0], [21.0, 21.0]])
-    found = CornerDetections(pixels / 100.0, pixels, np.ones(4), cloth, 200.0)
+    scores = np.array([0.5, 0.9, 1.0, 0.7])
+    found = CornerDetections(pixels / 100.0, pixels, scores, cloth, 200.0)
     start = np.array([0.2, 0.79])  # the held corner lies at detection 2
-    # Detection 1 (inside the towel) lies nearest the traced grasp; the outline runs to 0 and
-    # to 3, and 0 is the nearer of those.
-    first, second, evidence = edge_ends(found, start, np.array([0.55, 0.65]), 0.15)
-    assert (first, second, evidence) == (2, 0, 1.0)
-    assert edge_ends(found, start, start, 0.9) is None  # no detection an edge's length away
-    missed = CornerDetections(pixels[:2] / 100.0, pixels[:2], np.ones(2), cloth, 200.0)
-    first, second, _ = edge_ends(missed.with_corner(start, [20.0, 79.0]), start, start, 0.15)
+    # Detection 1 (inside the towel) scores high but no outline runs to it; the outline runs
+    # to 0 and to 3, and 3 scores higher.
+    first, second, evidence = edge_ends(found, start, 0.15)
+    assert (first, second, evidence) == (2, 3, 1.0)
+    assert outline_evidence(found, 2, 1) == 0.0
+    # A grasp that let go at 3 held the edge between corners: 3 is none.
+    assert edge_ends(found, start, 0.15, avoid=np.array([0.22, 0.2]))[1] == 0
+    assert edge_ends(found, start, 0.9) is None  # no detection an edge's length away
+    missed = CornerDetections(pixels[:2] / 100.0, pixels[:2], scores[:2], cloth, 200.0)
+    first, second, _ = edge_ends(missed.with_corner(start, [20.0, 79.0]), start, 0.15)
     assert (first, second) == (2, 0)

@@ -116,11 +116,24 @@ class CornerDetections:
 
 
 def edge_ends(
-    found: CornerDetections, start: np.ndarray, towards: np.ndarray, min_length: float
+    found: CornerDetections,
+    start: np.ndarray,
+    min_length: float,
+    avoid: np.ndarray | None = None,
+    avoid_reach: float = 0.04,
 ) -> tuple[int, int, float] | None:
     """The two detections of the edge that starts near ``start`` [m] ``(x, y)``: the one
-    nearest it, and of those at least ``min_length`` [m] from that one, the one the towel's
-    outline runs straight to (:func:`outline_evidence`; ties: the one nearest ``towards``).
+    nearest it, and of those at least ``min_length`` [m] from that one, the one with the most
+    outline evidence (:func:`outline_evidence`) and heatmap score together (both in [0, 1]:
+    a corner folded over onto the towel shows no outline, and a crease can score high).
+
+    Args:
+        found: The detections.
+        start: Where the edge starts [m] ``(x, y)``.
+        min_length: Least distance between the two [m].
+        avoid: No second corner lies within ``avoid_reach`` [m] of this point [m] ``(x, y)``
+            (where a grasp let go that held the edge between its corners).
+        avoid_reach: See ``avoid``.
 
     Returns:
         ``(first, second, evidence)`` (indices into ``found``), or ``None`` without a second.
@@ -130,11 +143,14 @@ def edge_ends(
     points = found.points
     first = int(np.argmin(np.linalg.norm(points - start, axis=1)))
     apart = np.linalg.norm(points - points[first], axis=1)
-    others = [k for k in range(len(found)) if k != first and apart[k] >= min_length]
+    clear = np.ones(len(found), dtype=bool)
+    if avoid is not None:
+        clear = np.linalg.norm(points - np.asarray(avoid)[:2], axis=1) > avoid_reach
+    others = [k for k in range(len(found)) if k != first and apart[k] >= min_length and clear[k]]
     if not others:
         return None
     evidence = {k: outline_evidence(found, first, k) for k in others}
-    second = max(others, key=lambda k: (evidence[k], -np.linalg.norm(points[k] - towards)))
+    second = max(others, key=lambda k: evidence[k] + float(found.scores[k]))
     return first, second, evidence[second]
 
 

@@ -40,12 +40,7 @@ from clothlab.perception.keypoints import KeypointDetector
 from clothlab.perception.tactile import estimate
 from clothlab.pipeline.towel import Outcome
 from clothlab.pipeline.towel_judge import adjacent, corner_at, exposed_edges, held_corner
-from clothlab.pipeline.towel_motions import (
-    grasp_distance,
-    hanging_depth,
-    lay_down,
-    release_both,
-)
+from clothlab.pipeline.towel_motions import grasp_distance, hanging_depth, lay_down, release_both
 from clothlab.pipeline.towel_scene import HANG_XY, TowelCell
 from clothlab.pipeline.towel_views import corner_detections, edge_ends, silhouette_edge
 from clothlab.pipeline.tracing import CORNER, LOST, TRACING, TracingConfig, tracing_step
@@ -79,6 +74,9 @@ class UnfoldConfig:
             towel edge is 0.3 m).
         held_reach: A detection this close to where the lowest-point grasp let go is its
             corner; with none, that point is [m].
+        slip_reach: After a trace that stopped as the cloth was about to slip out (not at a
+            corner), no second corner lies this close to where the tracing grasp let go [m]:
+            it held the edge between corners, and laid down that point looks like one.
         tracing: The tactile servo's gains and stopping rules.
         sensor: The fingertip sensor.
     """
@@ -97,6 +95,7 @@ class UnfoldConfig:
     edge_candidates: int = 6
     min_edge: float = 0.15
     held_reach: float = 0.03
+    slip_reach: float = 0.04
     # A towel's corners are right angles; on the pipeline's 2.5 cm mesh the readings of a
     # crumpled edge kink by 45-50 degrees well before a corner.
     tracing: TracingConfig = field(
@@ -137,6 +136,7 @@ class Unfolding:
         self.detector = detector
         self.config = config or UnfoldConfig()
         self.laid_ends: np.ndarray | None = None  # world points of the traced edge's ends
+        self.trace_status: str | None = None  # how the trace stopped
         self.edge_corners: np.ndarray | None = None  # detected corners to lift by
 
     def _failed(self, failure: str, reason: str, **detail) -> Outcome:
@@ -237,6 +237,7 @@ class Unfolding:
             for _ in range(cell.frames_for(config.corner_advance / config.tracing.speed)):
                 pad = self._move_pads(pad + dt * config.tracing.speed * u)
         travelled = float(np.dot(pad - start, u))  # with the slide past a corner
+        self.trace_status = status
         cell.sim.open_grippers([0])
         if status == LOST:
             cell.park(0)
@@ -325,7 +326,8 @@ class Unfolding:
         if len(found) == 0 or np.linalg.norm(found.points - held, axis=1).min() > config.held_reach:
             pixel = cell.renderer("top").camera.project(self.laid_ends[:1])[0][0]
             found = found.with_corner(held, pixel)
-        ends = edge_ends(found, held, traced, config.min_edge)
+        avoid = None if self.trace_status == CORNER else traced
+        ends = edge_ends(found, held, config.min_edge, avoid, config.slip_reach)
         if ends is None:
             return self._failed("keypoint_miss", "no second corner an edge's length away")
         first, second, evidence = ends
