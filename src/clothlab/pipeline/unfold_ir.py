@@ -321,7 +321,7 @@ class Unfolding:
         )
         # The edge starts at the corner the lowest-point grasp held, where it was laid down:
         # a detection there, or that point itself if the detector missed it (the robot knows
-        # where it let go), and ends at the detection the towel's outline runs straight to.
+        # where it let go), and ends at the detection with the most outline and score.
         held, traced = self.laid_ends[0, :2], self.laid_ends[1, :2]
         if len(found) == 0 or np.linalg.norm(found.points - held, axis=1).min() > config.held_reach:
             pixel = cell.renderer("top").camera.project(self.laid_ends[:1])[0][0]
