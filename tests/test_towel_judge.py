@@ -189,6 +189,21 @@ def test_the_four_corners_are_the_detections_the_outline_follows_not_the_stronge
     assert outlined_quadrilateral(three) is None
 
 
+@pytest.mark.parametrize("missing", range(4))
+def test_three_corners_of_a_turned_rectangle_give_the_fourth(missing):
+    from clothlab.pipeline.towel_folding import completed_rectangle
+
+    turn = np.radians(25.0)
+    rotation = np.array([[np.cos(turn), -np.sin(turn)], [np.sin(turn), np.cos(turn)]])
+    corners = np.array([[0.0, 0.0], [0.3, 0.0], [0.3, 0.5], [0.0, 0.5]]) @ rotation.T + 0.1
+    three = np.delete(corners, missing, axis=0)[::-1]
+    completed = completed_rectangle(three)
+    assert completed[:3] == pytest.approx(three)
+    assert completed[3] == pytest.approx(corners[missing], abs=1e-9)
+    # Three detections that are not three corners (a crease among them): no rectangle.
+    assert completed_rectangle([[0.0, 0.0], [0.3, 0.0], [0.15, 0.05]]) is None
+
+
 @pytest.mark.parametrize("edge", ["short", "long"])
 def test_a_towel_lifted_by_either_edge_is_laid_down_flat_on_the_table_centre(edge):
     from clothlab.pipeline.towel_motions import lay_down, release_both

@@ -132,6 +132,22 @@ def outlined_quadrilateral(found: CornerDetections) -> np.ndarray | None:
     return best
 
 
+def completed_rectangle(points: np.ndarray, max_skew: float = math.radians(20.0)):
+    """A rectangle's four corners from three of them [m] ``(x, y)``, shape (3, 2): the one
+    opposite the longest of their distances is the right angle, and the fourth lies across
+    from it. Shape (4, 2), or ``None`` where that angle is more than ``max_skew`` [rad] off
+    90 degrees (three detections that are not three corners of a rectangle)."""
+    points = np.asarray(points, dtype=float)
+    opposite = [np.linalg.norm(points[(k + 1) % 3] - points[(k + 2) % 3]) for k in range(3)]
+    k = int(np.argmax(opposite))
+    vertex, first, second = points[k], points[(k + 1) % 3], points[(k + 2) % 3]
+    legs = first - vertex, second - vertex
+    cosine = float(np.dot(*legs) / (np.linalg.norm(legs[0]) * np.linalg.norm(legs[1]) + 1e-12))
+    if abs(cosine) > math.sin(max_skew):
+        return None
+    return np.vstack([points, first + second - vertex])
+
+
 def halving_fold(corners: np.ndarray, axis: np.ndarray):
     """The fold that halves a rectangle along ``axis``: the two corners farthest along it are
     grasped and carried onto the two nearest, over the line between them.
@@ -179,7 +195,12 @@ class Folding:
             self.cell, self.detector, config.corner_threshold, config.corner_candidates
         )
         chosen = outlined_quadrilateral(found)
-        return None if chosen is None else order_corners(found.points[chosen])
+        if chosen is not None:
+            return order_corners(found.points[chosen])
+        # One corner not detected (folded under, or off the image): three of a rectangle
+        # give the fourth.
+        completed = completed_rectangle(found.points) if len(found) == 3 else None
+        return None if completed is None else order_corners(completed)
 
     def align(self) -> Outcome:
         corners = self._corners()
