@@ -81,6 +81,20 @@ def test_detections_and_grasps_find_the_corner_within_reach():
     assert held_corner(mesh, np.array([], dtype=int), 0.04) == -1
 
 
+def test_a_grasp_that_closes_beside_the_towel_is_tried_once_more_on_the_cloth_seen():
+    cell = _flat_cell()
+    corners = cell.positions[cell.sim.mesh.corner_indices[:2], :2]
+    outward = np.array([[-1.0, -1.0], [1.0, -1.0]]) / np.sqrt(2.0)  # diagonally off corners
+    # 3 cm outside two corners: the pinches close on nothing, then on the cloth seen.
+    beside = corners + 0.03 * outward
+    assert min(cell.grasp_pair(beside, 0.0)) > 0
+    held = [cell.positions[cell.held(g), :2].mean(axis=0) for g in (1, 0)]
+    assert np.linalg.norm(np.array(held) - corners, axis=1).max() < 0.035
+    cell.sim.open_grippers([0, 1])
+    # 10 cm off, no cloth is near enough to try: still a miss.
+    assert cell.grasp_pair(corners + 0.1 * outward, 0.0) == [0, 0]
+
+
 def test_a_fold_line_between_the_grasps_is_a_keypoint_miss_not_a_crash():
     from clothlab.pipeline.towel_folding import Folding
 

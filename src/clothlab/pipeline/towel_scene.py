@@ -207,11 +207,35 @@ class TowelCell:
         for gripper, target, height in zip((1, 0), targets, heights, strict=True):
             self.teleport(gripper, [*target, height + 0.05])
             self.move([gripper], np.array([[*target, height]]), 0.3)
-            counts.append(int(self.sim.close_grippers([gripper], layers=layers)[0, gripper]))
+            count = int(self.sim.close_grippers([gripper], layers=layers)[0, gripper])
+            counts.append(count or self.regrasp_on_cloth(gripper, target, layers))
         if min(counts) == 0:
             self.park(0)
             self.park(1)
         return counts
+
+    def regrasp_on_cloth(
+        self, gripper: int, point: np.ndarray, layers: int = 1, reach: float = 0.04
+    ) -> int:
+        """After a top-down grasp at table point ``point`` [m] ``(x, y)`` closed on nothing
+        (a corner detected a little off the towel), one more at the nearest cloth the top
+        camera sees within ``reach`` [m], 1 cm in from where it begins; the particles grasped
+        (0: no cloth seen there, or a miss again). A gripper's width tells a real robot it
+        closed on nothing."""
+        self.sim.open_grippers([gripper])
+        seen = self.cloth_points("top")[:, :2]
+        point = np.asarray(point, dtype=float)[:2]
+        if len(seen) == 0:
+            return 0
+        distance = np.linalg.norm(seen - point, axis=1)
+        nearest = int(np.argmin(distance))
+        if not 1e-3 < distance[nearest] <= reach:  # on the cloth already, or none near
+            return 0
+        target = seen[nearest] + 0.01 * (seen[nearest] - point) / distance[nearest]
+        height = float(self.sim.surface_height(target[None, None], 0.02)[0, 0])
+        self.teleport(gripper, [*target, height + 0.05])
+        self.move([gripper], np.array([[*target, height]]), 0.3)
+        return int(self.sim.close_grippers([gripper], layers=layers)[0, gripper])
 
     def held(self, gripper: int) -> np.ndarray:
         """Particles gripper ``gripper`` holds."""

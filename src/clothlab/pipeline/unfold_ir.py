@@ -357,7 +357,7 @@ class Unfolding:
         counts = []
         for gripper, corner, towards, height in zip((1, 0), corners, inward, heights, strict=True):
             point = np.array([*(corner + 0.01 * towards), height])
-            counts.append(cell.grasp(gripper, point))
+            counts.append(cell.grasp(gripper, point) or cell.regrasp_on_cloth(gripper, point))
         if min(counts) == 0:
             cell.park(0)
             cell.park(1)
