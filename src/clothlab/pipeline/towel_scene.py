@@ -170,14 +170,22 @@ class TowelCell:
         self.sim.open_grippers([gripper])
         self.teleport(gripper, PARKED[gripper])
 
-    def grasp(self, gripper: int, point, approach=(0.0, 0.0, -1.0), depth: float = 0.05) -> int:
+    def grasp(
+        self,
+        gripper: int,
+        point,
+        approach=(0.0, 0.0, -1.0),
+        depth: float = 0.05,
+        layers: int | None = None,
+    ) -> int:
         """Brings an open gripper to ``point`` [m] along ``approach`` (from ``depth`` back)
-        and closes it there as a top-layer pinch; the particles grasped (0 for a miss)."""
+        and closes it there as a top-layer pinch (of ``layers`` layers; default: the
+        gripper's own); the particles grasped (0 for a miss)."""
         point = np.asarray(point, dtype=float)
         approach = np.asarray(approach, dtype=float) / np.linalg.norm(approach)
         self.teleport(gripper, point - depth * approach)
         self.move([gripper], point[None], 0.3)
-        return int(self.sim.close_grippers([gripper])[0, gripper])
+        return int(self.sim.close_grippers([gripper], layers=layers)[0, gripper])
 
     def jaw_grasp(self, gripper: int, point, approach, past: float = 0.02) -> int:
         """Closes an open gripper's jaws around ``point`` [m], reached along ``approach``:
@@ -205,9 +213,7 @@ class TowelCell:
         heights = self.sim.surface_height(targets[None], 0.02)[0]
         counts = []
         for gripper, target, height in zip((1, 0), targets, heights, strict=True):
-            self.teleport(gripper, [*target, height + 0.05])
-            self.move([gripper], np.array([[*target, height]]), 0.3)
-            count = int(self.sim.close_grippers([gripper], layers=layers)[0, gripper])
+            count = self.grasp(gripper, [*target, height], layers=layers)
             counts.append(count or self.regrasp_on_cloth(gripper, target, layers))
         if min(counts) == 0:
             self.park(0)
@@ -233,9 +239,7 @@ class TowelCell:
             return 0
         target = seen[nearest] + 0.01 * (seen[nearest] - point) / distance[nearest]
         height = float(self.sim.surface_height(target[None, None], 0.02)[0, 0])
-        self.teleport(gripper, [*target, height + 0.05])
-        self.move([gripper], np.array([[*target, height]]), 0.3)
-        return int(self.sim.close_grippers([gripper], layers=layers)[0, gripper])
+        return self.grasp(gripper, [*target, height], layers=layers)
 
     def held(self, gripper: int) -> np.ndarray:
         """Particles gripper ``gripper`` holds."""
