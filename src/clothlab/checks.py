@@ -23,6 +23,26 @@ def require_range(name: str, value: float, low: float, high: float, unit: str) -
         raise ValueError(f"{name} must lie in [{low:g}, {high:g}] {unit}, got {value!r}")
 
 
+def require_at_least(name: str, value: float, low: float, unit: str) -> None:
+    """Raises ``ValueError`` naming the field and its unit unless ``value`` is a finite
+    number at or above ``low``."""
+    if not (isinstance(value, int | float) and math.isfinite(value) and value >= low):
+        raise ValueError(f"{name} must be a finite number >= {low:g} {unit}, got {value!r}")
+
+
+def require_above(name: str, value: float, low: float, unit: str) -> None:
+    """Raises ``ValueError`` naming the field and its unit unless ``value`` is a finite
+    number above ``low``."""
+    if not (isinstance(value, int | float) and math.isfinite(value) and value > low):
+        raise ValueError(f"{name} must be a finite number > {low:g} {unit}, got {value!r}")
+
+
+def require_count(name: str, value: int, least: int) -> None:
+    """Raises ``ValueError`` unless ``value`` is an integer (not a bool) >= ``least``."""
+    if isinstance(value, bool) or not isinstance(value, int) or value < least:
+        raise ValueError(f"{name} must be an integer >= {least}, got {value!r}")
+
+
 def require_fields(
     obj, *, positive: tuple[str, ...] = (), non_negative: tuple[str, ...] = ()
 ) -> None:

@@ -27,49 +27,19 @@ from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
 from clothlab.metrics import rectangularity
 from clothlab.perception.keypoints import KeypointDetector
 from clothlab.pipeline.towel import Outcome
+from clothlab.pipeline.towel_configs import FoldConfig
 from clothlab.pipeline.towel_motions import lay_down, release_both
 from clothlab.pipeline.towel_scene import HANG_XY, TowelCell
 from clothlab.pipeline.towel_views import CornerDetections, corner_detections, outline_evidence
 from clothlab.primitives.execute import follow
 from clothlab.primitives.fold_arcs import arc_duration, fold_arc, fold_retreat
 from clothlab.render import Camera, Renderer
-
-
-@dataclass(frozen=True)
-class FoldConfig:
-    """Settings of alignment and folding.
-
-    Attributes:
-        max_turn: Largest turn of the long edges from the table's y axis that counts as
-            aligned [rad].
-        max_offset: Largest distance of the towel's centre from the table's centre [m].
-        grasp_inset: Grasps lie this far inside the detected corners [m].
-        arc_speed: Mean gripper speed along a fold arc [m/s].
-        halving_tolerance: Allowed difference of a fold's coverage from half the coverage
-            before it [-].
-        corner_threshold: Least heatmap score of a corner when all four are needed (lower
-            than the edge detection's 0.2: four are known to be there) [-].
-        corner_candidates: Most detections the four corners are chosen from.
-        square_ratio: A towel whose detected short edges are at least this fraction of its
-            long ones is aligned with either pair of edges along the table's y axis [-]
-            (the square towels' ratio is 1, the others' 0.35-0.71).
-    """
-
-    max_turn: float = math.radians(10.0)
-    max_offset: float = 0.08
-    grasp_inset: float = 0.01
-    arc_speed: float = 0.2
-    halving_tolerance: float = 0.1
-    corner_threshold: float = 0.1
-    corner_candidates: int = 8
-    square_ratio: float = 0.8
 
 
 def counter_clockwise(points: np.ndarray) -> np.ndarray:

@@ -32,76 +32,19 @@ The stages, each returning a :class:`clothlab.pipeline.towel.Outcome`:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 
 import numpy as np
 
 from clothlab.perception.keypoints import KeypointDetector
 from clothlab.perception.tactile import estimate
 from clothlab.pipeline.towel import Outcome
+from clothlab.pipeline.towel_configs import UnfoldConfig
 from clothlab.pipeline.towel_judge import adjacent, corner_at, exposed_edges, held_corner
 from clothlab.pipeline.towel_motions import grasp_distance, hanging_depth, lay_down, release_both
 from clothlab.pipeline.towel_scene import HANG_XY, TowelCell
 from clothlab.pipeline.towel_views import corner_detections, edge_ends, silhouette_edge
-from clothlab.pipeline.tracing import CORNER, LOST, TRACING, TracingConfig, tracing_step
-from clothlab.render.tactile import TactileConfig, cell_centres, tactile_reading
-
-
-@dataclass(frozen=True)
-class UnfoldConfig:
-    """Settings of the simulated unfolding.
-
-    Attributes:
-        pinch_friction: Friction coefficient of the fingertips on cloth [-].
-        pinch_force: Grip force of the fingertips while tracing [N].
-        pinch_half_extents: Region the fingertips squeeze, along ``u, v, n`` [m]: the pads
-            (about 38 x 30 mm) plus half a vertex spacing, and the fingers' half thickness.
-        pretrace_depth: How far below the held point the tracing starts [m].
-        min_trace: Travel before a corner reading counts [m] (at the start the pads see the
-            held corner's own shape).
-        max_trace: Longest trace [m] (the longest towel edge is 1.1 m).
-        edge_offset: The pads' centre starts this far outside the edge [m].
-        corner_advance: After a corner reading the pads slide on this far before gripping
-            [m]: the corner shows at the pads' leading side, and a grip there held the
-            cloth 5 cm from the corner.
-        corner_reach: A grasp within this distance (rest shape) of a corner holds it, and a
-            detection this close to a corner finds it [m].
-        exposed_outline: An edge lies exposed after tracing when the top camera sees both
-            its corners and this fraction of the outline between them [-].
-        edge_threshold: Least heatmap score of a corner of the exposed edge [-].
-        edge_candidates: Most detections the exposed edge's second corner is chosen from.
-        min_edge: Least distance between the exposed edge's two corners [m] (the shortest
-            towel edge is 0.3 m).
-        held_reach: A detection this close to where the lowest-point grasp let go is its
-            corner; with none, that point is [m].
-        slip_reach: After a trace that stopped as the cloth was about to slip out (not at a
-            corner), no second corner lies this close to where the tracing grasp let go [m]:
-            it held the edge between corners, and laid down that point looks like one.
-        tracing: The tactile servo's gains and stopping rules.
-        sensor: The fingertip sensor.
-    """
-
-    pinch_friction: float = 0.4
-    pinch_force: float = 5.0
-    pinch_half_extents: tuple[float, float, float] = (0.031, 0.027, 0.015)
-    pretrace_depth: float = 0.07
-    min_trace: float = 0.08
-    max_trace: float = 1.2
-    edge_offset: float = 0.004
-    corner_advance: float = 0.015
-    corner_reach: float = 0.04
-    exposed_outline: float = 0.75
-    edge_threshold: float = 0.2
-    edge_candidates: int = 6
-    min_edge: float = 0.15
-    held_reach: float = 0.03
-    slip_reach: float = 0.04
-    # A towel's corners are right angles; on the pipeline's 2.5 cm mesh the readings of a
-    # crumpled edge kink by 45-50 degrees well before a corner.
-    tracing: TracingConfig = field(
-        default_factory=lambda: TracingConfig(speed=0.04, corner_angle=math.radians(60.0))
-    )
-    sensor: TactileConfig = field(default_factory=TactileConfig)
+from clothlab.pipeline.tracing import CORNER, LOST, TRACING, tracing_step
+from clothlab.render.tactile import cell_centres, tactile_reading
 
 
 def layers_under(reading: np.ndarray, level: float, transmission: float) -> int:
