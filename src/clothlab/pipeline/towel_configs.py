@@ -103,6 +103,10 @@ class FoldConfig:
         corner_threshold: Least heatmap score of a corner when all four are needed (lower
             than the edge detection's 0.2: four are known to be there) [-].
         corner_candidates: Most detections the four corners are chosen from.
+        inferred_reach: A grasp at a corner that only completes the rectangle of three
+            detected ones (the towel's corner there is folded under, or off the image) that
+            closes on nothing is tried once more on the nearest cloth the top camera sees
+            within this distance [m] (other grasps: 4 cm).
         square_ratio: A towel whose detected short edges are at least this fraction of its
             long ones is aligned with either pair of edges along the table's y axis [-]
             (the square towels' ratio is 1, the others' 0.35-0.71).
@@ -115,6 +119,7 @@ class FoldConfig:
     halving_tolerance: float = 0.1
     corner_threshold: float = 0.1
     corner_candidates: int = 8
+    inferred_reach: float = 0.08
     square_ratio: float = 0.8
 
     def __post_init__(self) -> None:
@@ -125,6 +130,7 @@ class FoldConfig:
         require_range("halving_tolerance", self.halving_tolerance, 0.0, 1.0, "[-]")
         require_range("corner_threshold", self.corner_threshold, 0.0, 1.0, "[-]")
         require_count("corner_candidates", self.corner_candidates, 4)
+        require_at_least("inferred_reach", self.inferred_reach, 0.0, "[m]")
         require_range("square_ratio", self.square_ratio, 0.0, 1.0, "[-]")
 
 

@@ -35,7 +35,7 @@ from clothlab.perception.keypoints import KeypointDetector
 from clothlab.pipeline.towel import Outcome
 from clothlab.pipeline.towel_configs import FoldConfig
 from clothlab.pipeline.towel_motions import lay_down, release_both
-from clothlab.pipeline.towel_scene import HANG_XY, TowelCell
+from clothlab.pipeline.towel_scene import HANG_XY, REGRASP_REACH, TowelCell
 from clothlab.pipeline.towel_views import CornerDetections, corner_detections, outline_evidence
 from clothlab.primitives.execute import follow
 from clothlab.primitives.fold_arcs import arc_duration, fold_arc, fold_retreat
@@ -137,6 +137,11 @@ def halving_fold(corners: np.ndarray, axis: np.ndarray):
     return grasps, (middles[0], middles[1])
 
 
+def _nearest_distance(points: np.ndarray, others: np.ndarray) -> np.ndarray:
+    """Each point's distance to the nearest of ``others`` [m], shape (len(points),)."""
+    return np.linalg.norm(points[:, None] - others[None], axis=2).min(axis=1)
+
+
 #: Largest correction of the alignment's lay-down [m] (per axis): corners detected far out of
 #: place must not throw the towel off the table.
 MAX_SHIFT = 0.2
@@ -158,22 +163,39 @@ class Folding:
         self.stack: np.ndarray | None = None  # the stack's, before fold 2
         self._relaid = False  # whether the towel lies as an alignment laid it down
         self._shift = np.zeros(2)  # of the alignment's lay-down [m]
+        # The corner of self.corners / self.stack that completes a rectangle of three.
+        self._corners_inferred: np.ndarray | None = None
+        self._stack_inferred: np.ndarray | None = None
 
-    def _corners(self) -> np.ndarray | None:
+    def _corners(self) -> tuple[np.ndarray | None, np.ndarray | None]:
+        """The four corners (:func:`order_corners`), or ``None``, and the one of them that
+        completes a rectangle of three detections (``None`` if all four were detected)."""
         config = self.config
         found = corner_detections(
             self.cell, self.detector, config.corner_threshold, config.corner_candidates
         )
         chosen = outlined_quadrilateral(found)
         if chosen is not None:
-            return order_corners(found.points[chosen])
+            return order_corners(found.points[chosen]), None
         # One corner not detected (folded under, or off the image): three of a rectangle
         # give the fourth.
         completed = completed_rectangle(found.points) if len(found) == 3 else None
-        return None if completed is None else order_corners(completed)
+        if completed is None:
+            return None, None
+        inferred = completed[np.argmax(_nearest_distance(completed, found.points))]
+        return order_corners(completed), inferred
+
+    def _reaches(self, grasps: np.ndarray, inferred: np.ndarray | None) -> tuple[float, float]:
+        """How far each grasp at ``grasps`` (2, 2) [m] looks for cloth when it closes on
+        nothing: farther at a corner that only completes the rectangle."""
+        if inferred is None:
+            return (REGRASP_REACH, REGRASP_REACH)
+        near = np.linalg.norm(grasps - inferred, axis=1) < 1e-9
+        reach = self.config.inferred_reach
+        return tuple(reach if at else REGRASP_REACH for at in near)
 
     def align(self) -> Outcome:
-        corners = self._corners()
+        corners, inferred = self._corners()
         if corners is None:
             return Outcome(False, "keypoint_miss", detail={"reason": "fewer than 4 corners"})
         a, b = corners[:2]  # a short edge
@@ -182,14 +204,16 @@ class Folding:
         offset = float(np.linalg.norm(off_centre))
         detail = {"turn_deg": math.degrees(turn), "offset": offset}
         if turn <= self.config.max_turn and offset <= self.config.max_offset:
-            self.corners = corners
+            self.corners, self._corners_inferred = corners, inferred
             return Outcome(True, coverage=self.cell.coverage(), detail=detail)
         if self._relaid:
             # A lay-down that ended off centre tends to do so again: the next one corrects.
             self._shift = np.clip(self._shift - off_centre, -MAX_SHIFT, MAX_SHIFT)
         self._relaid = True
         # Lift by the short edge a-b and lay the towel down again, centred and straight.
-        grasped = self.cell.grasp_pair(np.stack([a, b]), self.config.grasp_inset)
+        edge = np.stack([a, b])
+        reaches = self._reaches(edge, inferred)
+        grasped = self.cell.grasp_pair(edge, self.config.grasp_inset, reaches=reaches)
         if min(grasped) == 0:
             return Outcome(False, "grip_lost", detail={**detail, "grasped": grasped})
         # The towel's length as detected (its longest side), not as made: lifted by a short
@@ -202,7 +226,9 @@ class Folding:
         detail["shift"] = self._shift.tolist()
         return Outcome(True, coverage=self.cell.coverage(), done=False, detail=detail)
 
-    def _fold(self, grasps: np.ndarray, line: tuple, layers: int) -> Outcome:
+    def _fold(
+        self, grasps: np.ndarray, line: tuple, layers: int, inferred: np.ndarray | None
+    ) -> Outcome:
         cell = self.cell
         before = cell.coverage()
         # Grasp inside the corners, towards the fold line's middle.
@@ -210,7 +236,8 @@ class Folding:
         toward = middle - grasps
         toward /= np.linalg.norm(toward, axis=1, keepdims=True)
         points = grasps + self.config.grasp_inset * toward
-        counts = self.cell.grasp_pair(points, self.config.grasp_inset, layers)
+        reaches = self._reaches(grasps, inferred)
+        counts = self.cell.grasp_pair(points, self.config.grasp_inset, layers, reaches)
         if min(counts) == 0:
             return Outcome(False, "grip_lost", detail={"grasped": counts})
         held = cell.sim.gripper_positions[0][[1, 0]]
@@ -244,16 +271,17 @@ class Folding:
         return Outcome(True, coverage=after, detail=detail)
 
     def fold_1(self) -> Outcome:
-        corners = self.corners if self.corners is not None else self._corners()
+        if self.corners is None:
+            self.corners, self._corners_inferred = self._corners()
+        corners = self.corners
         if corners is None:
             return Outcome(False, "keypoint_miss", detail={"reason": "fewer than 4 corners"})
-        self.corners = corners
         _, b, c, _ = corners
         grasps, line = halving_fold(corners, c - b)
-        return self._fold(grasps, line, layers=1)
+        return self._fold(grasps, line, 1, self._corners_inferred)
 
     def reposition(self) -> Outcome:
-        stack = self._corners()
+        stack, self._stack_inferred = self._corners()
         if stack is None:
             return Outcome(False, "keypoint_miss", detail={"reason": "fewer than 4 stack corners"})
         self.stack = stack
@@ -262,7 +290,7 @@ class Folding:
     def fold_2(self) -> Outcome:
         a, b, _, _ = self.corners
         grasps, line = halving_fold(self.stack, b - a)
-        outcome = self._fold(grasps, line, layers=2)
+        outcome = self._fold(grasps, line, 2, self._stack_inferred)
         detail = {**outcome.detail, **self.quality()}
         return Outcome(outcome.ok, outcome.failure, outcome.coverage, detail=detail)
 

@@ -36,6 +36,8 @@ HANG_HEIGHT = 1.4
 SIDE_DISTANCE = 1.8
 #: Reach of the grippers' fingertips [m]: about a vertex spacing of the pipeline's meshes.
 GRIP_RADIUS = 0.02
+#: A corner grasp that closes on nothing is tried once more on the cloth seen this near [m].
+REGRASP_REACH = 0.04
 #: Where an idle gripper waits, out of the way [m].
 PARKED = (np.array([0.9, 0.9, 1.0]), np.array([-0.9, 0.9, 1.0]))
 
@@ -203,25 +205,33 @@ class TowelCell:
         )
         return int(counts[0])
 
-    def grasp_pair(self, points: np.ndarray, inset: float, layers: int = 1) -> list[int]:
+    def grasp_pair(
+        self,
+        points: np.ndarray,
+        inset: float,
+        layers: int = 1,
+        reaches: tuple[float, float] = (REGRASP_REACH, REGRASP_REACH),
+    ) -> list[int]:
         """Top-down grasps of gripper 1 and gripper 0 at table points ``points`` (2, 2) [m]
         moved ``inset`` [m] towards each other, on the cloth surface there; the particles
-        each took. Both grippers are parked again if either closed on nothing."""
+        each took. A grasp that closes on nothing is tried once more within its ``reaches``
+        [m] (:meth:`regrasp_on_cloth`). Both grippers are parked again if either closed on
+        nothing."""
         inward = points[::-1] - points
         inward /= np.maximum(np.linalg.norm(inward, axis=1, keepdims=True), 1e-9)
         targets = points + inset * inward
         heights = self.sim.surface_height(targets[None], 0.02)[0]
         counts = []
-        for gripper, target, height in zip((1, 0), targets, heights, strict=True):
+        for gripper, target, height, reach in zip((1, 0), targets, heights, reaches, strict=True):
             count = self.grasp(gripper, [*target, height], layers=layers)
-            counts.append(count or self.regrasp_on_cloth(gripper, target, layers))
+            counts.append(count or self.regrasp_on_cloth(gripper, target, layers, reach))
         if min(counts) == 0:
             self.park(0)
             self.park(1)
         return counts
 
     def regrasp_on_cloth(
-        self, gripper: int, point: np.ndarray, layers: int = 1, reach: float = 0.04
+        self, gripper: int, point: np.ndarray, layers: int = 1, reach: float = REGRASP_REACH
     ) -> int:
         """After a top-down grasp at table point ``point`` [m] ``(x, y)`` closed on nothing
         (a corner detected a little off the towel), one more at the nearest cloth the top
