@@ -127,12 +127,12 @@ def test_each_repeated_alignment_moves_the_lay_down_by_how_far_off_the_last_one_
     )
     monkeypatch.setattr(towel_folding, "release_both", lambda cell: None)
     cell = SimpleNamespace(
-        grasp_pair=lambda points, inset: [5, 5],
+        grasp_pair=lambda points, inset, reaches: [5, 5],
         coverage=lambda: 1.0,
         hang_height=0.73,
     )
     folding = Folding(cell, None)
-    folding._corners = lambda: next(seen)
+    folding._corners = lambda: (next(seen), None)  # all four detected
     first = folding.align()  # laid down by lift_unfold: not corrected
     second = folding.align()  # laid down by the first alignment, 12 cm off
     third = folding.align()
@@ -258,3 +258,39 @@ def test_the_exposed_edge_runs_from_the_held_corner_along_the_outline():
     missed = CornerDetections(pixels[:2] / 100.0, pixels[:2], scores[:2], cloth, 200.0)
     first, second, _ = edge_ends(missed.with_corner(start, [20.0, 79.0]), start, 0.15)
     assert (first, second) == (2, 0)
+
+
+def test_a_grasp_at_a_corner_that_only_completes_the_rectangle_looks_for_cloth_farther():
+    from clothlab.pipeline.towel_configs import FoldConfig
+    from clothlab.pipeline.towel_folding import Folding
+    from clothlab.pipeline.towel_scene import REGRASP_REACH
+
+    cell = _flat_cell()
+    corners = cell.positions[cell.sim.mesh.corner_indices[:2], :2]
+    outward = np.array([[-1.0, -1.0], [1.0, -1.0]]) / np.sqrt(2.0)
+    beside = corners + 0.06 * outward  # 6 cm off: beyond the 4 cm retry
+    assert cell.grasp_pair(beside, 0.0) == [0, 0]
+    folding = Folding(cell, None, FoldConfig(inferred_reach=0.08))
+    # Only the grasp at the completed corner reaches farther.
+    reaches = folding._reaches(beside, inferred=beside[1].copy())
+    assert reaches == (REGRASP_REACH, 0.08)
+    assert folding._reaches(beside, inferred=None) == (REGRASP_REACH, REGRASP_REACH)
+    counts = cell.grasp_pair(beside, 0.0, reaches=(0.08, 0.08))
+    assert min(counts) > 0
+    held = [cell.positions[cell.held(g), :2].mean(axis=0) for g in (1, 0)]
+    assert np.linalg.norm(np.array(held) - corners, axis=1).max() < 0.04
+
+
+def test_the_corners_say_which_one_completes_a_rectangle_of_three(monkeypatch):
+    from clothlab.pipeline import towel_folding
+    from clothlab.pipeline.towel_folding import Folding
+    from clothlab.pipeline.towel_views import CornerDetections
+
+    rectangle = np.array([[-0.15, -0.25], [0.15, -0.25], [0.15, 0.25], [-0.15, 0.25]])
+    three = CornerDetections(
+        rectangle[:3], np.zeros((3, 2)), np.ones(3), np.zeros((8, 8), bool), 100.0
+    )
+    monkeypatch.setattr(towel_folding, "corner_detections", lambda *args: three)
+    corners, inferred = Folding(None, None)._corners()
+    assert inferred == pytest.approx(rectangle[3], abs=1e-9)
+    assert sorted(map(tuple, np.round(corners, 9))) == sorted(map(tuple, rectangle))

@@ -227,7 +227,7 @@ class Folding:
         return Outcome(True, coverage=self.cell.coverage(), done=False, detail=detail)
 
     def _fold(
-        self, grasps: np.ndarray, line: tuple, layers: int, inferred: np.ndarray | None
+        self, grasps: np.ndarray, line: tuple, layers: int, inferred: np.ndarray | None = None
     ) -> Outcome:
         cell = self.cell
         before = cell.coverage()
@@ -278,7 +278,7 @@ class Folding:
             return Outcome(False, "keypoint_miss", detail={"reason": "fewer than 4 corners"})
         _, b, c, _ = corners
         grasps, line = halving_fold(corners, c - b)
-        return self._fold(grasps, line, 1, self._corners_inferred)
+        return self._fold(grasps, line, layers=1, inferred=self._corners_inferred)
 
     def reposition(self) -> Outcome:
         stack, self._stack_inferred = self._corners()
@@ -290,7 +290,7 @@ class Folding:
     def fold_2(self) -> Outcome:
         a, b, _, _ = self.corners
         grasps, line = halving_fold(self.stack, b - a)
-        outcome = self._fold(grasps, line, 2, self._stack_inferred)
+        outcome = self._fold(grasps, line, layers=2, inferred=self._stack_inferred)
         detail = {**outcome.detail, **self.quality()}
         return Outcome(outcome.ok, outcome.failure, outcome.coverage, detail=detail)
 
