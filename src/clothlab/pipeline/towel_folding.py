@@ -253,6 +253,10 @@ class Folding:
             return Outcome(False, "keypoint_miss", detail={"reason": reason, "grasped": counts})
         seconds = arc_duration(held, point, direction, speed=self.config.arc_speed)
         path = fold_arc(held, point, direction, cell.frames_for(seconds))
+        # A grasp on cloth that stands above the fold line (a curled corner) is rotated to
+        # below it, under the table, and drags the towel through it: no gripper goes lower
+        # than the lowest grasp. Elsewhere the arc stays above its start anyway.
+        path[..., 2] = np.maximum(path[..., 2], held[:, 2].min())
         follow(cell.sim, path[:, None], [1, 0], on_frame=cell._count)
         lower = max(float(path[-1, :, 2].mean() - height) - 0.005, 0.0)
         retreat = fold_retreat(path[-1], point, direction, 0.0, 30, lower=lower)
