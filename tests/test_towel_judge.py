@@ -294,3 +294,32 @@ def test_the_corners_say_which_one_completes_a_rectangle_of_three(monkeypatch):
     corners, inferred = Folding(None, None)._corners()
     assert inferred == pytest.approx(rectangle[3], abs=1e-9)
     assert sorted(map(tuple, np.round(corners, 9))) == sorted(map(tuple, rectangle))
+
+
+def test_no_fold_arc_takes_a_gripper_below_its_lowest_grasp(monkeypatch):
+    from clothlab.pipeline import towel_folding
+    from clothlab.pipeline.towel_folding import Folding, halving_fold, order_corners
+
+    cell = _flat_cell("napkin-40x40")
+    corners = order_corners(cell.positions[cell.sim.mesh.corner_indices, :2])
+    grasps, line = halving_fold(corners, corners[2] - corners[1])
+    real_arc = towel_folding.fold_arc
+
+    def dipping_arc(*args, **kwargs):  # as from a grasp 10 cm above the fold line
+        path = real_arc(*args, **kwargs)
+        path[-10:, 0, 2] -= 0.1
+        return path
+
+    followed = []
+    real_follow = towel_folding.follow
+
+    def recording_follow(sim, path, grippers, on_frame=None):
+        followed.append((np.array(path), sim.gripper_positions[0][[1, 0], 2].copy()))
+        return real_follow(sim, path, grippers, on_frame=on_frame)
+
+    monkeypatch.setattr(towel_folding, "fold_arc", dipping_arc)
+    monkeypatch.setattr(towel_folding, "follow", recording_follow)
+    outcome = Folding(cell, None)._fold(grasps, line, layers=1)
+    arc, grasp_heights = followed[0]
+    assert arc[:, 0, :, 2].min() >= grasp_heights.min() - 1e-12
+    assert not cell.diverged and outcome.failure != "grip_lost"
