@@ -255,7 +255,7 @@ class Folding:
         path = fold_arc(held, point, direction, cell.frames_for(seconds))
         # A grasp on cloth that stands above the fold line (a curled corner) is rotated to
         # below it, under the table, and drags the towel through it: no gripper goes lower
-        # than the lowest grasp. Elsewhere the arc stays above its start anyway.
+        # than the lowest grasp.
         path[..., 2] = np.maximum(path[..., 2], held[:, 2].min())
         follow(cell.sim, path[:, None], [1, 0], on_frame=cell._count)
         lower = max(float(path[-1, :, 2].mean() - height) - 0.005, 0.0)
