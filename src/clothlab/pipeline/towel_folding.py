@@ -137,11 +137,6 @@ def halving_fold(corners: np.ndarray, axis: np.ndarray):
     return grasps, (middles[0], middles[1])
 
 
-def _nearest_distance(points: np.ndarray, others: np.ndarray) -> np.ndarray:
-    """Each point's distance to the nearest of ``others`` [m], shape (len(points),)."""
-    return np.linalg.norm(points[:, None] - others[None], axis=2).min(axis=1)
-
-
 #: Largest correction of the alignment's lay-down [m] (per axis): corners detected far out of
 #: place must not throw the towel off the table.
 MAX_SHIFT = 0.2
@@ -182,8 +177,7 @@ class Folding:
         completed = completed_rectangle(found.points) if len(found) == 3 else None
         if completed is None:
             return None, None
-        inferred = completed[np.argmax(_nearest_distance(completed, found.points))]
-        return order_corners(completed), inferred
+        return order_corners(completed), completed[3]  # the three, then the fourth
 
     def _reaches(self, grasps: np.ndarray, inferred: np.ndarray | None) -> tuple[float, float]:
         """How far each grasp at ``grasps`` (2, 2) [m] looks for cloth when it closes on
