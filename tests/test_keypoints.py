@@ -94,6 +94,80 @@ def test_input_and_image_pixels_are_inverse():
     assert np.allclose(to_input_pixels(np.array([[0.5, 0.5]]), 128, (256, 256)), 0.0)
 
 
+def test_a_crop_around_the_cloth_holds_it_and_maps_pixels_both_ways():
+    from clothlab.perception.keypoints import CropBox, cloth_crop, crop_image, network_input
+
+    mask = np.zeros((100, 120), dtype=bool)
+    mask[30:50, 90:120] = True  # 30 wide, 20 tall, touching the right border
+    box = cloth_crop(mask, margin=0.2)
+    assert box.side == 42  # 30 px and 20 % of it on each side
+    rows, columns = np.nonzero(mask)
+    assert box.left <= columns.min() and columns.max() < box.left + box.side
+    assert box.top <= rows.min() and rows.max() < box.top + box.side
+    assert cloth_crop(np.zeros((8, 8), dtype=bool), 0.2) is None
+    assert cloth_crop(mask[:1, :1] | True, 0.2, min_side=16).side == 16
+    with pytest.raises(ValueError, match="mask must have shape"):
+        cloth_crop(np.zeros(5, dtype=bool), 0.2)
+    # Past the border the border pixels repeat.
+    image = np.arange(100 * 120 * 3, dtype=np.uint8).reshape(100, 120, 3)
+    window = crop_image(image, box)
+    assert window.shape == (42, 42, 3)
+    inside = 120 - box.left
+    assert np.array_equal(
+        window[:, inside:], np.repeat(window[:, inside - 1 : inside], 42 - inside, 1)
+    )
+    assert np.array_equal(window[:, :inside], image[box.top : box.top + 42, box.left :])
+    assert network_input(image, 32, box).shape == (3, 32, 32)
+    # Image and input pixels are inverse through the window; its corner pixel maps onto 0.
+    points = np.array([[91.0, 32.0], [119.0, 49.0], [100.5, 40.25]])
+    there = to_input_pixels(points, 32, mask.shape, box)
+    assert np.allclose(to_image_pixels(there, 32, mask.shape, box), points)
+    first = np.array([[box.left + (42 / 32 - 1) / 2, box.top + (42 / 32 - 1) / 2]])
+    assert np.allclose(to_input_pixels(first, 32, mask.shape, box), 0.0)
+    assert np.allclose(
+        to_image_pixels(there, 32, mask.shape, CropBox(0, 0, 42)) + [box.left, box.top], points
+    )
+
+
+def test_a_cropping_detector_maps_its_peaks_back_to_the_image(tmp_path, monkeypatch):
+    detector = KeypointDetector({}, 4, 32, 1.5, crop_margin=0.1)
+    image = np.zeros((200, 200, 3), dtype=np.uint8)
+    mask = np.zeros((200, 200), dtype=bool)
+    mask[40:80, 130:170] = True
+    with pytest.raises(ValueError, match="cloth mask"):
+        detector.detect(image)
+    with pytest.raises(ValueError, match="mask shape"):
+        detector.detect(image, mask=mask[:100])
+    seen = []
+
+    def one_peak(rgb, box):
+        seen.append(box)
+        heat = np.zeros((32, 32))
+        heat[8, 24] = 0.9  # row 8, column 24
+        return heat
+
+    monkeypatch.setattr(detector, "_probabilities", one_peak)
+    found = detector.detect(image, threshold=0.5, max_keypoints=1, mask=mask)
+    box = seen[0]
+    assert box.side == 48 and (box.left, box.top) == (126, 36)
+    scale = box.side / 32
+    assert np.allclose(found[0], [126 + 24.5 * scale - 0.5, 36 + 8.5 * scale - 0.5, 0.9])
+    out = tmp_path / "crop.npz"
+    KeypointDetector(_zero_params(), 16, 32, 1.5, crop_margin=0.1).save(out)
+    assert KeypointDetector.load(out).crop_margin == pytest.approx(0.1)
+    KeypointDetector(_zero_params(), 16, 32, 1.5, crop_margin=5.0).save(out)
+    with pytest.raises(ValueError, match="crop_margin"):
+        KeypointDetector.load(out)
+
+
+def _zero_params() -> dict[str, np.ndarray]:
+    from clothlab.perception.grasp_points import encoder_decoder_layers
+
+    shipped = KeypointDetector.load(DEFAULT_WEIGHTS).params
+    assert set(shipped) == encoder_decoder_layers(4)
+    return {k: np.zeros_like(v) for k, v in shipped.items()}
+
+
 def test_the_shipped_detector_loads_and_bad_files_name_the_command(tmp_path):
     detector = KeypointDetector.load(DEFAULT_WEIGHTS)
     image = np.zeros((96, 160, 3), dtype=np.uint8)

@@ -84,7 +84,7 @@ def _detector(args: KeypointBench):
         from clothlab.perception.keypoints import DEFAULT_WEIGHTS, KeypointDetector
 
         model = KeypointDetector.load(args.weights or DEFAULT_WEIGHTS)
-        return lambda rgb, mask, rng: model.detect(rgb, args.threshold)
+        return lambda rgb, mask, rng: model.detect(rgb, args.threshold, mask=mask)
     if args.detector == "mask-polygon":
         from clothlab.metrics import mask_corners
 

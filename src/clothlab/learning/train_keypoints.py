@@ -52,6 +52,10 @@ class TrainKeypoints(CommandConfig):
     """Side of the network's square input [px]."""
     sigma: float = 1.5
     """Blob standard deviation of the targets [input px]."""
+    crop_margin: float | None = None
+    """If set, the network sees the square around the towel's pixels, this fraction of the
+    towel's extent wider on each side, not the whole image (the pipeline's laid-down towels
+    then fill the input instead of a quarter of it)."""
     validation_fraction: float = 0.1
     """States held out for validation (all renders of a state together)."""
     seed: int = 0
@@ -70,6 +74,10 @@ class TrainKeypoints(CommandConfig):
             "input-size", self.input_size % 8 == 0, "must be a multiple of 8", self.input_size
         )
         require_flag("sigma", self.sigma > 0, "must be > 0", self.sigma)
+        margin = self.crop_margin
+        require_flag(
+            "crop-margin", margin is None or 0 <= margin <= 1, "must lie in [0, 1]", margin
+        )
         require_flag("threads", self.threads >= 1, "must be >= 1", self.threads)
         fraction = self.validation_fraction
         require_flag("validation-fraction", 0 <= fraction < 1, "must lie in [0, 1)", fraction)
@@ -77,28 +85,31 @@ class TrainKeypoints(CommandConfig):
 
 def load_dataset(directory: Path) -> dict:
     """All ``<towel>_<kind>.npz`` files of a recording, concatenated: ``rgb``, ``corners``,
-    ``visible``, ``seed``, ``kind`` (N,) and ``towel`` (N,)."""
+    ``visible``, ``mask``, ``seed``, ``kind`` (N,) and ``towel`` (N,)."""
     files = sorted(Path(directory).glob("*.npz"))
     if not files:
         raise FileNotFoundError(
             f"no keypoint images in {directory}; record them with `clothlab record keypoints`"
         )
-    parts: dict[str, list] = {k: [] for k in ("rgb", "corners", "visible", "seed", "kind", "towel")}
+    keys = ("rgb", "corners", "visible", "mask", "seed", "kind", "towel")
+    parts: dict[str, list] = {k: [] for k in keys}
     for path in files:
         towel, kind = path.stem.rsplit("_", 1)
         with np.load(path) as data:
-            for key in ("rgb", "corners", "visible", "seed"):
+            for key in ("rgb", "corners", "visible", "mask", "seed"):
                 parts[key].append(data[key])
             parts["kind"].append(np.full(len(data["seed"]), kind))
             parts["towel"].append(np.full(len(data["seed"]), towel))
     return {k: np.concatenate(v) for k, v in parts.items()}
 
 
-def targets(corners, visible, shape, input_size: int, sigma: float) -> np.ndarray:
-    """Heatmap targets of a batch, shape (N, 1, S, S) float32."""
+def targets(corners, visible, shape, input_size: int, sigma: float, boxes=None) -> np.ndarray:
+    """Heatmap targets of a batch, shape (N, 1, S, S) float32 (``boxes``: each image's
+    window the network sees, :class:`CropBox` or ``None``)."""
     out = np.zeros((len(corners), 1, input_size, input_size), dtype=np.float32)
-    for n, (points, seen) in enumerate(zip(corners, visible, strict=True)):
-        inside = to_input_pixels(points[seen], input_size, shape)
+    boxes = [None] * len(corners) if boxes is None else boxes
+    for n, (points, seen, box) in enumerate(zip(corners, visible, boxes, strict=True)):
+        inside = to_input_pixels(points[seen], input_size, shape, box)
         out[n, 0] = gaussian_heatmap(inside, (input_size, input_size), sigma)
     return out
 
@@ -139,8 +150,18 @@ def train_keypoints(config: TrainKeypoints) -> dict:
     torch.set_num_threads(config.threads)
     data = load_dataset(config.data)
     shape = data["rgb"].shape[1:3]
-    inputs = np.stack([network_input(image, config.input_size) for image in data["rgb"]])
-    labels = targets(data["corners"], data["visible"], shape, config.input_size, config.sigma)
+    detector = KeypointDetector({}, config.width, config.input_size, config.sigma, {})
+    detector.crop_margin = config.crop_margin
+    boxes = [detector.window(mask, shape) for mask in data["mask"]]
+    inputs = np.stack(
+        [
+            network_input(image, config.input_size, box)
+            for image, box in zip(data["rgb"], boxes, strict=True)
+        ]
+    )
+    labels = targets(
+        data["corners"], data["visible"], shape, config.input_size, config.sigma, boxes
+    )
     held = _split(data["seed"], data["towel"], config.validation_fraction, rng)
     train, valid = np.flatnonzero(~held), np.flatnonzero(held)
     top_down = data["kind"] != "hanging"
@@ -195,7 +216,7 @@ def train_keypoints(config: TrainKeypoints) -> dict:
         "seconds": time.perf_counter() - began,
         "config": jsonable(asdict(config)),
     }
-    detector = KeypointDetector(params, config.width, config.input_size, config.sigma, {})
+    detector.params = params
     detector.info = {k: v for k, v in summary.items() if k != "history"}
     detector.save(config.out)
     history_path = Path(config.out).with_name(Path(config.out).stem + "_training.json")

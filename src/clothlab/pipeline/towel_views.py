@@ -161,7 +161,7 @@ def corner_detections(
     the detector finds in the top camera's image."""
     output = cell.look("top")
     camera = cell.renderer("top").camera
-    peaks = detector.detect(output.rgb[0], threshold, max_keypoints=max_corners)
+    peaks = detector.detect(output.rgb[0], threshold, max_corners, mask=output.mask[0])
     depth = output.depth[0][pixel_indices(peaks[:, :2], output.depth[0].shape)].astype(float)
     points = camera.deproject(peaks[:, :2], depth)[:, :2] if len(peaks) else np.zeros((0, 2))
     seen = output.depth[0][output.mask[0] & (output.depth[0] > 0)]
