@@ -216,6 +216,24 @@ def test_numpy_inference_matches_torch_and_training_runs(tmp_path):
     assert np.isfinite(summary["history"][-1]["train_loss"])
     trained = KeypointDetector.load(out)
     assert trained.input_size == 32 and (tmp_path / "net_training.json").is_file()
+    assert trained.crop_margin is None
+    cropping = tmp_path / "crop.npz"
+    train_keypoints(
+        TrainKeypoints(
+            data=data,
+            out=cropping,
+            epochs=1,
+            batch_size=4,
+            width=4,
+            input_size=32,
+            crop_margin=0.2,
+            progress=False,
+        )
+    )
+    trained = KeypointDetector.load(cropping)
+    assert trained.crop_margin == pytest.approx(0.2)
+    views = np.load(next(data.glob("*.npz")))
+    assert trained.detect(views["rgb"][0], 0.0, 2, mask=views["mask"][0]).shape == (2, 3)
 
 
 def test_the_bench_scores_the_engineered_detector_on_flat_towels():
