@@ -150,8 +150,10 @@ def train_keypoints(config: TrainKeypoints) -> dict:
     torch.set_num_threads(config.threads)
     data = load_dataset(config.data)
     shape = data["rgb"].shape[1:3]
-    detector = KeypointDetector({}, config.width, config.input_size, config.sigma, {})
-    detector.crop_margin = config.crop_margin
+    # Weights come after training; the detector's settings already give each image's window.
+    detector = KeypointDetector(
+        {}, config.width, config.input_size, config.sigma, crop_margin=config.crop_margin
+    )
     boxes = [detector.window(mask, shape) for mask in data["mask"]]
     inputs = np.stack(
         [
