@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 
 import numba as nb
+import numpy as np
 
 FASTMATH = False  # strict IEEE: results must not depend on the CPU's vector width
 
@@ -53,6 +54,46 @@ def bucket_particles(x, inv_cell, cell_start, cell_items, cell_coords):
         cell_start[k] += cell_start[k - 1]
     for i in range(num_particles):
         h = _cell_hash(cell_coords[i, 0], cell_coords[i, 1], cell_coords[i, 2], mask)
+        cell_items[cell_start[h]] = i
+        cell_start[h] += 1
+    for k in range(table_size, 0, -1):  # undo the fill cursor: cell_start[h] is h's start again
+        cell_start[k] = cell_start[k - 1]
+    cell_start[0] = 0
+
+
+@nb.njit(cache=True, inline="always")
+def column_hash(ix: int, iy: int, mask: int) -> int:
+    """Hash bucket of the vertical column of cells ``(ix, iy, *)``."""
+    return ((ix * 92837111) ^ (iy * 689287499)) & mask
+
+
+@nb.njit(cache=True, fastmath=FASTMATH)
+def bucket_columns(x, inv_cell, cell_start, cell_items, cell_coords):
+    """Sorts particles into hash buckets of vertical columns of cells of size ``1 / inv_cell``
+    [m], each bucket in order of height cell, then index.
+
+    Afterwards the particles of bucket ``h`` are ``cell_items[cell_start[h]:cell_start[h + 1]]``
+    and ``cell_coords[i]`` holds particle ``i``'s integer cell coordinates. Why columns: a
+    scan of the cells ``(ix, iy, iz0..iz1)`` is one bucket lookup instead of one per cell, and
+    the bucket's particles of that column come in the order a cell-by-cell scan would visit
+    them, so it may stop at the first one above ``iz1``.
+
+    Args: as :func:`bucket_particles`.
+    """
+    num_particles = x.shape[0]
+    table_size = cell_start.shape[0] - 1
+    mask = table_size - 1
+    for i in range(num_particles):
+        for k in range(3):
+            cell_coords[i, k] = int(math.floor(x[i, k] * inv_cell))
+    by_height = np.argsort(cell_coords[:, 2], kind="mergesort")  # stable: ties by index
+    cell_start[:] = 0
+    for i in range(num_particles):
+        cell_start[column_hash(cell_coords[i, 0], cell_coords[i, 1], mask) + 1] += 1
+    for k in range(1, table_size + 1):
+        cell_start[k] += cell_start[k - 1]
+    for i in by_height:
+        h = column_hash(cell_coords[i, 0], cell_coords[i, 1], mask)
         cell_items[cell_start[h]] = i
         cell_start[h] += 1
     for k in range(table_size, 0, -1):  # undo the fill cursor: cell_start[h] is h's start again

@@ -15,6 +15,9 @@ import numba as nb
 
 from clothlab.sim.collision import FASTMATH
 
+# (1 - 1e-9): an edge whose squared length is below this times its squared limit is within it.
+CLEARLY_SHORTER = 1.0 - 1e-9
+
 
 @nb.njit(cache=True, fastmath=FASTMATH, inline="always")
 def _move_apart(x, w, i, j, s, dx, dy, dz):
@@ -94,8 +97,13 @@ def limit_strain(
         if w_sum == 0.0:
             continue
         dx, dy, dz = x[i, 0] - x[j, 0], x[i, 1] - x[j, 1], x[i, 2] - x[j, 2]
-        length = math.sqrt(dx * dx + dy * dy + dz * dz)
+        length_sq = dx * dx + dy * dy + dz * dz
         limit = rest_length[c] * limit_factor
+        # Clearly within the limit without the square root; the margin is far above rounding,
+        # so the exact test below decides every edge this one lets through the same way.
+        if length_sq <= limit * limit * CLEARLY_SHORTER:
+            continue
+        length = math.sqrt(length_sq)
         if length <= limit:
             continue
         worst = max(worst, length / rest_length[c] - 1.0)

@@ -25,12 +25,14 @@ import math
 
 import numba as nb
 
-from clothlab.sim.collision import FASTMATH, _cell_hash, bucket_particles
+from clothlab.sim.collision import FASTMATH, bucket_columns, column_hash
 
 # Inside this barycentric margin of a triangle's outline a vertex behind it counts as crossed.
 INTERIOR_MARGIN = 0.1
 # Relative margin of the quick out-of-reach test in project_vertex_triangle [-].
 SKIP_MARGIN = 1e-6
+# Relative margin of the quick out-of-reach test in build_vertex_triangle_pairs [-].
+PLANE_MARGIN = 1e-6
 
 
 @nb.njit(cache=True, fastmath=FASTMATH, inline="always")
@@ -91,9 +93,12 @@ def build_vertex_triangle_pairs(
 ):
     """Lists the vertex-triangle pairs closer than ``radius``, with the vertex's side.
 
-    Vertices are bucketed by a hash of their grid cell; each triangle scans the cells its
-    bounding box (grown by ``radius``) overlaps. A vertex lies in exactly one cell and is
-    accepted only from the cell being scanned, so pairs are unique.
+    Vertices are bucketed by a hash of their column of grid cells
+    (:func:`clothlab.sim.collision.bucket_columns`); each triangle scans the cells its
+    bounding box (grown by ``radius``) overlaps, column by column. A vertex lies in exactly one
+    cell and is accepted only from the cell being scanned, so pairs are unique; they are listed
+    by triangle, then cell ``(x, y, z)``, then vertex. Vertices farther than ``radius`` from
+    the triangle's plane are rejected before the exact distance.
 
     Args:
         x: Particle positions [m], shape (P, 3).
@@ -117,9 +122,12 @@ def build_vertex_triangle_pairs(
     """
     mask = cell_start.shape[0] - 2
     inv_cell = 1.0 / cell_size
-    bucket_particles(x, inv_cell, cell_start, cell_items, cell_coords)
+    bucket_columns(x, inv_cell, cell_start, cell_items, cell_coords)
 
     radius_sq = radius * radius
+    # Squared distance from the plane above which a pair is out of reach for sure: the margin
+    # is far above rounding, so the exact test below would reject all these pairs too.
+    plane_reject_sq = radius_sq * (1.0 + PLANE_MARGIN)
     exclusion_sq = exclusion * exclusion
     max_pairs = pairs.shape[0]
     num_pairs = 0
@@ -132,64 +140,80 @@ def build_vertex_triangle_pairs(
         high_x = max(x[a, 0], x[b, 0], x[c, 0]) + radius
         high_y = max(x[a, 1], x[b, 1], x[c, 1]) + radius
         high_z = max(x[a, 2], x[b, 2], x[c, 2]) + radius
+        low_cz = int(math.floor(low_z * inv_cell))
+        high_cz = int(math.floor(high_z * inv_cell))
+        e1x, e1y, e1z = x[b, 0] - x[a, 0], x[b, 1] - x[a, 1], x[b, 2] - x[a, 2]
+        e2x, e2y, e2z = x[c, 0] - x[a, 0], x[c, 1] - x[a, 1], x[c, 2] - x[a, 2]
+        nx = e1y * e2z - e1z * e2y
+        ny = e1z * e2x - e1x * e2z
+        nz = e1x * e2y - e1y * e2x
+        normal_sq = nx * nx + ny * ny + nz * nz
+        reject_sq = plane_reject_sq * normal_sq
+        # Only where the plane is well defined (corner angle above 1e-4 rad; the exact test
+        # skips degenerate triangles itself): elsewhere rounding could exceed the margin.
+        if normal_sq <= 1e-8 * (e1x * e1x + e1y * e1y + e1z * e1z) * (
+            e2x * e2x + e2y * e2y + e2z * e2z
+        ):
+            reject_sq = math.inf
         for cx in range(int(math.floor(low_x * inv_cell)), int(math.floor(high_x * inv_cell)) + 1):
             for cy in range(
                 int(math.floor(low_y * inv_cell)), int(math.floor(high_y * inv_cell)) + 1
             ):
-                for cz in range(
-                    int(math.floor(low_z * inv_cell)), int(math.floor(high_z * inv_cell)) + 1
-                ):
-                    h = _cell_hash(cx, cy, cz, mask)
-                    for k in range(cell_start[h], cell_start[h + 1]):
-                        p = cell_items[k]
-                        if (
-                            cell_coords[p, 0] != cx
-                            or cell_coords[p, 1] != cy
-                            or cell_coords[p, 2] != cz
-                        ):
-                            continue
-                        if p == a or p == b or p == c:
-                            continue
-                        px, py, pz = x[p, 0], x[p, 1], x[p, 2]
-                        if (
-                            px < low_x
-                            or px > high_x
-                            or py < low_y
-                            or py > high_y
-                            or pz < low_z
-                            or pz > high_z
-                        ):
-                            continue
-                        near = False
-                        for q in (a, b, c):
-                            du = rest_uv[p, 0] - rest_uv[q, 0]
-                            dv = rest_uv[p, 1] - rest_uv[q, 1]
-                            if du * du + dv * dv < exclusion_sq:
-                                near = True
-                        if near:
-                            continue
-                        u, v, w, _, _, _, signed, area = _barycentric(x, a, b, c, px, py, pz)
-                        if area == 0.0:
-                            continue
-                        if u >= 0.0 and v >= 0.0 and w >= 0.0:
-                            distance_sq = signed * signed
-                        else:
-                            _, d1 = _closest_on_segment(x, a, b, px, py, pz)
-                            _, d2 = _closest_on_segment(x, b, c, px, py, pz)
-                            _, d3 = _closest_on_segment(x, c, a, px, py, pz)
-                            distance_sq = min(d1, d2, d3)
-                        if distance_sq >= radius_sq:
-                            continue
-                        if num_pairs < max_pairs:
-                            side = _barycentric(
-                                x_prev, a, b, c, x_prev[p, 0], x_prev[p, 1], x_prev[p, 2]
-                            )[6]
-                            pairs[num_pairs, 0] = p
-                            pairs[num_pairs, 1] = t
-                            sides[num_pairs] = 1.0 if side >= 0.0 else -1.0
-                            num_pairs += 1
-                        else:
-                            num_dropped += 1
+                h = column_hash(cx, cy, mask)
+                for k in range(cell_start[h], cell_start[h + 1]):
+                    p = cell_items[k]
+                    if cell_coords[p, 0] != cx or cell_coords[p, 1] != cy:
+                        continue  # another column in the same bucket
+                    cz = cell_coords[p, 2]
+                    if cz < low_cz:
+                        continue
+                    if cz > high_cz:
+                        break  # the column's particles come by height
+                    if p == a or p == b or p == c:
+                        continue
+                    px, py, pz = x[p, 0], x[p, 1], x[p, 2]
+                    if (
+                        px < low_x
+                        or px > high_x
+                        or py < low_y
+                        or py > high_y
+                        or pz < low_z
+                        or pz > high_z
+                    ):
+                        continue
+                    along = (px - x[a, 0]) * nx + (py - x[a, 1]) * ny + (pz - x[a, 2]) * nz
+                    if along * along > reject_sq:
+                        continue
+                    near = False
+                    for q in (a, b, c):
+                        du = rest_uv[p, 0] - rest_uv[q, 0]
+                        dv = rest_uv[p, 1] - rest_uv[q, 1]
+                        if du * du + dv * dv < exclusion_sq:
+                            near = True
+                    if near:
+                        continue
+                    u, v, w, _, _, _, signed, area = _barycentric(x, a, b, c, px, py, pz)
+                    if area == 0.0:
+                        continue
+                    if u >= 0.0 and v >= 0.0 and w >= 0.0:
+                        distance_sq = signed * signed
+                    else:
+                        _, d1 = _closest_on_segment(x, a, b, px, py, pz)
+                        _, d2 = _closest_on_segment(x, b, c, px, py, pz)
+                        _, d3 = _closest_on_segment(x, c, a, px, py, pz)
+                        distance_sq = min(d1, d2, d3)
+                    if distance_sq >= radius_sq:
+                        continue
+                    if num_pairs < max_pairs:
+                        side = _barycentric(
+                            x_prev, a, b, c, x_prev[p, 0], x_prev[p, 1], x_prev[p, 2]
+                        )[6]
+                        pairs[num_pairs, 0] = p
+                        pairs[num_pairs, 1] = t
+                        sides[num_pairs] = 1.0 if side >= 0.0 else -1.0
+                        num_pairs += 1
+                    else:
+                        num_dropped += 1
     return num_pairs, num_dropped
 
 
