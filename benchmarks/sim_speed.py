@@ -13,7 +13,7 @@ edge strain, sampled every 1/60 s) and, for MuJoCo, ``mujoco_config``: ``project
 reference settings of :class:`FlexClothConfig`) or ``tuned``: the cheapest solver setting
 (time step, CG iterations, tolerance) of a sweep whose mean crumple coverage over three
 starts lies within 0.05 of the project setting's with a peak edge strain of at most 10 %; the
-sweep is printed and written too.
+sweep is printed and written too. Each row is the fastest of ``--repeats`` runs (3).
 
     python benchmarks/sim_speed.py --json --out benchmarks/results/sim_speed.json
 """
@@ -67,6 +67,9 @@ class Args:
     """Also run MuJoCo 4.0.1 (needs the mujoco extra)."""
     tune_starts: int = 3
     """Crumple starts the MuJoCo tuning sweep compares coverage on."""
+    repeats: int = 3
+    """Runs of each row; the fastest counts (CPU and wall clock separately), as timings on a
+    shared machine only ever get slower than the code is."""
     out: str | None = None
     """Also write all results as JSON to this file."""
 
@@ -129,6 +132,15 @@ def run_clothlab(scene: str, grid: int, num_envs: int, start: np.ndarray) -> dic
         "max_strain": peak,
         "diverged": int(sim.diverged.sum()),
     }
+
+
+def best_of(repeats: int, run, *args) -> dict:
+    """``run(*args)`` ``repeats`` times: the last row with the highest throughputs."""
+    rows = [run(*args) for _ in range(max(1, repeats))]
+    best = dict(rows[-1])
+    for key in ("sim_s_per_cpu_s", "sim_s_per_wall_s"):
+        best[key] = max(row[key] for row in rows)
+    return best
 
 
 def run_mujoco(scene: str, grid: int, start: np.ndarray, config: FlexClothConfig) -> dict:
@@ -271,13 +283,13 @@ def main(args: Args) -> dict:
             references = {}
             if args.mujoco:
                 for label, config in (("project", _flex(grid)), ("tuned", tuned)):
-                    row = run_mujoco(scene, grid, start, config)
+                    row = best_of(args.repeats, run_mujoco, scene, grid, start, config)
                     row["mujoco_config"] = label
                     references[label] = row["sim_s_per_cpu_s"]
                     emit(row)
             one_core = None
             for num_envs in args.env_counts:
-                row = run_clothlab(scene, grid, num_envs, start)
+                row = best_of(args.repeats, run_clothlab, scene, grid, num_envs, start)
                 if num_envs == 1:
                     one_core = row["sim_s_per_cpu_s"]
                     for label, value in references.items():

@@ -50,6 +50,8 @@ def test_speed_benchmark_prints_json_lines():
             "fold",
             "--tune-starts",
             "1",
+            "--repeats",
+            "1",
         ],
         capture_output=True,
         text=True,
