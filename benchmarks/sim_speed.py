@@ -13,7 +13,8 @@ edge strain, sampled every 1/60 s) and, for MuJoCo, ``mujoco_config``: ``project
 reference settings of :class:`FlexClothConfig`) or ``tuned``: the cheapest solver setting
 (time step, CG iterations, tolerance) of a sweep whose mean crumple coverage over three
 starts lies within 0.05 of the project setting's with a peak edge strain of at most 10 %; the
-sweep is printed and written too. Each row is the fastest of ``--repeats`` runs (3).
+sweep is printed and written too. Each row is the fastest of ``--repeats`` runs (3), the rows
+of a scene taking turns.
 
     python benchmarks/sim_speed.py --json --out benchmarks/results/sim_speed.json
 """
@@ -68,8 +69,8 @@ class Args:
     tune_starts: int = 3
     """Crumple starts the MuJoCo tuning sweep compares coverage on."""
     repeats: int = 3
-    """Runs of each row; the fastest counts (CPU and wall clock separately), as timings on a
-    shared machine only ever get slower than the code is."""
+    """Runs of each row, the rows of a scene taking turns; the fastest counts (CPU and wall
+    clock separately), as timings on a shared machine only ever get slower than the code is."""
     out: str | None = None
     """Also write all results as JSON to this file."""
 
@@ -134,12 +135,21 @@ def run_clothlab(scene: str, grid: int, num_envs: int, start: np.ndarray) -> dic
     }
 
 
-def best_of(repeats: int, run, *args) -> dict:
-    """``run(*args)`` ``repeats`` times: the last row with the highest throughputs."""
-    rows = [run(*args) for _ in range(max(1, repeats))]
-    best = dict(rows[-1])
-    for key in ("sim_s_per_cpu_s", "sim_s_per_wall_s"):
-        best[key] = max(row[key] for row in rows)
+def interleaved_best(repeats: int, runs: list[tuple], scene: str, grid: int, start) -> list[dict]:
+    """Each of ``runs`` (``(label, run, argument)``, called as ``run(scene, grid, ...)``)
+    ``repeats`` times, taking turns, so that a slow spell of a shared machine slows every
+    engine alike: per run the last row, with the highest throughputs of all its repeats."""
+    best: list[dict | None] = [None] * len(runs)
+    for _ in range(max(1, repeats)):
+        for index, (_, run, argument) in enumerate(runs):
+            if run is run_mujoco:
+                row = run(scene, grid, start, argument)
+            else:
+                row = run(scene, grid, argument, start)
+            if best[index] is not None:
+                for key in ("sim_s_per_cpu_s", "sim_s_per_wall_s"):
+                    row[key] = max(row[key], best[index][key])
+            best[index] = row
     return best
 
 
@@ -280,23 +290,25 @@ def main(args: Args) -> dict:
         tuned = tune_mujoco(grid, args.tune_starts, report)[0] if args.mujoco else None
         for scene in args.scenes:
             start = scene_start(scene, grid)
-            references = {}
+            runs = []  # (label, run, argument): every row of the scene, in table order
             if args.mujoco:
                 for label, config in (("project", _flex(grid)), ("tuned", tuned)):
-                    row = best_of(args.repeats, run_mujoco, scene, grid, start, config)
+                    runs.append((label, run_mujoco, config))
+            runs += [(None, run_clothlab, num_envs) for num_envs in args.env_counts]
+            rows = interleaved_best(args.repeats, runs, scene, grid, start)
+            references, one_core = {}, None
+            for (label, _, argument), row in zip(runs, rows, strict=True):
+                if label is not None:
                     row["mujoco_config"] = label
                     references[label] = row["sim_s_per_cpu_s"]
-                    emit(row)
-            one_core = None
-            for num_envs in args.env_counts:
-                row = best_of(args.repeats, run_clothlab, scene, grid, num_envs, start)
-                if num_envs == 1:
+                elif argument == 1:
                     one_core = row["sim_s_per_cpu_s"]
-                    for label, value in references.items():
-                        row[f"speedup_vs_mujoco_{label}"] = row["sim_s_per_cpu_s"] / value
+                    for name, value in references.items():
+                        row[f"speedup_vs_mujoco_{name}"] = row["sim_s_per_cpu_s"] / value
                 elif one_core:
                     row["wall_throughput_vs_one_core"] = row["sim_s_per_wall_s"] / one_core
-                row["machine"] = machine
+                if label is None:
+                    row["machine"] = machine
                 emit(row)
     report_json = {"rows": results, "mujoco_tuning": sweep}
     if args.out:
