@@ -163,9 +163,10 @@ def resting_speeds() -> list[dict]:
 
 
 def rest_cost() -> dict:
-    """CPU seconds per simulated second of a draped cloth over a cloth at rest on the table."""
+    """CPU seconds per simulated second of a draped cloth over a cloth at rest on the table,
+    and the strain limiter's sweeps and edge corrections per substep in the last frame."""
     spec = square(0.4, 15)
-    costs = {}
+    costs, work = {}, {}
     for label, colliders in (("table", []), ("sphere", [Sphere(0.1, (0.0, 0.0, 0.1))])):
         sim = ClothSim(spec, grippers=0, colliders=colliders)
         sim.reset(sim.flat_positions(height=0.3 if colliders else None))
@@ -173,11 +174,14 @@ def rest_cost() -> dict:
         start = time.process_time()
         sim.step(120)
         costs[label] = (time.process_time() - start) / 2.0
+        sweeps, corrections = sim.limiter_work[0]
+        work[label] = {"sweeps": float(sweeps), "corrections": float(corrections)}
     return {
         "check": "CPU cost of a cloth at rest: draped on a sphere / on the table",
         "measured": costs["sphere"] / costs["table"],
         "expected": "target <= 1.5",
         "unit": "",
+        "limiter_per_substep": work,
     }
 
 

@@ -5,7 +5,9 @@ then without bending, without self-contact and without strain limiting (the scen
 off, as MuJoCo's flex has no aerodynamics); the
 difference to the full run is what that part costs (parts interact: switching one off changes
 how hard the others work, so the differences need not add up). Each figure is the best of
-``--repeats`` runs (CPU time per substep).
+``--repeats`` runs (CPU time per substep). ``limiter_per_substep`` says how hard the strain
+limiter works with everything on: sweeps over all edges and edges corrected per substep, over
+the scene and over its last half second (a cloth at rest on a table: one sweep, none).
 
     python benchmarks/sim_breakdown.py --out benchmarks/results/sim_breakdown.json
 """
@@ -16,6 +18,7 @@ import json
 import time
 from dataclasses import dataclass, replace
 
+import numpy as np
 import tyro
 
 from clothlab.sim import ClothSim, SimConfig
@@ -62,6 +65,27 @@ def time_variant(scene: str, grid: int, name: str, start) -> float:
     return (time.process_time() - began) / (frames * config.substeps)
 
 
+def limiter_work(scene: str, grid: int, start) -> dict:
+    """The strain limiter's sweeps and edge corrections per substep (``ClothSim.limiter_work``)
+    with everything on: the mean over the scene and over its last half second."""
+    sim = ClothSim(_spec(grid), 1, grippers=0)
+    sim.reset(start[None])
+    frames = int(round(SECONDS[scene] / sim.config.frame_dt))
+    work = []
+    for _ in range(frames):
+        sim.step(1)
+        work.append(sim.limiter_work[0])
+    work = np.array(work)
+    last = work[-int(round(0.5 / sim.config.frame_dt)) :]
+    return {
+        "sweeps": round(float(work[:, 0].mean()), 2),
+        "corrections": round(float(work[:, 1].mean()), 1),
+        "sweeps_last_half_second": round(float(last[:, 0].mean()), 2),
+        "corrections_last_half_second": round(float(last[:, 1].mean()), 1),
+        "edges": int(sim.mesh.edges().shape[0]),
+    }
+
+
 def main(args: Args) -> dict:
     from clothlab.serialization import git_revision, machine
 
@@ -81,6 +105,7 @@ def main(args: Args) -> dict:
                     row["part_us"][name.removeprefix("no ")] = round(
                         1e6 * (best["all"] - best[name]), 1
                     )
+            row["limiter_per_substep"] = limiter_work(scene, grid, start)
             rows.append(row)
             print(json.dumps(row), flush=True)
     report = {"rows": rows, "git_revision": revision, "machine": machine()}

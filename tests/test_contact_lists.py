@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from clothlab.cloth import build_mesh, square
+from clothlab.sim import ClothSim
 from clothlab.sim.constraints import limit_strain
 from clothlab.sim.thin_contact import build_vertex_triangle_pairs
 
@@ -137,7 +138,8 @@ def _limit(x, rest, tolerance=0.005):
     held_by = np.full(2, -1, dtype=np.int32)
     rest_length = np.array([rest])
     args = (rest_length, 1, False, tolerance, held_by, reaction, 1.0)
-    worst = limit_strain(x, w, constraints, *args)
+    worst, corrections = limit_strain(x, w, constraints, *args)
+    assert corrections == (worst > 0.0)
     return worst, np.linalg.norm(x[0] - x[1])
 
 
@@ -158,3 +160,19 @@ def test_strain_limiter_leaves_edges_within_the_limit(relative):
     worst, _ = _limit(x, 0.02)
     assert worst == 0.0
     assert np.array_equal(x, before)
+
+
+def test_limiter_work_reports_sweeps_and_corrections(towel):
+    sim = ClothSim(towel, 2, grippers=1)
+    sim.step(30)  # flat on the table: one sweep finds nothing to correct
+    np.testing.assert_array_equal(sim.limiter_work, [[1.0, 0.0], [1.0, 0.0]])
+    corner = sim.positions[:, sim.mesh.corner_indices[[0]]]
+    sim.teleport_grippers(corner)
+    sim.close_grippers()
+    lifted = corner.copy()
+    lifted[..., 2] += 0.3
+    sim.set_gripper_targets(lifted)
+    sim.step(20)  # lifting by a corner stretches the edges near it
+    sweeps, corrections = sim.limiter_work.T
+    assert np.all(sweeps > 1.0) and np.all(sweeps <= sim.config.strain_limiting)
+    assert np.all(corrections > 0.0)

@@ -86,9 +86,14 @@ def limit_strain(
 ):
     """Shortens edges ``[0, stop)`` stretched beyond ``(1 + tolerance)`` times their rest length
     back to that limit (unilateral strain limiting, Provot 1995); compressed edges are left to
-    bending and contact. Returns the largest strain found before correction. Impulses on held
-    particles are added to ``reaction`` [N s]."""
+    bending and contact. Impulses on held particles are added to ``reaction`` [N s].
+
+    Returns:
+        ``(worst, corrections)``: the largest strain found before correction [-] and the
+        number of edges corrected.
+    """
     worst = 0.0
+    corrections = 0
     limit_factor = 1.0 + tolerance
     for step in range(stop):
         c = stop - 1 - step if reverse else step
@@ -107,11 +112,12 @@ def limit_strain(
         if length <= limit:
             continue
         worst = max(worst, length / rest_length[c] - 1.0)
+        corrections += 1
         s = (limit / length - 1.0) / w_sum
         if w[i] == 0.0 or w[j] == 0.0:
             _record_reaction(reaction, attached_to, w, i, j, s, dx, dy, dz, inv_dt)
         _move_apart(x, w, i, j, s, dx, dy, dz)
-    return worst
+    return worst, corrections
 
 
 @nb.njit(cache=True, fastmath=FASTMATH)

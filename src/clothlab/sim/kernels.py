@@ -41,6 +41,8 @@ from clothlab.sim.layout import (
     GRAVITY_Y,
     GRAVITY_Z,
     LIFT_SLOPE,
+    LIMITER_CORRECTIONS,
+    LIMITER_SWEEPS,
     NEEDS_REBUILD,
     NORMAL_COEFFICIENT,
     NUM_ITERATIONS,
@@ -152,6 +154,7 @@ def simulate_env(env, num_frames, state, topology, colliders, scratch, settings)
         x_backup[:] = x
         v_backup[:] = v
         reaction[:] = 0.0
+        limiter_sweeps, limiter_corrections = 0, 0
         if pinch.active:
             pinch_frame_start(state, topology, env, pinch, frame / num_frames)
         for sub in range(num_substeps):
@@ -269,7 +272,7 @@ def simulate_env(env, num_frames, state, topology, colliders, scratch, settings)
             if pinch.active:
                 pinch_before_limiter(state, env, x_prev, w, pinch, alpha, alpha_prev, dt)
             for sweep in range(strain_limiting_sweeps):
-                worst = limit_strain(
+                worst, corrected = limit_strain(
                     x,
                     w,
                     constraints,
@@ -281,6 +284,8 @@ def simulate_env(env, num_frames, state, topology, colliders, scratch, settings)
                     reaction,
                     inv_dt,
                 )
+                limiter_sweeps += 1
+                limiter_corrections += corrected
                 if worst <= 2.0 * strain_tolerance:
                     break
             if pinch.active:
@@ -347,6 +352,8 @@ def simulate_env(env, num_frames, state, topology, colliders, scratch, settings)
                 shift_z = sum_z / num_particles
                 if 2.0 * math.sqrt(deviation_sq) > skin_length:
                     counters[NEEDS_REBUILD] = 1
+        diagnostics[LIMITER_SWEEPS] = limiter_sweeps / num_substeps
+        diagnostics[LIMITER_CORRECTIONS] = limiter_corrections / num_substeps
         code = frame_status(
             state, topology, colliders, scratch, settings, env, thin, 0.5 * final_gap, reach
         )

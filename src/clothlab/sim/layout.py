@@ -41,10 +41,11 @@ OK, NOT_FINITE, TOO_FAST, OVERSTRETCHED, PENETRATED, LAYERS_CROSSED = 0, 1, 2, 3
 
 # Columns of the per-environment diagnostics, shape (num_envs, NUM_DIAGNOSTICS): the last
 # frame's peak edge strain [-] and speed [m/s], self-contact pairs in contact in its last
-# substep, listed vertices found behind their triangle, and the deepest penetration of the
-# table or a collider [m].
+# substep, listed vertices found behind their triangle, the deepest penetration of the
+# table or a collider [m], and the strain limiter's sweeps and edge corrections per substep.
 MAX_STRAIN, MAX_SPEED, SELF_CONTACTS, INVERSIONS, MAX_PENETRATION = 0, 1, 2, 3, 4
-NUM_DIAGNOSTICS = 5
+LIMITER_SWEEPS, LIMITER_CORRECTIONS = 5, 6
+NUM_DIAGNOSTICS = 7
 
 # Entries of the solver settings vector shared by all environments, shape (NUM_SETTINGS,).
 FRAME_DT, NUM_SUBSTEPS, NUM_ITERATIONS, AERO_INTERVAL = 0, 1, 2, 3

@@ -267,6 +267,13 @@ class ClothSim(GrippingMixin):
         return self._diagnostics[:, K.SELF_CONTACTS].astype(np.int64)
 
     @property
+    def limiter_work(self) -> np.ndarray:
+        """How hard the strain limiter worked in the last frame: sweeps over the edges and
+        edges corrected, each per substep, shape (num_envs, 2). A cloth at rest on a table
+        needs one sweep and no correction; every sweep costs a pass over all edges."""
+        return self._diagnostics[:, [K.LIMITER_SWEEPS, K.LIMITER_CORRECTIONS]].copy()
+
+    @property
     def layer_crossings(self) -> np.ndarray:
         """Vertices found behind a triangle of another layer (inside its outline) at the end of
         the last frame, shape (num_envs,); persisting crossings mark an environment diverged
