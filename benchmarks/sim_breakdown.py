@@ -9,7 +9,7 @@ how hard the others work, so the differences need not add up). Each figure is th
 limiter works with everything on: sweeps over all edges and edges corrected per substep, over
 the scene and over its last half second (a cloth at rest on a table: one sweep, none).
 
-    python benchmarks/sim_breakdown.py --out benchmarks/results/sim_breakdown.json
+    python benchmarks/sim_breakdown.py --repeats 10 --out benchmarks/results/sim_breakdown.json
 """
 
 from __future__ import annotations

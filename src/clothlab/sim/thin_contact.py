@@ -63,6 +63,18 @@ def _barycentric(x, a, b, c, px, py, pz):
 
 
 @nb.njit(cache=True, fastmath=FASTMATH, inline="always")
+def _plane_normal(x, a, b, c):
+    """The unnormalized normal ``(b - a) x (c - a)`` of triangle abc and the squared lengths
+    of its two edges from a."""
+    e1x, e1y, e1z = x[b, 0] - x[a, 0], x[b, 1] - x[a, 1], x[b, 2] - x[a, 2]
+    e2x, e2y, e2z = x[c, 0] - x[a, 0], x[c, 1] - x[a, 1], x[c, 2] - x[a, 2]
+    nx = e1y * e2z - e1z * e2y
+    ny = e1z * e2x - e1x * e2z
+    nz = e1x * e2y - e1y * e2x
+    return nx, ny, nz, e1x * e1x + e1y * e1y + e1z * e1z, e2x * e2x + e2y * e2y + e2z * e2z
+
+
+@nb.njit(cache=True, fastmath=FASTMATH, inline="always")
 def _closest_on_segment(x, i, j, px, py, pz):
     """Parameter ``t`` in [0, 1] of the point of segment ij closest to p, and its squared
     distance."""
@@ -142,18 +154,12 @@ def build_vertex_triangle_pairs(
         high_z = max(x[a, 2], x[b, 2], x[c, 2]) + radius
         low_cz = int(math.floor(low_z * inv_cell))
         high_cz = int(math.floor(high_z * inv_cell))
-        e1x, e1y, e1z = x[b, 0] - x[a, 0], x[b, 1] - x[a, 1], x[b, 2] - x[a, 2]
-        e2x, e2y, e2z = x[c, 0] - x[a, 0], x[c, 1] - x[a, 1], x[c, 2] - x[a, 2]
-        nx = e1y * e2z - e1z * e2y
-        ny = e1z * e2x - e1x * e2z
-        nz = e1x * e2y - e1y * e2x
+        nx, ny, nz, edge1_sq, edge2_sq = _plane_normal(x, a, b, c)
         normal_sq = nx * nx + ny * ny + nz * nz
         reject_sq = plane_reject_sq * normal_sq
         # Only where the plane is well defined (corner angle above 1e-4 rad; the exact test
         # skips degenerate triangles itself): elsewhere rounding could exceed the margin.
-        if normal_sq <= 1e-8 * (e1x * e1x + e1y * e1y + e1z * e1z) * (
-            e2x * e2x + e2y * e2y + e2z * e2z
-        ):
+        if normal_sq <= 1e-8 * edge1_sq * edge2_sq:
             reject_sq = math.inf
         for cx in range(int(math.floor(low_x * inv_cell)), int(math.floor(high_x * inv_cell)) + 1):
             for cy in range(
@@ -228,11 +234,7 @@ def _clearly_apart(x, a, b, c, px, py, pz, side, front_sq, behind_sq, track_side
     reach. Squared and unnormalized (no square root, no division); the margins in
     ``front_sq`` and ``behind_sq`` cover the different rounding.
     """
-    e1x, e1y, e1z = x[b, 0] - x[a, 0], x[b, 1] - x[a, 1], x[b, 2] - x[a, 2]
-    e2x, e2y, e2z = x[c, 0] - x[a, 0], x[c, 1] - x[a, 1], x[c, 2] - x[a, 2]
-    nx = e1y * e2z - e1z * e2y
-    ny = e1z * e2x - e1x * e2z
-    nz = e1x * e2y - e1y * e2x
+    nx, ny, nz, _, _ = _plane_normal(x, a, b, c)
     area_sq = nx * nx + ny * ny + nz * nz
     along = side * ((px - x[a, 0]) * nx + (py - x[a, 1]) * ny + (pz - x[a, 2]) * nz)
     if along > 0.0:
