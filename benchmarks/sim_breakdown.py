@@ -39,10 +39,16 @@ class Args:
     """Runs per variant; the fastest counts."""
     out: str | None = None
     """Also write the results as JSON to this file."""
+    compression_ratio: float = 1.0
+    """The cloth's ``Material.compression_ratio`` (1: the shipped spring; 0: buckles freely)."""
 
 
-def _variant(name: str, grid: int) -> tuple:
-    spec, config = _spec(grid), SimConfig()
+def _with_compression(spec, ratio: float):
+    return replace(spec, material=replace(spec.material, compression_ratio=ratio))
+
+
+def _variant(name: str, grid: int, ratio: float) -> tuple:
+    spec, config = _with_compression(_spec(grid), ratio), SimConfig()
     if name == "no bending":
         spec = replace(spec, material=replace(spec.material, bending_stiffness=0.0))
     elif name == "no self-contact":
@@ -52,9 +58,9 @@ def _variant(name: str, grid: int) -> tuple:
     return spec, config
 
 
-def time_variant(scene: str, grid: int, name: str, start) -> float:
+def time_variant(scene: str, grid: int, name: str, start, ratio: float) -> float:
     """CPU seconds per substep of ``scene`` with variant ``name``."""
-    spec, config = _variant(name, grid)
+    spec, config = _variant(name, grid, ratio)
     sim = ClothSim(spec, 1, grippers=0, config=config)
     sim.reset(start[None])
     sim.step(1)  # compile outside the timing
@@ -65,23 +71,27 @@ def time_variant(scene: str, grid: int, name: str, start) -> float:
     return (time.process_time() - began) / (frames * config.substeps)
 
 
-def limiter_work(scene: str, grid: int, start) -> dict:
+def limiter_work(scene: str, grid: int, start, ratio: float) -> dict:
     """The strain limiter's sweeps and edge corrections per substep (``ClothSim.limiter_work``)
-    with everything on: the mean over the scene and over its last half second."""
-    sim = ClothSim(_spec(grid), 1, grippers=0)
+    with everything on: the mean over the scene and over its last half second, and the mean
+    particle speed in that half second [m/s] (0 at rest)."""
+    sim = ClothSim(_with_compression(_spec(grid), ratio), 1, grippers=0)
     sim.reset(start[None])
     frames = int(round(SECONDS[scene] / sim.config.frame_dt))
-    work = []
+    work, speeds = [], []
     for _ in range(frames):
         sim.step(1)
         work.append(sim.limiter_work[0])
+        speeds.append(float(np.linalg.norm(sim.velocities[0], axis=1).mean()))
     work = np.array(work)
-    last = work[-int(round(0.5 / sim.config.frame_dt)) :]
+    half_second = int(round(0.5 / sim.config.frame_dt))
+    last = work[-half_second:]
     return {
         "sweeps": round(float(work[:, 0].mean()), 2),
         "corrections": round(float(work[:, 1].mean()), 1),
         "sweeps_last_half_second": round(float(last[:, 0].mean()), 2),
         "corrections_last_half_second": round(float(last[:, 1].mean()), 1),
+        "speed_last_half_second": round(float(np.mean(speeds[-half_second:])), 4),
         "edges": int(sim.mesh.edges().shape[0]),
     }
 
@@ -97,7 +107,8 @@ def main(args: Args) -> dict:
             best = {name: float("inf") for name in VARIANTS}
             for _ in range(args.repeats):
                 for name in VARIANTS:
-                    best[name] = min(best[name], time_variant(scene, grid, name, start))
+                    seconds = time_variant(scene, grid, name, start, args.compression_ratio)
+                    best[name] = min(best[name], seconds)
             row = {"scene": scene, "grid": grid, "us_per_substep": {}, "part_us": {}}
             for name in VARIANTS:
                 row["us_per_substep"][name] = round(1e6 * best[name], 1)
@@ -105,10 +116,15 @@ def main(args: Args) -> dict:
                     row["part_us"][name.removeprefix("no ")] = round(
                         1e6 * (best["all"] - best[name]), 1
                     )
-            row["limiter_per_substep"] = limiter_work(scene, grid, start)
+            row["limiter_per_substep"] = limiter_work(scene, grid, start, args.compression_ratio)
             rows.append(row)
             print(json.dumps(row), flush=True)
-    report = {"rows": rows, "git_revision": revision, "machine": machine()}
+    report = {
+        "rows": rows,
+        "compression_ratio": args.compression_ratio,
+        "git_revision": revision,
+        "machine": machine(),
+    }
     if args.out:
         with open(args.out, "w") as handle:
             json.dump(report, handle, indent=2)

@@ -28,6 +28,7 @@ MATERIAL_RANGES: dict[str, tuple[float, float, str]] = {
     "normal_coefficient": (0.0, 3.0, "(coefficient)"),
     "lift_slope": (0.0, 2.0 * math.pi, "1/rad"),
     "skin_friction": (0.0, 0.5, "(coefficient)"),
+    "compression_ratio": (0.0, 1.0, "(ratio)"),
 }
 
 
@@ -59,6 +60,11 @@ class Material:
             (slender-wing theory: ``pi * AR / 2`` = 1.57 for a square, aspect ratio 1).
         skin_friction: Tangential (skin-friction) force coefficient, both sides [-] (laminar
             flat plate at Re ~ 1e5: ~0.01).
+        compression_ratio: Membrane stiffness of an edge shorter than its rest length over
+            that of a stretched one [-]: 1 is a spring (the default, and every figure of the
+            README), 0 lets a compressed edge be, as woven fabric buckles rather than resists
+            in-plane compression. Below 1 a crumpled pile no longer keeps the strain limiter
+            busy, but rests less still (see the README's known limitations).
     """
 
     areal_density: float = 0.4
@@ -73,6 +79,7 @@ class Material:
     normal_coefficient: float = 1.17
     lift_slope: float = 1.57
     skin_friction: float = 0.01
+    compression_ratio: float = 1.0
 
     def __post_init__(self) -> None:
         if self.total_mass is not None:

@@ -122,6 +122,7 @@ class Scratch(NamedTuple):
     cell_coords: np.ndarray
     w: np.ndarray
     inv_denominator: np.ndarray
+    inv_compressed: np.ndarray
     x_prev: np.ndarray
     dv: np.ndarray
     x_backup: np.ndarray
@@ -149,6 +150,7 @@ def empty_scratch(
         cell_coords=np.zeros((num_envs, num_particles, 3), dtype=np.int64),
         w=np.zeros((num_envs, num_particles)),
         inv_denominator=np.zeros((num_envs, num_constraints)),
+        inv_compressed=np.zeros((num_envs, num_constraints)),
         x_prev=np.zeros((num_envs, num_particles, 3)),
         dv=np.zeros((num_envs, num_particles, 3)),
         x_backup=np.zeros((num_envs, num_particles, 3)),

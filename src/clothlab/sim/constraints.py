@@ -46,25 +46,44 @@ def _record_reaction(reaction, attached_to, w, i, j, s, dx, dy, dz, scale):
 
 
 @nb.njit(cache=True, fastmath=FASTMATH)
-def prepare_denominators(w, constraints, kinds, params, dt, inv_denominator):
-    """``1 / (w_i + w_j + compliance / dt^2)`` per constraint; 0 where both ends are fixed."""
+def prepare_denominators(
+    w, constraints, kinds, params, compression_ratio, dt, inv_denominator, inv_compressed
+):
+    """``1 / (w_i + w_j + compliance / dt^2)`` per constraint, stretched (``inv_denominator``)
+    and compressed (``inv_compressed``: the compliance over ``compression_ratio``; 0 for a
+    ratio of 0); 0 where both ends are fixed."""
     inv_dt_sq = 1.0 / (dt * dt)
     for c in range(constraints.shape[0]):
         denominator = w[constraints[c, 0]] + w[constraints[c, 1]]
         inv_denominator[c] = 0.0
+        inv_compressed[c] = 0.0
         if denominator > 0.0:
-            inv_denominator[c] = 1.0 / (denominator + params[kinds[c]] * inv_dt_sq)
+            alpha = params[kinds[c]] * inv_dt_sq
+            inv_denominator[c] = 1.0 / (denominator + alpha)
+            if compression_ratio > 0.0:
+                inv_compressed[c] = 1.0 / (denominator + alpha / compression_ratio)
 
 
 @nb.njit(cache=True, fastmath=FASTMATH)
 def project_distances(
-    x, w, constraints, rest_length, inv_denominator, stop, reverse, attached_to, reaction, inv_dt
+    x,
+    w,
+    constraints,
+    rest_length,
+    inv_denominator,
+    inv_compressed,
+    stop,
+    reverse,
+    attached_to,
+    reaction,
+    inv_dt,
 ):
     """One Gauss-Seidel sweep over constraints ``[0, stop)``, forwards or backwards.
 
     With one iteration per substep the XPBD multiplier starts at zero, so the update is
-    ``dlambda = -C / (w_i + w_j + alpha / dt^2)`` and no multipliers need storing. Impulses
-    on held particles are added to ``reaction`` (rows per gripper) [N s].
+    ``dlambda = -C / (w_i + w_j + alpha / dt^2)`` and no multipliers need storing; a
+    compressed edge uses ``inv_compressed`` (:func:`prepare_denominators`). Impulses on held
+    particles are added to ``reaction`` (rows per gripper) [N s].
     """
     for step in range(stop):
         c = stop - 1 - step if reverse else step
@@ -74,7 +93,9 @@ def project_distances(
         if length_sq < 1e-24:
             continue
         # dlambda / length, with one division: (rest / length - 1) / (w_sum + alpha~)
-        s = (rest_length[c] / math.sqrt(length_sq) - 1.0) * inv_denominator[c]
+        rest = rest_length[c]
+        inverse = inv_compressed[c] if length_sq < rest * rest else inv_denominator[c]
+        s = (rest / math.sqrt(length_sq) - 1.0) * inverse
         if w[i] == 0.0 or w[j] == 0.0:
             _record_reaction(reaction, attached_to, w, i, j, s, dx, dy, dz, inv_dt)
         _move_apart(x, w, i, j, s, dx, dy, dz)
@@ -122,10 +143,22 @@ def limit_strain(
 
 @nb.njit(cache=True, fastmath=FASTMATH)
 def project_distances_xpbd(
-    x, w, constraints, kinds, rest_length, lam, params, dt, reverse, attached_to, reaction
+    x,
+    w,
+    constraints,
+    kinds,
+    rest_length,
+    lam,
+    params,
+    compression_ratio,
+    dt,
+    reverse,
+    attached_to,
+    reaction,
 ):
     """A sweep that accumulates XPBD multipliers ``lam``, for several iterations per substep
-    (impulses on held particles added to ``reaction`` [N s])."""
+    (impulses on held particles added to ``reaction`` [N s]). A compressed edge has the
+    compliance over ``compression_ratio`` and is left alone for a ratio of 0."""
     inv_dt_sq = 1.0 / (dt * dt)
     count = constraints.shape[0]
     for step in range(count):
@@ -139,6 +172,10 @@ def project_distances_xpbd(
         if length < 1e-12:
             continue
         alpha = params[kinds[c]] * inv_dt_sq
+        if length < rest_length[c]:
+            if compression_ratio <= 0.0:
+                continue
+            alpha = alpha / compression_ratio
         d_lambda = (rest_length[c] - length - alpha * lam[c]) / (w_sum + alpha)
         lam[c] += d_lambda
         s = d_lambda / length

@@ -34,6 +34,7 @@ from clothlab.sim.layout import (
     BEND_INTERVAL,
     BEND_STIFFNESS,
     COLLISION_DISTANCE,
+    COMPRESSION_RATIO,
     DAMPING,
     FINAL_GAP,
     FRAME_DT,
@@ -114,6 +115,8 @@ def simulate_env(env, num_frames, state, topology, colliders, scratch, settings)
     lam, pairs, counters = scratch.lam[env], scratch.pairs[env], scratch.counters[env]
     x_ref, w, x_prev, dv = scratch.x_ref[env], scratch.w[env], scratch.x_prev[env], scratch.dv[env]
     sides, inv_denominator = scratch.sides[env], scratch.inv_denominator[env]
+    inv_compressed = scratch.inv_compressed[env]
+    compression_ratio = params[COMPRESSION_RATIO]
     bend_step = scratch.bend_step[env]
     reaction = state.reaction[env]
     num_grippers = grip0.shape[0]
@@ -144,7 +147,9 @@ def simulate_env(env, num_frames, state, topology, colliders, scratch, settings)
         bend_interval = 1
     for i in range(num_particles):
         w[i] = 0.0 if attached_to[i] >= 0 else inv_mass[i]
-    prepare_denominators(w, constraints, kinds, params, dt, inv_denominator)
+    prepare_denominators(
+        w, constraints, kinds, params, compression_ratio, dt, inv_denominator, inv_compressed
+    )
     if bend_stiffness > 0.0:
         refactorize_if_changed(w, bend_stiffness, dt * bend_interval, topology, scratch, env)
     shift_x, shift_y, shift_z = 0.0, 0.0, 0.0
@@ -230,6 +235,7 @@ def simulate_env(env, num_frames, state, topology, colliders, scratch, settings)
                         rest_length,
                         lam,
                         params,
+                        compression_ratio,
                         dt,
                         iteration % 2 == 1,
                         attached_to,
@@ -242,6 +248,7 @@ def simulate_env(env, num_frames, state, topology, colliders, scratch, settings)
                         constraints,
                         rest_length,
                         inv_denominator,
+                        inv_compressed,
                         len(constraints),
                         False,
                         attached_to,

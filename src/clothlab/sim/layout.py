@@ -12,7 +12,8 @@ NORMAL_COEFFICIENT, LIFT_SLOPE = 6, 7
 CONTACT_OFFSET, TABLE_HEIGHT, BELT_VX, BELT_VY = 8, 9, 10, 11
 COLLISION_DISTANCE, EXCLUSION_DISTANCE, CONTACT_CELL = 12, 13, 14
 SKIN_FRICTION, AIR_VX, AIR_VY, AIR_VZ = 15, 16, 17, 18
-NUM_PARAMS = 19
+COMPRESSION_RATIO = 19
+NUM_PARAMS = 20
 #: The columns a cloth's material and size determine (the rest are set by the scene: table,
 #: belt and air).
 MATERIAL_COLUMNS = (
@@ -29,6 +30,7 @@ MATERIAL_COLUMNS = (
     EXCLUSION_DISTANCE,
     CONTACT_CELL,
     SKIN_FRICTION,
+    COMPRESSION_RATIO,
 )
 
 # Columns of the per-environment integer bookkeeping, shape (num_envs, NUM_COUNTERS).

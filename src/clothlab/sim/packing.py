@@ -47,6 +47,7 @@ def pack_materials(
         row[K.NORMAL_COEFFICIENT] = material.normal_coefficient
         row[K.LIFT_SLOPE] = material.lift_slope
         row[K.SKIN_FRICTION] = material.skin_friction
+        row[K.COMPRESSION_RATIO] = material.compression_ratio
         row[K.CONTACT_OFFSET] = 0.5 * material.thickness
         edge = mesh.mean_edge_length * scale
         if config.self_contact == "thin":
