@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from clothlab.cloth import Material, square
-from clothlab.sim import ClothSim
+from clothlab.sim import ClothSim, SimConfig
 from clothlab.sim.constraints import prepare_denominators, project_distances
 
 
@@ -45,8 +45,6 @@ def test_the_default_is_a_spring_and_the_range_is_checked():
 
 @pytest.mark.parametrize("iterations", [1, 4])
 def test_a_compressed_cloth_stays_compressed_only_without_compression_stiffness(iterations):
-    from clothlab.sim import SimConfig
-
     towel = square(0.3, 10, Material(friction=0.0, bending_stiffness=0.0))
     spans = {}
     for ratio in (0.0, 1.0):
@@ -59,3 +57,18 @@ def test_a_compressed_cloth_stays_compressed_only_without_compression_stiffness(
         spans[ratio] = float(np.ptp(sim.positions[0, :, 0]))
     assert spans[0.0] == pytest.approx(0.27, abs=1e-3)
     assert spans[1.0] > 0.29
+
+
+def test_start_sets_keep_their_identity_at_the_default_ratio():
+    """The shipped start sets were made before the field existed: at 1 it is not part of a
+    set's identity (their file names stay), at another value it is."""
+    from clothlab.scenes import StartConfig
+    from clothlab.scenes.starts import start_identity
+
+    towel = square(0.3, 10)
+    buckling = replace(towel, material=replace(towel.material, compression_ratio=0.0))
+    default = start_identity(towel, "wrapped", 0, StartConfig(), SimConfig())
+    assert "compression_ratio" not in default["cloth"]["material"]
+    assert "friction" in default["cloth"]["material"]
+    other = start_identity(buckling, "wrapped", 0, StartConfig(), SimConfig())
+    assert other["cloth"]["material"]["compression_ratio"] == 0.0

@@ -79,15 +79,25 @@ def cache_dir() -> Path:
     return cache_root()
 
 
+# Material fields added after the shipped start sets were made, with the value they were made
+# with: left out of the identity at that value, so that those sets (and every user's cache) still
+# match. A set made with another value has its own identity.
+LATER_MATERIAL_FIELDS = {"compression_ratio": 1.0}
+
+
 def start_identity(
     cloth: ClothSpec, kind: str, seed: int, config: StartConfig, sim_config: SimConfig
 ) -> dict:
     """The JSON-serializable identity of a start set (without its size)."""
+    spec = dataclasses.asdict(cloth)
+    for name, value in LATER_MATERIAL_FIELDS.items():
+        if spec["material"].get(name) == value:
+            del spec["material"][name]
     return {
         "format": FORMAT_VERSION,
         "clothlab": __version__,
         "generator_version": GENERATOR_VERSION,
-        "cloth": jsonable(dataclasses.asdict(cloth)),
+        "cloth": jsonable(spec),
         "kind": kind,
         "seed": int(seed),
         "generator": jsonable(dataclasses.asdict(config)),
