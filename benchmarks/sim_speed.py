@@ -25,6 +25,7 @@ import json
 import sys
 import time
 from dataclasses import dataclass, replace
+from functools import partial
 
 import numpy as np
 import tyro
@@ -135,17 +136,14 @@ def run_clothlab(scene: str, grid: int, num_envs: int, start: np.ndarray) -> dic
     }
 
 
-def interleaved_best(repeats: int, runs: list[tuple], scene: str, grid: int, start) -> list[dict]:
-    """Each of ``runs`` (``(label, run, argument)``, called as ``run(scene, grid, ...)``)
-    ``repeats`` times, taking turns, so that a slow spell of a shared machine slows every
-    engine alike: per run the last row, with the highest throughputs of all its repeats."""
+def interleaved_best(repeats: int, runs: list) -> list[dict]:
+    """Each of ``runs`` (functions that time one row) ``repeats`` times, taking turns, so that
+    a slow spell of a shared machine slows every engine alike: per run the last row, with the
+    highest throughputs of all its repeats."""
     best: list[dict | None] = [None] * len(runs)
     for _ in range(max(1, repeats)):
-        for index, (_, run, argument) in enumerate(runs):
-            if run is run_mujoco:
-                row = run(scene, grid, start, argument)
-            else:
-                row = run(scene, grid, argument, start)
+        for index, run in enumerate(runs):
+            row = run()
             if best[index] is not None:
                 for key in ("sim_s_per_cpu_s", "sim_s_per_wall_s"):
                     row[key] = max(row[key], best[index][key])
@@ -290,18 +288,20 @@ def main(args: Args) -> dict:
         tuned = tune_mujoco(grid, args.tune_starts, report)[0] if args.mujoco else None
         for scene in args.scenes:
             start = scene_start(scene, grid)
-            runs = []  # (label, run, argument): every row of the scene, in table order
+            # (label, batch size, run): every row of the scene, in table order
+            runs = []
             if args.mujoco:
                 for label, config in (("project", _flex(grid)), ("tuned", tuned)):
-                    runs.append((label, run_mujoco, config))
-            runs += [(None, run_clothlab, num_envs) for num_envs in args.env_counts]
-            rows = interleaved_best(args.repeats, runs, scene, grid, start)
+                    runs.append((label, 1, partial(run_mujoco, scene, grid, start, config)))
+            for num_envs in args.env_counts:
+                runs.append((None, num_envs, partial(run_clothlab, scene, grid, num_envs, start)))
+            rows = interleaved_best(args.repeats, [run for _, _, run in runs])
             references, one_core = {}, None
-            for (label, _, argument), row in zip(runs, rows, strict=True):
+            for (label, num_envs, _), row in zip(runs, rows, strict=True):
                 if label is not None:
                     row["mujoco_config"] = label
                     references[label] = row["sim_s_per_cpu_s"]
-                elif argument == 1:
+                elif num_envs == 1:
                     one_core = row["sim_s_per_cpu_s"]
                     for name, value in references.items():
                         row[f"speedup_vs_mujoco_{name}"] = row["sim_s_per_cpu_s"] / value
