@@ -17,6 +17,7 @@ from clothlab.pipeline.towel_judge import (
 )
 from clothlab.pipeline.towel_scene import TowelCell
 from clothlab.pipeline.towel_trial import PIPELINE_SPACING
+from clothlab.pipeline.towel_views import TrueCorners, corner_detections
 
 
 def _flat_cell(name: str = "tea-towel-45x70") -> TowelCell:
@@ -323,3 +324,24 @@ def test_no_fold_arc_takes_a_gripper_below_its_lowest_grasp(monkeypatch):
     arc, grasp_heights = followed[0]
     assert arc[:, 0, :, 2].min() >= grasp_heights.min() - 1e-12
     assert not cell.diverged and outcome.failure != "grip_lost"
+
+
+def test_true_corners_are_the_corners_the_top_camera_sees():
+    cell = _flat_cell()
+    corners = cell.sim.mesh.corner_indices
+    found = corner_detections(cell, TrueCorners(), max_corners=4)
+    assert len(found) == 4 and np.all(found.scores == 1.0)
+    expected = cell.positions[corners, :2]
+    assert np.abs(found.points - expected).max() < 0.005
+    # Folded in half, the far half 3 cm above: its corners cover the near half's.
+    x = cell.positions.copy()
+    far = x[:, 1] > 0
+    x[far, 1] = -x[far, 1]
+    x[far, 2] += 0.03
+    cell.sim.reset(x[None])
+    found = corner_detections(cell, TrueCorners(), max_corners=4)
+    on_top = [c for c in corners if x[c, 2] > 0.02]
+    assert len(found) == len(on_top) == 2
+    for corner in on_top:  # a corner's pixel may see the table 3 cm below: 1 cm of parallax
+        assert np.linalg.norm(found.points - x[corner, :2], axis=1).min() < 0.015
+    assert len(corner_detections(cell, TrueCorners(), max_corners=1)) == 1

@@ -16,7 +16,7 @@ from __future__ import annotations
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 from clothlab.bench import Suite, git_revision
 from clothlab.checks import CommandConfig, require_flag, require_writable
@@ -51,8 +51,12 @@ class TowelPipelineBench(CommandConfig):
     """Trials; trial i takes towel i mod 12 (60: five per towel, as the seed)."""
     seed: int = 0
     """Seed of the crumpled starts."""
+    detector: Literal["net", "true-corners"] = "net"
+    """Corner detector: `net`, the trained keypoint network; `true-corners`, an ablation's
+    perfect detector that reads the corners the top camera sees from the simulator's state
+    (what the pipeline would do with a flawless keypoint detector)."""
     weights: Path | None = None
-    """A `clothlab train keypoints` file to use instead of the shipped detector."""
+    """A `clothlab train keypoints` file to use instead of the shipped detector (with `net`)."""
     json: str | None = None
     """Write the results as JSON to this path, or '-' for standard output."""
     progress: bool = True
@@ -61,6 +65,18 @@ class TowelPipelineBench(CommandConfig):
     def validate(self) -> None:
         require_flag("trials", self.trials >= 1, "must be >= 1", self.trials)
         require_flag("seed", self.seed >= 0, "must be >= 0", self.seed)
+        require_flag(
+            "detector",
+            self.detector in ("net", "true-corners"),
+            "net or true-corners",
+            self.detector,
+        )
+        require_flag(
+            "weights",
+            self.weights is None or self.detector == "net",
+            "only goes with --detector net",
+            self.weights,
+        )
         if self.weights is not None:
             require_flag(
                 "weights",
@@ -76,10 +92,14 @@ def run_towel_pipeline_bench(args: TowelPipelineBench) -> dict:
     from clothlab.perception.keypoints import DEFAULT_WEIGHTS, KeypointDetector
     from clothlab.pipeline.towel import coverage_table, failure_counts, substep_table
     from clothlab.pipeline.towel_trial import crumpled_starts, run_trial, trial_towels
+    from clothlab.pipeline.towel_views import TrueCorners
     from clothlab.progress import progress_bar
 
     revision = git_revision()
-    detector = KeypointDetector.load(args.weights or DEFAULT_WEIGHTS)
+    if args.detector == "true-corners":
+        detector: KeypointDetector | TrueCorners = TrueCorners()
+    else:
+        detector = KeypointDetector.load(args.weights or DEFAULT_WEIGHTS)
     plan = trial_towels(args.trials)
     starts: dict[str, Any] = {}
     for towel, _ in plan:

@@ -16,6 +16,7 @@ from clothlab.pipeline.towel import Trial, run_pipeline
 from clothlab.pipeline.towel_folding import FoldConfig, Folding
 from clothlab.pipeline.towel_motions import release_both
 from clothlab.pipeline.towel_scene import TowelCell
+from clothlab.pipeline.towel_views import TrueCorners
 from clothlab.pipeline.unfold_ir import UnfoldConfig, Unfolding
 
 #: Vertex spacing of the pipeline's towel meshes [m]: finer than the tactile pads would be
@@ -42,7 +43,7 @@ def trial_towels(trials: int) -> list[tuple[Towel, int]]:
 def run_trial(
     towel: Towel,
     positions: np.ndarray,
-    detector: KeypointDetector,
+    detector: KeypointDetector | TrueCorners,
     *,
     unfold: UnfoldConfig | None = None,
     fold: FoldConfig | None = None,
@@ -55,7 +56,8 @@ def run_trial(
     Args:
         towel: The towel.
         positions: Its crumpled state on the :data:`PIPELINE_SPACING` mesh.
-        detector: The corner keypoint detector.
+        detector: The corner keypoint detector (or :class:`TrueCorners`, an ablation's
+            perfect one).
         unfold: Unfolding settings.
         fold: Alignment and folding settings.
         max_alignments: Most alignment attempts.

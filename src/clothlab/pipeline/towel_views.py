@@ -154,14 +154,34 @@ def edge_ends(
     return first, second, evidence[second]
 
 
+class TrueCorners:
+    """A perfect corner detector, for ablations: the towel's corners the top camera sees, read
+    from the simulator's state, each with score 1. A corner folded under or covered by
+    cloth is not seen, as no camera would see it. What the pipeline does with it bounds what
+    a better keypoint detector could give."""
+
+    def peaks(self, cell: TowelCell, max_corners: int) -> np.ndarray:
+        """Rows ``(u, v, score)`` in the top image's pixels, shape (K, 3), K <= max_corners."""
+        corners = cell.sim.mesh.corner_indices
+        seen = cell.visible_corners(corners)
+        pixels = cell.renderer("top").camera.project(cell.positions[corners[seen]])[0]
+        return np.column_stack([pixels, np.ones(len(pixels))])[:max_corners]
+
+
 def corner_detections(
-    cell: TowelCell, detector: KeypointDetector, threshold: float = 0.3, max_corners: int = 4
+    cell: TowelCell,
+    detector: KeypointDetector | TrueCorners,
+    threshold: float = 0.3,
+    max_corners: int = 4,
 ) -> CornerDetections:
     """The (at most ``max_corners``) corners with a heatmap score of at least ``threshold``
     the detector finds in the top camera's image."""
     output = cell.look("top")
     camera = cell.renderer("top").camera
-    peaks = detector.detect(output.rgb[0], threshold, max_corners, mask=output.mask[0])
+    if isinstance(detector, TrueCorners):
+        peaks = detector.peaks(cell, max_corners)
+    else:
+        peaks = detector.detect(output.rgb[0], threshold, max_corners, mask=output.mask[0])
     depth = output.depth[0][pixel_indices(peaks[:, :2], output.depth[0].shape)].astype(float)
     points = camera.deproject(peaks[:, :2], depth)[:, :2] if len(peaks) else np.zeros((0, 2))
     seen = output.depth[0][output.mask[0] & (output.depth[0] > 0)]
@@ -194,6 +214,7 @@ def outline_evidence(
 
 __all__ = [
     "CornerDetections",
+    "TrueCorners",
     "corner_detections",
     "edge_ends",
     "outline_evidence",

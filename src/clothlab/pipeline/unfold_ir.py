@@ -42,7 +42,12 @@ from clothlab.pipeline.towel_configs import UnfoldConfig
 from clothlab.pipeline.towel_judge import adjacent, corner_at, exposed_edges, held_corner
 from clothlab.pipeline.towel_motions import grasp_distance, hanging_depth, lay_down, release_both
 from clothlab.pipeline.towel_scene import HANG_XY, TowelCell
-from clothlab.pipeline.towel_views import corner_detections, edge_ends, silhouette_edge
+from clothlab.pipeline.towel_views import (
+    TrueCorners,
+    corner_detections,
+    edge_ends,
+    silhouette_edge,
+)
 from clothlab.pipeline.tracing import CORNER, LOST, TRACING, tracing_step
 from clothlab.render.tactile import cell_centres, tactile_reading
 
@@ -72,7 +77,7 @@ class Unfolding:
     def __init__(
         self,
         cell: TowelCell,
-        detector: KeypointDetector | None,
+        detector: KeypointDetector | TrueCorners | None,
         config: UnfoldConfig | None = None,
     ):
         self.cell = cell
