@@ -95,10 +95,7 @@ def test_starts_command_prints_coverage(tmp_path, capsys):
         (["bench", "towel-pipeline", "--trials", "0"], "--trials"),
         (["bench", "towel-pipeline", "--seed", "-1"], "--seed"),
         (["bench", "towel-pipeline", "--weights", "missing.npz"], "--weights"),
-        (
-            ["bench", "towel-pipeline", "--detector", "true-corners", "--weights", "x.npz"],
-            "--weights",
-        ),
+        (["bench", "towel-pipeline", "--edge-detector", "oracle"], "--edge-detector"),
     ],
 )
 def test_bad_arguments_end_in_one_line_naming_the_flag(capsys, argv, flag):

@@ -16,7 +16,7 @@ from __future__ import annotations
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 from clothlab.bench import Suite, git_revision
 from clothlab.checks import CommandConfig, require_flag, require_writable
@@ -40,6 +40,8 @@ SEED_COVERAGE = {
     "first_fold": [0.51, 18],
     "second_fold": [0.27, 17],
 }
+#: How ``--edge-detector`` may find the corners of the edge the unfolding exposed.
+EDGE_DETECTORS = ("net", "true-corners")
 SEED_FAILURES = {"grip_lost": 9, "failed_release": 6, "edge_not_exposed": 16}
 
 
@@ -51,12 +53,13 @@ class TowelPipelineBench(CommandConfig):
     """Trials; trial i takes towel i mod 12 (60: five per towel, as the seed)."""
     seed: int = 0
     """Seed of the crumpled starts."""
-    detector: Literal["net", "true-corners"] = "net"
-    """Corner detector: `net`, the trained keypoint network; `true-corners`, an ablation's
-    perfect detector that reads the corners the top camera sees from the simulator's state
-    (what the pipeline would do with a flawless keypoint detector)."""
+    edge_detector: str = "net"
+    """How the unfolding finds the corners of the edge it exposed (stage detect_edge): `net`,
+    the keypoint network; `true-corners`, an ablation: the towel corners the top camera sees,
+    read from the simulator's state, as a perfect detector would find them. Alignment and
+    folding use the network either way."""
     weights: Path | None = None
-    """A `clothlab train keypoints` file to use instead of the shipped detector (with `net`)."""
+    """A `clothlab train keypoints` file to use instead of the shipped detector."""
     json: str | None = None
     """Write the results as JSON to this path, or '-' for standard output."""
     progress: bool = True
@@ -66,16 +69,10 @@ class TowelPipelineBench(CommandConfig):
         require_flag("trials", self.trials >= 1, "must be >= 1", self.trials)
         require_flag("seed", self.seed >= 0, "must be >= 0", self.seed)
         require_flag(
-            "detector",
-            self.detector in ("net", "true-corners"),
-            "net or true-corners",
-            self.detector,
-        )
-        require_flag(
-            "weights",
-            self.weights is None or self.detector == "net",
-            "only goes with --detector net",
-            self.weights,
+            "edge-detector",
+            self.edge_detector in EDGE_DETECTORS,
+            f"choose from {', '.join(EDGE_DETECTORS)}",
+            self.edge_detector,
         )
         if self.weights is not None:
             require_flag(
@@ -96,10 +93,8 @@ def run_towel_pipeline_bench(args: TowelPipelineBench) -> dict:
     from clothlab.progress import progress_bar
 
     revision = git_revision()
-    if args.detector == "true-corners":
-        detector: KeypointDetector | TrueCorners = TrueCorners()
-    else:
-        detector = KeypointDetector.load(args.weights or DEFAULT_WEIGHTS)
+    detector = KeypointDetector.load(args.weights or DEFAULT_WEIGHTS)
+    edge_detector = TrueCorners() if args.edge_detector == "true-corners" else None
     plan = trial_towels(args.trials)
     starts: dict[str, Any] = {}
     for towel, _ in plan:
@@ -110,7 +105,8 @@ def run_towel_pipeline_bench(args: TowelPipelineBench) -> dict:
     began = time.perf_counter()
     with progress_bar(args.progress, "towel pipeline", len(plan)) as advance:
         for n, (towel, index) in enumerate(plan):
-            trial, cell = run_trial(towel, starts[towel.name][index], detector)
+            start = starts[towel.name][index]
+            trial, cell = run_trial(towel, start, detector, edge_detector=edge_detector)
             trials.append(trial)
             logs.append({"trial": n, "start": index, **trial.to_json()})
             advance(1)

@@ -36,12 +36,7 @@ from clothlab.pipeline.towel import Outcome
 from clothlab.pipeline.towel_configs import FoldConfig
 from clothlab.pipeline.towel_motions import lay_down, release_both
 from clothlab.pipeline.towel_scene import HANG_XY, REGRASP_REACH, TowelCell
-from clothlab.pipeline.towel_views import (
-    CornerDetections,
-    TrueCorners,
-    corner_detections,
-    outline_evidence,
-)
+from clothlab.pipeline.towel_views import CornerDetections, corner_detections, outline_evidence
 from clothlab.primitives.execute import follow
 from clothlab.primitives.fold_arcs import arc_duration, fold_arc, fold_retreat
 from clothlab.render import Camera, Renderer
@@ -153,7 +148,7 @@ class Folding:
     def __init__(
         self,
         cell: TowelCell,
-        detector: KeypointDetector | TrueCorners | None,
+        detector: KeypointDetector | None,
         config: FoldConfig | None = None,
     ):
         self.cell = cell

@@ -43,8 +43,9 @@ def trial_towels(trials: int) -> list[tuple[Towel, int]]:
 def run_trial(
     towel: Towel,
     positions: np.ndarray,
-    detector: KeypointDetector | TrueCorners,
+    detector: KeypointDetector,
     *,
+    edge_detector: KeypointDetector | TrueCorners | None = None,
     unfold: UnfoldConfig | None = None,
     fold: FoldConfig | None = None,
     max_alignments: int = 3,
@@ -56,8 +57,11 @@ def run_trial(
     Args:
         towel: The towel.
         positions: Its crumpled state on the :data:`PIPELINE_SPACING` mesh.
-        detector: The corner keypoint detector (or :class:`TrueCorners`, an ablation's
-            perfect one).
+        detector: The corner keypoint detector.
+        edge_detector: Finds the corners of the edge the unfolding exposed (stage
+            ``detect_edge``) instead of ``detector``: :class:`TrueCorners` for an ablation
+            with perfect ones. Alignment and folding use ``detector`` (the corners of a
+            folded stack are not the towel's corners, which is all ``TrueCorners`` knows).
         unfold: Unfolding settings.
         fold: Alignment and folding settings.
         max_alignments: Most alignment attempts.
@@ -71,7 +75,7 @@ def run_trial(
     cell = TowelCell.create(towel, positions, PIPELINE_SPACING)
     if on_frame is not None:
         cell.on_frame = lambda: on_frame(cell)
-    unfolding = Unfolding(cell, detector, unfold)
+    unfolding = Unfolding(cell, detector if edge_detector is None else edge_detector, unfold)
     folding = Folding(cell, detector, fold)
     stages = {
         name: getattr(unfolding, name)
