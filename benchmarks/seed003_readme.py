@@ -53,29 +53,45 @@ COVERAGE_NAMES = {
 }
 
 
+def _mean(row: dict) -> str:
+    mean = "–" if row["mean"] is None else f"{100 * row['mean']:.0f} %"
+    return f"{mean} ({row['trials']})"
+
+
 def _share(done: int, counted: int) -> str:
     return f"{done}/{counted} ({100 * done / counted:.0f} %)" if counted else f"{done}/0"
 
 
 def towel_pipeline(load: Callable[[str], dict], revision: Callable[..., str]) -> str:
-    """Seed 003's Tables 1 and 2 and the failure modes, simulated beside the seed's."""
-    result = load("towel_pipeline")
+    """Seed 003's Tables 1 and 2 and the failure modes, simulated beside the seed's, with the
+    ablation whose unfolding finds the exposed edge's corners perfectly
+    (``towel_pipeline_true_corners.json``, ``--edge-detector true-corners``)."""
+    result, perfect = load("towel_pipeline"), load("towel_pipeline_true_corners")
     seed = result["seed_tables"]
-    rows = {**result["substeps"], "end_to_end_success": result["end_to_end_success"]}
-    lines = ["| Table 1: substep | clothlab (simulated) | seed 003 (real robot) |", "|---|---|---|"]
+    rows, perfect_rows = (
+        {**r["substeps"], "end_to_end_success": r["end_to_end_success"]} for r in (result, perfect)
+    )
+    lines = [
+        "| Table 1: substep | clothlab (simulated) | clothlab, perfect edge corners "
+        "| seed 003 (real robot) |",
+        "|---|---|---|---|",
+    ]
     for key, name in SUBSTEP_NAMES.items():
-        lines.append(f"| {name} | {_share(*rows[key])} | {_share(*seed['substeps'][key])} |")
+        lines.append(
+            f"| {name} | {_share(*rows[key])} | {_share(*perfect_rows[key])} "
+            f"| {_share(*seed['substeps'][key])} |"
+        )
     lines += [
         "",
-        "| Table 2: coverage at | clothlab (trials) | seed 003 (trials) |",
-        "|---|---|---|",
+        "| Table 2: coverage at | clothlab (trials) | clothlab, perfect edge corners (trials) "
+        "| seed 003 (trials) |",
+        "|---|---|---|---|",
     ]
     for key, name in COVERAGE_NAMES.items():
-        row = result["coverage"][key]
-        mean = "–" if row["mean"] is None else f"{100 * row['mean']:.0f} %"
         theirs = seed["coverage"][key]
         lines.append(
-            f"| {name} | {mean} ({row['trials']}) | {100 * theirs[0]:.0f} % ({theirs[1]}) |"
+            f"| {name} | {_mean(result['coverage'][key])} | {_mean(perfect['coverage'][key])} "
+            f"| {100 * theirs[0]:.0f} % ({theirs[1]}) |"
         )
     lines += ["", "| trials ended by | clothlab | seed 003 |", "|---|---|---|"]
     for mode, count in result["failures"].items():
@@ -101,5 +117,5 @@ def towel_pipeline(load: Callable[[str], dict], revision: Callable[..., str]) ->
         lines.append(
             f"| {corners} | {row['trials']} | {row['edge_exposed']} | {row['end_to_end']} |"
         )
-    lines += ["", f"Measured at commit {revision(result)}."]
+    lines += ["", f"Measured at commit {revision(result, perfect)}."]
     return "\n".join(lines)
