@@ -192,3 +192,23 @@ def test_the_pipeline_demo_films_the_whole_run(tmp_path, capsys):
     assert metrics["states"][-1] == "fold_2" and "folded twice" in printed
     video = iio.imread(tmp_path / "pipeline.gif")
     assert video.ndim == 4 and len(video) > 100
+
+
+def test_with_true_corners_the_exposed_edge_ends_at_a_corner(tmp_path):
+    from clothlab.cli import main
+
+    out = tmp_path / "towel_true.json"
+    argv = ["bench", "towel-pipeline", "--trials", "2", "--edge-detector", "true-corners"]
+    main([*argv, "--json", str(out), "--no-progress"])
+    results = json.loads(out.read_text())
+    assert results["config"]["edge_detector"] == "true-corners"
+    chosen = [
+        o["corners"]
+        for t in results["trials"]
+        for o in t["outcomes"]
+        if o["stage"] == "detect_edge" and "corners" in o
+    ]
+    assert chosen, "a trial reached the exposed edge's corners"
+    # The second corner is always one the oracle saw: a towel corner (the network's second
+    # detection on the napkin of trial 1 lies 4 cm or more from every corner).
+    assert all(second >= 0 for _, second in chosen)
