@@ -66,9 +66,7 @@ class UnfoldConfig:
     # A towel's corners are right angles; on the pipeline's 2.5 cm mesh the readings of a
     # crumpled edge kink by 45-50 degrees well before a corner.
     tracing: TracingConfig = field(
-        default_factory=lambda: TracingConfig(
-            speed=0.04, gain=16.0, corner_angle=math.radians(60.0)
-        )
+        default_factory=lambda: TracingConfig(speed=0.04, corner_angle=math.radians(60.0))
     )
     sensor: TactileConfig = field(default_factory=TactileConfig)
 
