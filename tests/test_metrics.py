@@ -16,6 +16,7 @@ from clothlab.metrics import (
     load_depth,
     load_mask,
     mask_corners,
+    outline_corners,
     projected_area,
     rectangularity,
     save_depth,
@@ -63,6 +64,29 @@ def test_mask_corners_find_the_four_corners_of_a_rectangle():
     corners = mask_corners(mask)
     expected = {(20, 10), (69, 10), (69, 49), (20, 49)}
     assert {tuple(int(round(c)) for c in corner) for corner in corners} == expected
+
+
+def test_outline_corners_keep_the_sharp_convex_corners_and_no_inward_one():
+    # An L: five convex right angles and one inward (reflex) corner at (49, 50).
+    mask = np.zeros((100, 100), bool)
+    mask[10:90, 10:50] = True
+    mask[50:90, 10:90] = True
+    expected = {(10, 10), (49, 10), (89, 50), (89, 89), (10, 89)}
+    for image in (mask, mask[:, ::-1]):  # either winding of the contour
+        corners = outline_corners(image, 2.0)
+        found = {tuple(int(round(c)) for c in corner) for corner in corners}
+        if image is not mask:
+            found = {(99 - u, v) for u, v in found}
+        assert found == expected
+    # A right triangle's 45-degree corners stay under 60 degrees; its right angle does not.
+    triangle = np.tril(np.ones((60, 60), bool))
+    assert len(outline_corners(triangle, 2.0, max_angle=60.0)) == 2
+    assert len(outline_corners(triangle, 2.0, max_angle=100.0)) == 3
+    assert outline_corners(np.zeros((10, 10), bool), 2.0).shape == (0, 2)
+    with pytest.raises(ValueError, match="tolerance"):
+        outline_corners(mask, 0.0)
+    with pytest.raises(ValueError, match="max_angle"):
+        outline_corners(mask, 2.0, max_angle=200.0)
 
 
 def test_layers_and_wrinkles():

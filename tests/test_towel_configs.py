@@ -26,6 +26,9 @@ BAD_UNFOLD = [
     ("min_edge", -0.15, "[m]"),
     ("held_reach", math.inf, "[m]"),
     ("slip_reach", -0.04, "[m]"),
+    ("outline_angle", 190.0, "[deg]"),
+    ("outline_tolerance", 0.0, "[m]"),
+    ("outline_score", math.nan, "[-]"),
 ]
 
 BAD_FOLD = [

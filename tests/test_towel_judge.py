@@ -17,7 +17,12 @@ from clothlab.pipeline.towel_judge import (
 )
 from clothlab.pipeline.towel_scene import TowelCell
 from clothlab.pipeline.towel_trial import PIPELINE_SPACING
-from clothlab.pipeline.towel_views import TrueCorners, corner_detections
+from clothlab.pipeline.towel_views import (
+    CornerDetections,
+    TrueCorners,
+    corner_detections,
+    with_outline_corners,
+)
 
 
 def _flat_cell(name: str = "tea-towel-45x70") -> TowelCell:
@@ -345,3 +350,21 @@ def test_true_corners_are_the_corners_the_top_camera_sees():
     for corner in on_top:  # a corner's pixel may see the table 3 cm below: 1 cm of parallax
         assert np.linalg.norm(found.points - x[corner, :2], axis=1).min() < 0.015
     assert len(corner_detections(cell, TrueCorners(), max_corners=1)) == 1
+
+
+def test_outline_corners_add_the_corners_a_detector_missed_and_no_others():
+    cell = _flat_cell()
+    corners = cell.positions[cell.sim.mesh.corner_indices, :2]
+    found = corner_detections(cell, TrueCorners(), max_corners=4)
+    # The detector found one corner only: the outline gives the other three, at score 0.25.
+    one = CornerDetections(
+        found.points[:1], found.pixels[:1], found.scores[:1], found.cloth, found.pixels_per_metre
+    )
+    more = with_outline_corners(one, cell, 120.0, 0.02, 0.25)
+    assert len(more) == 4
+    assert more.scores.tolist() == [1.0, 0.25, 0.25, 0.25]
+    for corner in corners:
+        assert np.linalg.norm(more.points - corner, axis=1).min() < 0.015
+    # With all four found, the outline adds nothing; with right angles excluded, neither.
+    assert len(with_outline_corners(found, cell, 120.0, 0.02, 0.25)) == 4
+    assert len(with_outline_corners(one, cell, 60.0, 0.02, 0.25)) == 1

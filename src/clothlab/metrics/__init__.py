@@ -9,7 +9,12 @@ from clothlab.metrics.area import (
     top_down_area,
 )
 from clothlab.metrics.io import load_depth, load_mask, save_depth, save_mask
-from clothlab.metrics.shape import corner_visibility, mask_corners, rectangularity
+from clothlab.metrics.shape import (
+    corner_visibility,
+    mask_corners,
+    outline_corners,
+    rectangularity,
+)
 from clothlab.metrics.surface import layer_statistics, wrinkliness
 
 __all__ = [
@@ -22,6 +27,7 @@ __all__ = [
     "load_depth",
     "load_mask",
     "mask_corners",
+    "outline_corners",
     "projected_area",
     "rectangularity",
     "save_depth",

@@ -54,6 +54,41 @@ def mask_corners(mask, num_corners: int = 4) -> np.ndarray:
     return polygon.reshape(-1, 2).astype(float)
 
 
+def outline_corners(mask, tolerance: float, max_angle: float = 120.0) -> np.ndarray:
+    """Sharp convex corners of a cloth mask's outline: vertices of the polygon fitted to its
+    largest contour (Douglas-Peucker, no vertex farther than ``tolerance`` [px] from the
+    contour) that turn outward with an interior angle of at most ``max_angle`` [deg].
+
+    Unlike :func:`mask_corners` it keeps every such vertex, however many: on a crumpled
+    towel the outline has more corners than the towel, and which are the towel's is left to
+    the caller. A reflex (inward) vertex is never a towel corner seen from outside.
+
+    Returns:
+        Pixel coordinates ``(u, v)`` [px], shape (K, 2), in contour order.
+    """
+    if not tolerance > 0:
+        raise ValueError(f"tolerance must be > 0 px, got {tolerance}")
+    if not 0 < max_angle <= 180:
+        raise ValueError(f"max_angle must be in (0, 180] deg, got {max_angle}")
+    contour = _largest_contour(mask)
+    if contour is None:
+        return np.zeros((0, 2))
+    polygon = cv2.approxPolyDP(contour, tolerance, True).reshape(-1, 2).astype(float)
+    if len(polygon) < 3:
+        return np.zeros((0, 2))
+    before = np.roll(polygon, 1, axis=0) - polygon
+    after = np.roll(polygon, -1, axis=0) - polygon
+    cosine = np.sum(before * after, axis=1) / (
+        np.linalg.norm(before, axis=1) * np.linalg.norm(after, axis=1) + 1e-12
+    )
+    angle = np.degrees(np.arccos(np.clip(cosine, -1.0, 1.0)))
+    # A convex vertex turns against the sign of the polygon's oriented area (image axes: v down).
+    turn = before[:, 0] * after[:, 1] - before[:, 1] * after[:, 0]
+    winding = np.sign(cv2.contourArea(polygon.astype(np.float32), oriented=True))
+    convex = turn * winding < 0
+    return polygon[convex & (angle <= max_angle)]
+
+
 def corner_visibility(
     points: np.ndarray, camera: Camera, depth: np.ndarray, tolerance: float = 0.006
 ):

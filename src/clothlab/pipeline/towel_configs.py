@@ -44,6 +44,13 @@ class UnfoldConfig:
         slip_reach: After a trace that stopped as the cloth was about to slip out (not at a
             corner), no second corner lies this close to where the tracing grasp let go [m]:
             it held the edge between corners, and laid down that point looks like one.
+        outline_angle: The exposed edge's second corner may also be a sharp corner of the
+            towel's outline in the top image (:func:`clothlab.metrics.outline_corners`),
+            one with an interior angle of at most this [deg]; 0 takes the detector's
+            corners only. The detector misses the corner adjacent to the held one in most
+            lay-downs where it fails, and three in five of those lie on the outline.
+        outline_tolerance: The outline's polygon stays within this of its contour [m].
+        outline_score: The score an outline corner competes with [-].
         tracing: The tactile servo's gains and stopping rules.
         sensor: The fingertip sensor.
     """
@@ -63,6 +70,9 @@ class UnfoldConfig:
     min_edge: float = 0.15
     held_reach: float = 0.03
     slip_reach: float = 0.04
+    outline_angle: float = 120.0
+    outline_tolerance: float = 0.02
+    outline_score: float = 0.1
     # A towel's corners are right angles; on the pipeline's 2.5 cm mesh the readings of a
     # crumpled edge kink by 45-50 degrees well before a corner.
     tracing: TracingConfig = field(
@@ -86,6 +96,9 @@ class UnfoldConfig:
         require_range("exposed_outline", self.exposed_outline, 0.0, 1.0, "[-]")
         require_range("edge_threshold", self.edge_threshold, 0.0, 1.0, "[-]")
         require_count("edge_candidates", self.edge_candidates, 2)
+        require_range("outline_angle", self.outline_angle, 0.0, 180.0, "[deg]")
+        require_above("outline_tolerance", self.outline_tolerance, 0.0, "[m]")
+        require_range("outline_score", self.outline_score, 0.0, 1.0, "[-]")
 
 
 @dataclass(frozen=True)

@@ -192,6 +192,48 @@ def corner_detections(
     return CornerDetections(points, peaks[:, :2], peaks[:, 2], output.mask[0].copy(), scale)
 
 
+def with_outline_corners(
+    found: CornerDetections,
+    cell: TowelCell,
+    max_angle: float,
+    tolerance: float,
+    score: float,
+    separation: float = 0.03,
+) -> CornerDetections:
+    """``found`` and the sharp convex corners of the cloth's outline in the top image
+    (:func:`clothlab.metrics.outline_corners`) farther than ``separation`` [m] from every
+    detection, each with heatmap score ``score`` [-].
+
+    Args:
+        found: The detector's corners in the top camera's current image.
+        cell: The work cell (its top camera's depth places an outline corner on the table).
+        max_angle: Largest interior angle of an outline corner [deg].
+        tolerance: The outline's polygon stays within this of its contour [m].
+        score: See above.
+        separation: See above.
+    """
+    from clothlab.metrics import outline_corners
+
+    pixels = outline_corners(found.cloth, tolerance * found.pixels_per_metre, max_angle)
+    if len(pixels) == 0:
+        return found
+    output = cell.look("top")
+    depth = output.depth[0][pixel_indices(pixels, output.depth[0].shape)].astype(float)
+    seen = depth > 0
+    pixels, depth = pixels[seen], depth[seen]
+    points = cell.renderer("top").camera.deproject(pixels, depth)[:, :2]
+    if len(found):
+        apart = np.linalg.norm(points[:, None] - found.points[None], axis=2).min(axis=1)
+        points, pixels = points[apart > separation], pixels[apart > separation]
+    return CornerDetections(
+        np.vstack([found.points, points]),
+        np.vstack([found.pixels, pixels]),
+        np.append(found.scores, np.full(len(points), score)),
+        found.cloth,
+        found.pixels_per_metre,
+    )
+
+
 def outline_evidence(
     detections: CornerDetections, first: int, second: int, offset: float = 0.02
 ) -> float:
@@ -220,4 +262,5 @@ __all__ = [
     "outline_evidence",
     "plane_normal",
     "silhouette_edge",
+    "with_outline_corners",
 ]

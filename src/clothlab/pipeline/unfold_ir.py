@@ -21,7 +21,8 @@ The stages, each returning a :class:`clothlab.pipeline.towel.Outcome`:
    the seed's authors made by eye, made here from the simulator's state,
    :mod:`clothlab.pipeline.towel_judge`). Tracing that follows a fold, or slips off early,
    can still expose one (the seed's Figure 1.5).
-5. ``detect_edge``: of the keypoint detector's corners, the one nearest where the
+5. ``detect_edge``: of the keypoint detector's corners (and the sharp corners of the towel's
+   outline, which it misses most often), the one nearest where the
    lowest-point grasp (a corner) was laid down, and the one the towel's outline runs
    straight to from there in the top image (cloth on one side, table on the other). Fails
    with ``keypoint_miss`` unless they are the two corners of one edge (judged, as above).
@@ -47,6 +48,7 @@ from clothlab.pipeline.towel_views import (
     corner_detections,
     edge_ends,
     silhouette_edge,
+    with_outline_corners,
 )
 from clothlab.pipeline.tracing import CORNER, LOST, TRACING, tracing_step
 from clothlab.render.tactile import cell_centres, tactile_reading
@@ -267,6 +269,10 @@ class Unfolding:
         found = corner_detections(
             cell, self.detector, config.edge_threshold, config.edge_candidates
         )
+        if config.outline_angle > 0 and not isinstance(self.detector, TrueCorners):
+            found = with_outline_corners(
+                found, cell, config.outline_angle, config.outline_tolerance, config.outline_score
+            )
         # The edge starts at the corner the lowest-point grasp held, where it was laid down:
         # a detection there, or that point itself if the detector missed it (the robot knows
         # where it let go), and ends at the detection with the most outline and score.
