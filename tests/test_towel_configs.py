@@ -29,6 +29,7 @@ BAD_UNFOLD = [
     ("outline_angle", 190.0, "[deg]"),
     ("outline_tolerance", 0.0, "[m]"),
     ("outline_score", math.nan, "[-]"),
+    ("stretch_traced", "yes", "True or False"),
 ]
 
 BAD_FOLD = [

@@ -15,7 +15,7 @@ from clothlab.pipeline.towel_folding import halving_fold, order_corners
 from clothlab.pipeline.towel_scene import TowelCell
 from clothlab.pipeline.towel_trial import PIPELINE_SPACING, crumpled_starts, run_trial
 from clothlab.pipeline.towel_views import plane_normal, silhouette_edge
-from clothlab.pipeline.unfold_ir import Unfolding
+from clothlab.pipeline.unfold_ir import UnfoldConfig, Unfolding
 
 
 def test_the_pretrace_finds_the_edge_of_a_hanging_sheet():
@@ -89,9 +89,8 @@ def test_the_fingertips_count_the_layers_in_the_dark_cluster():
     assert layers_under(np.full(32, 255.0), 128.0, t) == 0
 
 
-def test_tracing_a_hanging_towel_stops_at_the_next_corner():
-    # A kitchen towel hangs from one corner; the fingertips close on the edge 7 cm below
-    # it (found in the side camera's point cloud) and slide down it to the next corner.
+def _hung_by_a_corner(config=None) -> tuple[TowelCell, Unfolding]:
+    """A kitchen towel hanging flat from one corner, held by gripper 1, and its unfolding."""
     item = towel("kitchen-towel-50x70")
     cell = TowelCell.create(item, np.zeros((1, 3)).repeat(_particles(item), 0), PIPELINE_SPACING)
     rest = cell.sim.mesh.rest_positions
@@ -107,13 +106,43 @@ def test_tracing_a_hanging_towel_stops_at_the_next_corner():
     cell.teleport(1, hanging[corners[0]])
     assert cell.sim.close_grippers([1])[0, 1] > 0
     cell.settle(3.0)
-    outcome = Unfolding(cell, KeypointDetector.load()).trace()
+    return cell, Unfolding(cell, KeypointDetector.load(), config)
+
+
+def test_tracing_a_hanging_towel_stops_at_the_next_corner():
+    # A kitchen towel hangs from one corner; the fingertips close on the edge 7 cm below
+    # it (found in the side camera's point cloud) and slide down it to the next corner.
+    cell, unfolding = _hung_by_a_corner()
+    outcome = unfolding.trace()
+    corners = cell.sim.mesh.corner_indices
     assert outcome.ok and outcome.detail["trace_status"] == "corner"
     assert outcome.detail["travelled"] > 0.2
     pads = cell.sim.gripper_positions[0, 0]
     nearest = np.linalg.norm(cell.positions[corners[1:]] - pads, axis=1).min()
     assert nearest < 0.03, "the trace ends with the next corner between the fingertips"
     assert cell.sim.grasped_counts[0, 0] > 0 and not cell.diverged
+
+
+def test_the_traced_edge_is_laid_down_taut_unless_asked_not_to():
+    # Traced to the next corner, then the grasps brought to 60 % of the way apart, as on a
+    # crumpled towel whose edge hangs folded between them: pulled taut before the lay-down
+    # the edge lands as long as it is; laid down as it hangs, it lands shorter.
+    laid = {}
+    for stretch in (True, False):
+        cell, unfolding = _hung_by_a_corner(UnfoldConfig(stretch_traced=stretch))
+        assert unfolding.trace().ok
+        grips = cell.sim.gripper_positions[0]
+        closer = grips.copy()
+        closer[0] = grips[1] + 0.6 * (grips[0] - grips[1])
+        cell.move([0, 1], closer[:2], 1.0)
+        assert unfolding.lay_down_traced().ok, "the traced edge lies exposed"
+        laid[stretch] = float(np.linalg.norm(np.diff(unfolding.laid_ends[:, :2], axis=0)))
+        assert not cell.diverged
+    rest = cell.sim.mesh.rest_positions
+    corners = cell.sim.mesh.corner_indices
+    edge = min(np.linalg.norm(rest[corners[1:]] - rest[corners[0]], axis=1))
+    assert laid[True] > 0.85 * edge, (laid, edge)
+    assert laid[True] > laid[False] + 0.03, laid
 
 
 def _particles(item) -> int:

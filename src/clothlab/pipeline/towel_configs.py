@@ -51,6 +51,9 @@ class UnfoldConfig:
             lay-downs where it fails, and three in five of those lie on the outline.
         outline_tolerance: The outline's polygon stays within this of its contour [m].
         outline_score: The score an outline corner competes with [-].
+        stretch_traced: Before the lay-down after tracing, pull the grasps apart until the
+            traced edge between them is taut (a 1 N pull, as a wrist force sensor reads it);
+            otherwise they are held 0.9 of the way apart they were after tracing.
         tracing: The tactile servo's gains and stopping rules.
         sensor: The fingertip sensor.
     """
@@ -73,6 +76,7 @@ class UnfoldConfig:
     outline_angle: float = 120.0
     outline_tolerance: float = 0.02
     outline_score: float = 0.1
+    stretch_traced: bool = True
     # A towel's corners are right angles; on the pipeline's 2.5 cm mesh the readings of a
     # crumpled edge kink by 45-50 degrees well before a corner.
     tracing: TracingConfig = field(
@@ -99,6 +103,8 @@ class UnfoldConfig:
         require_range("outline_angle", self.outline_angle, 0.0, 180.0, "[deg]")
         require_above("outline_tolerance", self.outline_tolerance, 0.0, "[m]")
         require_range("outline_score", self.outline_score, 0.0, 1.0, "[-]")
+        if not isinstance(self.stretch_traced, bool):
+            raise ValueError(f"stretch_traced must be True or False, got {self.stretch_traced!r}")
 
 
 @dataclass(frozen=True)
