@@ -126,6 +126,9 @@ class FoldConfig:
             detected ones (the towel's corner there is folded under, or off the image) that
             closes on nothing is tried once more on the nearest cloth the top camera sees
             within this distance [m] (other grasps: 4 cm).
+        inferred_weight: A rectangle completed from three detections wins over four
+            detected corners where its outline score (the outline evidence along its sides
+            times its fill of the towel), weighted by this, is higher [-], in [0, 1].
         square_ratio: A towel whose detected short edges are at least this fraction of its
             long ones is aligned with either pair of edges along the table's y axis [-]
             (the square towels' ratio is 1, the others' 0.35-0.71).
@@ -139,6 +142,7 @@ class FoldConfig:
     corner_threshold: float = 0.1
     corner_candidates: int = 8
     inferred_reach: float = 0.08
+    inferred_weight: float = 0.9
     square_ratio: float = 0.8
 
     def __post_init__(self) -> None:
@@ -150,6 +154,7 @@ class FoldConfig:
         require_range("corner_threshold", self.corner_threshold, 0.0, 1.0, "[-]")
         require_count("corner_candidates", self.corner_candidates, 4)
         require_at_least("inferred_reach", self.inferred_reach, 0.0, "[m]")
+        require_range("inferred_weight", self.inferred_weight, 0.0, 1.0, "[-]")
         require_range("square_ratio", self.square_ratio, 0.0, 1.0, "[-]")
 
 

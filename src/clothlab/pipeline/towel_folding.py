@@ -28,6 +28,7 @@ from __future__ import annotations
 import itertools
 import math
 
+import cv2
 import numpy as np
 
 from clothlab.metrics import rectangularity
@@ -77,11 +78,35 @@ def towel_turn(corners: np.ndarray, square_ratio: float = 0.8) -> float:
     return turn
 
 
+def quadrilateral_fill(cloth: np.ndarray, pixels: np.ndarray) -> float:
+    """Intersection over union of the quadrilateral of four pixels ``(u, v)`` [px], shape
+    (4, 2), in their order, with the cloth pixels ``cloth``, shape (H, W) bool [-]."""
+    inside = np.zeros(cloth.shape, dtype=np.uint8)
+    cv2.fillPoly(inside, [np.round(pixels).astype(np.int32).reshape(-1, 1, 2)], 1)
+    inside = inside.astype(bool)
+    union = int(np.count_nonzero(inside | cloth))
+    return int(np.count_nonzero(inside & cloth)) / union if union else 0.0
+
+
+def _outline_key(found: CornerDetections, chosen: np.ndarray, side) -> float:
+    """Mean outline evidence of the sides of ``found``'s quadrilateral ``chosen`` (indices,
+    counter-clockwise) times its fill of the towel [-]."""
+    sides = [side(int(chosen[k]), int(chosen[(k + 1) % 4])) for k in range(4)]
+    return float(np.mean(sides)) * quadrilateral_fill(found.cloth, found.pixels[chosen])
+
+
 def outlined_quadrilateral(found: CornerDetections) -> np.ndarray | None:
     """The four detections whose quadrilateral the towel's outline follows best: the most
-    :func:`~clothlab.pipeline.towel_views.outline_evidence` along its four sides (then the
-    strongest), as indices into ``found``, shape (4,); ``None`` with fewer than four. A
-    crease or a fold inside the towel detected as a corner puts a side across the cloth."""
+    :func:`~clothlab.pipeline.towel_views.outline_evidence` along its four sides times its
+    :func:`quadrilateral_fill` of the towel (then the strongest), as indices into ``found``,
+    shape (4,); ``None`` with fewer than four. A crease or a fold inside the towel detected
+    as a corner puts a side across the cloth; four detections along one edge of the towel
+    make a sliver whose sides all follow the outline but which covers little of the towel."""
+    chosen = _best_quadrilateral(found)
+    return None if chosen is None else chosen[0]
+
+
+def _best_quadrilateral(found: CornerDetections) -> tuple[np.ndarray, float] | None:
     if len(found) < 4:
         return None
     evidence: dict[tuple[int, int], float] = {}  # of a side, shared by the quadrilaterals
@@ -95,11 +120,45 @@ def outlined_quadrilateral(found: CornerDetections) -> np.ndarray | None:
     for subset in itertools.combinations(range(len(found)), 4):
         chosen = np.array(subset)
         chosen = chosen[counter_clockwise(found.points[chosen])]
-        sides = [side(int(chosen[k]), int(chosen[(k + 1) % 4])) for k in range(4)]
-        key = (round(float(np.mean(sides)), 6), float(found.scores[chosen].sum()))
+        key = (round(_outline_key(found, chosen, side), 6), float(found.scores[chosen].sum()))
         if best_key is None or key > best_key:
             best, best_key = chosen, key
-    return best
+    return best, best_key[0]
+
+
+def framed_rectangle(
+    found: CornerDetections, inferred_weight: float = 0.9
+) -> tuple[np.ndarray, np.ndarray | None] | None:
+    """The towel's four corners: the :func:`outlined_quadrilateral` of the detections, or a
+    rectangle completed from three of them (:func:`completed_rectangle`) where its outline
+    score (outline evidence times fill), weighted by ``inferred_weight`` [-], is higher. A
+    corner folded under, or detected off the towel (the edge of a flap), leaves four
+    detections whose quadrilateral lies across the towel.
+
+    Returns:
+        ``(corners, inferred)``: the four corners [m] ``(x, y)``, shape (4, 2), and the one
+        of them only inferred (``None`` if all four were detected); ``None`` if neither
+        four detections nor three of a rectangle are there.
+    """
+    best = _best_quadrilateral(found)
+    corners, inferred = (None, None) if best is None else (found.points[best[0]], None)
+    best_score = -1.0 if best is None else best[1]
+    for triple in itertools.combinations(range(len(found)), 3):
+        completed = completed_rectangle(found.points[list(triple)])
+        pixels = completed_rectangle(found.pixels[list(triple)])  # the same corner, in pixels
+        if completed is None or pixels is None:
+            continue
+        extended = found.with_corner(completed[3], pixels[3])
+        chosen = np.array([*triple, len(found)])
+        chosen = chosen[counter_clockwise(extended.points[chosen])]
+
+        def side(first: int, second: int, extended=extended) -> float:
+            return outline_evidence(extended, first, second)
+
+        score = inferred_weight * _outline_key(extended, chosen, side)
+        if score > best_score:
+            corners, inferred, best_score = completed, completed[3], score
+    return None if corners is None else (corners, inferred)
 
 
 def completed_rectangle(points: np.ndarray, max_skew: float = math.radians(20.0)):
@@ -150,10 +209,14 @@ class Folding:
         cell: TowelCell,
         detector: KeypointDetector | None,
         config: FoldConfig | None = None,
+        max_alignments: int = 3,
     ):
         self.cell = cell
         self.detector = detector
         self.config = config or FoldConfig()
+        self.max_alignments = max_alignments  # as :func:`clothlab.pipeline.towel.run_pipeline`
+        self._alignments = 0  # align calls that found four corners
+        self._opened = False  # whether an alignment lifted the towel to open a folded corner
         self.corners: np.ndarray | None = None  # the flat towel's, before fold 1
         self.stack: np.ndarray | None = None  # the stack's, before fold 2
         self._relaid = False  # whether the towel lies as an alignment laid it down
@@ -169,15 +232,10 @@ class Folding:
         found = corner_detections(
             self.cell, self.detector, config.corner_threshold, config.corner_candidates
         )
-        chosen = outlined_quadrilateral(found)
-        if chosen is not None:
-            return order_corners(found.points[chosen]), None
-        # One corner not detected (folded under, or off the image): three of a rectangle
-        # give the fourth.
-        completed = completed_rectangle(found.points) if len(found) == 3 else None
-        if completed is None:
+        framed = framed_rectangle(found, config.inferred_weight)
+        if framed is None:
             return None, None
-        return order_corners(completed), completed[3]  # the three, then the fourth
+        return order_corners(framed[0]), framed[1]
 
     def _reaches(self, grasps: np.ndarray, inferred: np.ndarray | None) -> tuple[float, float]:
         """How far each grasp at ``grasps`` (2, 2) [m] looks for cloth when it closes on
@@ -192,20 +250,34 @@ class Folding:
         corners, inferred = self._corners()
         if corners is None:
             return Outcome(False, "keypoint_miss", detail={"reason": "fewer than 4 corners"})
-        a, b = corners[:2]  # a short edge
+        self._alignments += 1
         turn = towel_turn(corners, self.config.square_ratio)
         off_centre = corners.mean(axis=0) - np.asarray(HANG_XY)
         offset = float(np.linalg.norm(off_centre))
         detail = {"turn_deg": math.degrees(turn), "offset": offset}
-        if turn <= self.config.max_turn and offset <= self.config.max_offset:
+        aligned = turn <= self.config.max_turn and offset <= self.config.max_offset
+        # A corner only inferred is folded under (or detected out of place), and a fold's
+        # grasp there closes on nothing: lifted by the other short edge it hangs open. Once,
+        # and not as the last attempt, which must leave the towel aligned.
+        opening = (
+            inferred is not None
+            and not self._opened
+            and self._alignments < self.max_alignments
+        )
+        if aligned and not opening:
             self.corners, self._corners_inferred = corners, inferred
             return Outcome(True, coverage=self.cell.coverage(), detail=detail)
+        detail["relaid_for"] = "misaligned" if not aligned else "a corner folded under"
+        self._opened = self._opened or opening
         if self._relaid:
             # A lay-down that ended off centre tends to do so again: the next one corrects.
             self._shift = np.clip(self._shift - off_centre, -MAX_SHIFT, MAX_SHIFT)
         self._relaid = True
-        # Lift by the short edge a-b and lay the towel down again, centred and straight.
-        edge = np.stack([a, b])
+        # Lift by a short edge and lay the towel down again, centred and straight: the one
+        # without the inferred corner, if one is.
+        edge = corners[:2]
+        if inferred is not None and np.min(np.linalg.norm(edge - inferred, axis=1)) < 1e-9:
+            edge = corners[2:]
         reaches = self._reaches(edge, inferred)
         grasped = self.cell.grasp_pair(edge, self.config.grasp_inset, reaches=reaches)
         if min(grasped) == 0:
@@ -214,7 +286,7 @@ class Folding:
         # edge it hangs about that far.
         length = max(float(np.linalg.norm(corners[k] - corners[k - 1])) for k in range(4))
         height = min(self.cell.hang_height, length + 0.25)
-        span = 0.9 * float(np.linalg.norm(a - b))  # then stretched taut
+        span = 0.9 * float(np.linalg.norm(edge[0] - edge[1]))  # then stretched taut
         lay_down(self.cell, span, height, shift=self._shift, stretch=True)
         release_both(self.cell)
         detail["shift"] = self._shift.tolist()

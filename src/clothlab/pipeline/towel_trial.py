@@ -76,7 +76,7 @@ def run_trial(
     if on_frame is not None:
         cell.on_frame = lambda: on_frame(cell)
     unfolding = Unfolding(cell, detector if edge_detector is None else edge_detector, unfold)
-    folding = Folding(cell, detector, fold)
+    folding = Folding(cell, detector, fold, max_alignments)
     stages = {
         name: getattr(unfolding, name)
         for name in (
