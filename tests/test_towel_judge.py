@@ -368,3 +368,75 @@ def test_outline_corners_add_the_corners_a_detector_missed_and_no_others():
     # With all four found, the outline adds nothing; with right angles excluded, neither.
     assert len(with_outline_corners(found, cell, 120.0, 0.02, 0.25)) == 4
     assert len(with_outline_corners(one, cell, 60.0, 0.02, 0.25)) == 1
+
+
+def _towel_mask() -> tuple[np.ndarray, np.ndarray]:
+    """A 40 x 60 px towel's mask (200 px/m) and its corners' pixels (u, v), counter-clockwise."""
+    cloth = np.zeros((100, 100), dtype=bool)
+    cloth[20:80, 30:70] = True
+    return cloth, np.array([[30.0, 20.0], [69.0, 20.0], [69.0, 79.0], [30.0, 79.0]])
+
+
+def test_four_detections_along_one_edge_are_a_sliver_not_the_towel():
+    from clothlab.pipeline.towel_folding import outlined_quadrilateral, quadrilateral_fill
+
+    cloth, corners = _towel_mask()
+    assert quadrilateral_fill(cloth, corners) == pytest.approx(1.0, abs=0.05)
+    along = np.array([[45.0, 77.0], [55.0, 77.0]])  # two more on the bottom edge
+    sliver = np.array([corners[3], along[0], along[1], corners[2]])
+    assert quadrilateral_fill(cloth, sliver) < 0.1
+    pixels = np.vstack([corners, along])
+    scores = np.array([0.3, 0.3, 0.9, 0.9, 0.9, 0.9])  # the sliver's detections score higher
+    found = CornerDetections(pixels / 100.0, pixels, scores, cloth, 200.0)
+    assert sorted(outlined_quadrilateral(found).tolist()) == [0, 1, 2, 3]
+
+
+def test_a_crease_detected_where_a_corner_is_folded_under_gives_way_to_the_completed_one():
+    from clothlab.pipeline.towel_folding import framed_rectangle
+
+    cloth, corners = _towel_mask()
+    crease = np.array([[50.0, 60.0]])  # inside the towel, not its bottom-right corner
+    pixels = np.vstack([corners[[0, 1, 3]], crease])
+    found = CornerDetections(pixels / 200.0, pixels, np.ones(4), cloth, 200.0)
+    framed, inferred = framed_rectangle(found)
+    assert inferred == pytest.approx(corners[2] / 200.0, abs=1e-9)
+    assert sorted(map(tuple, np.round(framed * 200.0, 6))) == sorted(map(tuple, corners))
+    # Weighted down to nothing, a rectangle of three never wins over four detections.
+    framed, inferred = framed_rectangle(found, inferred_weight=0.0)
+    assert inferred is None and sorted(map(tuple, np.round(framed * 200.0, 6))) == sorted(
+        map(tuple, pixels)
+    )
+
+
+def test_an_aligned_towel_with_a_corner_folded_under_is_lifted_once_by_its_other_edge(
+    monkeypatch,
+):
+    from types import SimpleNamespace
+
+    from clothlab.pipeline import towel_folding
+    from clothlab.pipeline.towel_folding import Folding, order_corners
+
+    rectangle = order_corners(
+        np.array([[-0.15, -0.25], [0.15, -0.25], [0.15, 0.25], [-0.15, 0.25]])
+    )
+    monkeypatch.setattr(towel_folding, "lay_down", lambda *args, **kwargs: None)
+    monkeypatch.setattr(towel_folding, "release_both", lambda cell: None)
+    grasped = []
+
+    def grasp_pair(points, inset, reaches):
+        grasped.append(np.array(points))
+        return [5, 5]
+
+    cell = SimpleNamespace(grasp_pair=grasp_pair, coverage=lambda: 1.0, hang_height=0.73)
+    folding = Folding(cell, None, max_alignments=3)
+    folding._corners = lambda: (rectangle, rectangle[1].copy())  # corner 1 only inferred
+    first = folding.align()
+    assert first.ok and not first.done and first.detail["relaid_for"] == "a corner folded under"
+    # Lifted by the short edge without the inferred corner.
+    assert sorted(map(tuple, grasped[0])) == sorted(map(tuple, rectangle[2:]))
+    second = folding.align()  # still inferred: folded as it lies, not lifted again
+    assert second.ok and second.done and len(grasped) == 1
+    # Not on the last attempt, which must leave the towel aligned.
+    last = Folding(cell, None, max_alignments=1)
+    last._corners = folding._corners
+    assert last.align().done

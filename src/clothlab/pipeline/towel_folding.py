@@ -2,12 +2,15 @@
 ``003_6657a2c65b0f0622.txt``, "Folding" and Figure 1.9-1.16).
 
 - ``align``: four of the keypoint detector's corners give the towel's pose (of up to eight
-  detections, the four whose quadrilateral the towel's outline follows); while it is turned
+  detections, the four whose quadrilateral the towel's outline follows and fills, or a
+  rectangle completed from three, :func:`framed_rectangle`); while it is turned
   more than :attr:`FoldConfig.max_turn` or off-centre by more than
   :attr:`FoldConfig.max_offset`, a short edge's two corners are grasped, lifted and the
   towel is laid down again, centred and straight (the seed's repeated alignment). A
   lay-down can still end off centre (the towel hangs crooked, or lands a little short of its
-  length), so each repeat moves the lay-down by how far off the last one ended.
+  length), so each repeat moves the lay-down by how far off the last one ended. A towel
+  whose fourth corner is only inferred (folded under) is lifted once by its other short
+  edge, so that the corner hangs open.
 - ``fold_1``: orthogonal to the long edges. The corners of one short edge are grasped 1 cm
   inside (the seed slides its grasps under the edges) and carried over the line halfway
   along the long edges by a dual-arm fold arc (:func:`clothlab.primitives.fold_arc`: the
