@@ -440,3 +440,46 @@ def test_an_aligned_towel_with_a_corner_folded_under_is_lifted_once_by_its_other
     last = Folding(cell, None, max_alignments=1)
     last._corners = folding._corners
     assert last.align().done
+
+
+def test_an_aligned_towel_that_still_lies_folded_is_not_folded_but_fails(monkeypatch):
+    from types import SimpleNamespace
+
+    from clothlab.pipeline.towel_configs import FoldConfig
+    from clothlab.pipeline.towel_folding import Folding, order_corners
+
+    rectangle = order_corners(
+        np.array([[-0.15, -0.25], [0.15, -0.25], [0.15, 0.25], [-0.15, 0.25]])
+    )
+    for coverage, ok in ((0.79, False), (0.81, True)):
+        cell = SimpleNamespace(coverage=lambda coverage=coverage: coverage)
+        folding = Folding(cell, None, FoldConfig(min_unfolded=0.8))
+        folding._corners = lambda: (rectangle, None)  # aligned and centred
+        outcome = folding.align()
+        assert outcome.ok is ok and outcome.coverage == coverage
+        if not ok:
+            assert outcome.failure == "other" and "lies folded" in outcome.detail["reason"]
+            assert folding.corners is None, "nothing is planned on a folded towel"
+    with pytest.raises(ValueError, match="min_unfolded"):
+        FoldConfig(min_unfolded=1.5)
+
+
+def test_a_lift_for_a_misaligned_towel_does_not_use_up_opening_a_folded_corner(monkeypatch):
+    from types import SimpleNamespace
+
+    from clothlab.pipeline import towel_folding
+    from clothlab.pipeline.towel_folding import Folding, order_corners
+
+    rectangle = order_corners(
+        np.array([[-0.15, -0.25], [0.15, -0.25], [0.15, 0.25], [-0.15, 0.25]])
+    )
+    monkeypatch.setattr(towel_folding, "lay_down", lambda *args, **kwargs: None)
+    monkeypatch.setattr(towel_folding, "release_both", lambda cell: None)
+    cell = SimpleNamespace(
+        grasp_pair=lambda points, inset, reaches: [5, 5], coverage=lambda: 1.0, hang_height=0.73
+    )
+    folding = Folding(cell, None, max_alignments=3)
+    seen = iter([rectangle + [0.0, 0.3], rectangle, rectangle])  # off centre, then centred
+    folding._corners = lambda: (corners := next(seen), corners[1].copy())
+    reasons = [folding.align().detail.get("relaid_for") for _ in range(3)]
+    assert reasons == ["misaligned", "a corner folded under", None]

@@ -117,6 +117,9 @@ class FoldConfig:
         max_offset: Largest distance of the towel's centre from the table's centre [m].
         grasp_inset: Grasps lie this far inside the detected corners [m].
         arc_speed: Mean gripper speed along a fold arc [m/s].
+        min_unfolded: Least coverage of the aligned towel before it is folded [-]: one that
+            covers less still lies folded (a corner or an edge folded over), which the folds
+            would stack into something other than a towel folded twice.
         halving_tolerance: Allowed difference of a fold's coverage from half the coverage
             before it [-].
         corner_threshold: Least heatmap score of a corner when all four are needed (lower
@@ -138,6 +141,7 @@ class FoldConfig:
     max_offset: float = 0.08
     grasp_inset: float = 0.01
     arc_speed: float = 0.2
+    min_unfolded: float = 0.8
     halving_tolerance: float = 0.1
     corner_threshold: float = 0.1
     corner_candidates: int = 8
@@ -150,6 +154,7 @@ class FoldConfig:
         require_at_least("max_offset", self.max_offset, 0.0, "[m]")
         require_at_least("grasp_inset", self.grasp_inset, 0.0, "[m]")
         require_above("arc_speed", self.arc_speed, 0.0, "[m/s]")
+        require_range("min_unfolded", self.min_unfolded, 0.0, 1.0, "[-]")
         require_range("halving_tolerance", self.halving_tolerance, 0.0, 1.0, "[-]")
         require_range("corner_threshold", self.corner_threshold, 0.0, 1.0, "[-]")
         require_count("corner_candidates", self.corner_candidates, 4)

@@ -22,7 +22,9 @@
   so fold 2 is planned on the stack as it lies.
 - ``fold_2``: orthogonal to the first, both layers grasped.
 
-A fold fails (``other``) if it does not roughly halve the covered area (coverage after it
+An aligned towel that still lies folded (coverage below :attr:`FoldConfig.min_unfolded`,
+judged from the simulator's state) ends the trial (``other``) before it is folded. A fold
+fails (``other``) if it does not roughly halve the covered area (coverage after it
 off from half the coverage before by more than :attr:`FoldConfig.halving_tolerance`).
 """
 
@@ -260,18 +262,25 @@ class Folding:
         detail = {"turn_deg": math.degrees(turn), "offset": offset}
         aligned = turn <= self.config.max_turn and offset <= self.config.max_offset
         # A corner only inferred is folded under (or detected out of place), and a fold's
-        # grasp there closes on nothing: lifted by the other short edge it hangs open. Once,
-        # and not as the last attempt, which must leave the towel aligned.
+        # grasp there closes on nothing: lifted by the other short edge it hangs open. Once
+        # (a lift for a misaligned towel does not count), and not as the last attempt, which
+        # must leave the towel aligned.
         opening = (
             inferred is not None
             and not self._opened
             and self._alignments < self.max_alignments
         )
         if aligned and not opening:
+            coverage = self.cell.coverage()
+            if coverage < self.config.min_unfolded:
+                # Judged from the simulator's state, as a jury would see it: folding a towel
+                # that still lies folded is no success, however well the folds halve it.
+                reason = f"the towel lies folded ({coverage:.2f} < {self.config.min_unfolded})"
+                return Outcome(False, "other", coverage, detail={**detail, "reason": reason})
             self.corners, self._corners_inferred = corners, inferred
-            return Outcome(True, coverage=self.cell.coverage(), detail=detail)
+            return Outcome(True, coverage=coverage, detail=detail)
         detail["relaid_for"] = "misaligned" if not aligned else "a corner folded under"
-        self._opened = self._opened or opening
+        self._opened = self._opened or (aligned and opening)
         if self._relaid:
             # A lay-down that ended off centre tends to do so again: the next one corrects.
             self._shift = np.clip(self._shift - off_centre, -MAX_SHIFT, MAX_SHIFT)
