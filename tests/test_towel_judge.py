@@ -483,3 +483,37 @@ def test_a_lift_for_a_misaligned_towel_does_not_use_up_opening_a_folded_corner(m
     folding._corners = lambda: (corners := next(seen), corners[1].copy())
     reasons = [folding.align().detail.get("relaid_for") for _ in range(3)]
     assert reasons == ["misaligned", "a corner folded under", None]
+
+
+def test_an_aligned_towel_that_covers_less_than_it_showed_hanging_is_lifted_again(
+    monkeypatch,
+):
+    from types import SimpleNamespace
+
+    from clothlab.pipeline import towel_folding
+    from clothlab.pipeline.towel_folding import Folding, order_corners
+
+    rectangle = order_corners(
+        np.array([[-0.15, -0.25], [0.15, -0.25], [0.15, 0.25], [-0.15, 0.25]])
+    )
+    monkeypatch.setattr(towel_folding, "lay_down", lambda *args, **kwargs: (0.3, 0.5))
+    monkeypatch.setattr(towel_folding, "release_both", lambda cell: None)
+    cell = SimpleNamespace(
+        grasp_pair=lambda points, inset, reaches: [5, 5], coverage=lambda: 0.9, hang_height=0.73
+    )
+    for seen, relaid in ((0.10, True), (0.14, False)):  # hung open: 0.15 m^2
+        folding = Folding(cell, None, max_alignments=2)
+        folding.hung_area = 0.15
+
+        def corners(folding=folding, seen=seen):
+            folding._seen_area = seen
+            return rectangle, None
+
+        folding._corners = corners
+        first = folding.align()
+        assert first.ok and first.done is not relaid
+        assert first.detail["seen_over_hung"] == pytest.approx(seen / 0.15)
+        if relaid:
+            assert first.detail["relaid_for"] == "folded"
+            last = folding.align()  # the last attempt folds the towel as it lies
+            assert last.ok and last.done

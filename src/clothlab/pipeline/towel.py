@@ -144,8 +144,8 @@ def run_pipeline(
     Args:
         steps: A callable per stage of :data:`STAGES`, each returning its :class:`Outcome`.
         initial_coverage: Coverage of the crumpled towel [-], logged as Table 2's first row.
-        max_alignments: Most ``align`` attempts; a towel still misaligned after them is
-            folded as it is (best effort).
+        max_alignments: Most ``align`` attempts; a towel still misaligned after them ends
+            the trial (``other``).
     """
     missing = [s for s in STAGES if s not in steps]
     if missing:

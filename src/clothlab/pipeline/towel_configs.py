@@ -117,6 +117,10 @@ class FoldConfig:
         max_offset: Largest distance of the towel's centre from the table's centre [m].
         grasp_inset: Grasps lie this far inside the detected corners [m].
         arc_speed: Mean gripper speed along a fold arc [m/s].
+        relay_below: An aligned towel whose cloth the top camera sees covers less than
+            this fraction of the area it showed hanging open from the lift (the grasps' span
+            times its depth, about a tenth under its flat area) is lifted and laid down
+            again, up to the last alignment attempt [-].
         min_unfolded: Least coverage of the aligned towel before it is folded [-]: one that
             covers less still lies folded (a corner or an edge folded over), which the folds
             would stack into something other than a towel folded twice.
@@ -141,6 +145,7 @@ class FoldConfig:
     max_offset: float = 0.08
     grasp_inset: float = 0.01
     arc_speed: float = 0.2
+    relay_below: float = 0.9
     min_unfolded: float = 0.8
     halving_tolerance: float = 0.1
     corner_threshold: float = 0.1
@@ -154,6 +159,7 @@ class FoldConfig:
         require_at_least("max_offset", self.max_offset, 0.0, "[m]")
         require_at_least("grasp_inset", self.grasp_inset, 0.0, "[m]")
         require_above("arc_speed", self.arc_speed, 0.0, "[m/s]")
+        require_at_least("relay_below", self.relay_below, 0.0, "[-]")
         require_range("min_unfolded", self.min_unfolded, 0.0, 1.0, "[-]")
         require_range("halving_tolerance", self.halving_tolerance, 0.0, 1.0, "[-]")
         require_range("corner_threshold", self.corner_threshold, 0.0, 1.0, "[-]")

@@ -10,7 +10,8 @@
   lay-down can still end off centre (the towel hangs crooked, or lands a little short of its
   length), so each repeat moves the lay-down by how far off the last one ended. A towel
   whose fourth corner is only inferred (folded under) is lifted once by its other short
-  edge, so that the corner hangs open.
+  edge, so that the corner hangs open; one whose cloth the top camera sees covers less than
+  it showed hanging open from the lift (:attr:`FoldConfig.relay_below`) is lifted again too.
 - ``fold_1``: orthogonal to the long edges. The corners of one short edge are grasped 1 cm
   inside (the seed slides its grasps under the edges) and carried over the line halfway
   along the long edges by a dual-arm fold arc (:func:`clothlab.primitives.fold_arc`: the
@@ -214,7 +215,7 @@ class Folding:
         cell: TowelCell,
         detector: KeypointDetector | None,
         config: FoldConfig | None = None,
-        max_alignments: int = 3,
+        max_alignments: int = 4,
     ):
         self.cell = cell
         self.detector = detector
@@ -222,6 +223,10 @@ class Folding:
         self.max_alignments = max_alignments  # as :func:`clothlab.pipeline.towel.run_pipeline`
         self._alignments = 0  # align calls that found four corners
         self._opened = False  # whether an alignment lifted the towel to open a folded corner
+        #: [m^2] The towel's area as the robot saw it hanging open from the lift (span times
+        #: depth, :attr:`clothlab.pipeline.unfold_ir.Unfolding.hung_area`), if known.
+        self.hung_area: float | None = None
+        self._seen_area: float | None = None  # [m^2] the cloth the top camera saw last
         self.corners: np.ndarray | None = None  # the flat towel's, before fold 1
         self.stack: np.ndarray | None = None  # the stack's, before fold 2
         self._relaid = False  # whether the towel lies as an alignment laid it down
@@ -237,6 +242,7 @@ class Folding:
         found = corner_detections(
             self.cell, self.detector, config.corner_threshold, config.corner_candidates
         )
+        self._seen_area = float(np.count_nonzero(found.cloth)) / found.pixels_per_metre**2
         framed = framed_rectangle(found, config.inferred_weight)
         if framed is None:
             return None, None
@@ -261,16 +267,22 @@ class Folding:
         offset = float(np.linalg.norm(off_centre))
         detail = {"turn_deg": math.degrees(turn), "offset": offset}
         aligned = turn <= self.config.max_turn and offset <= self.config.max_offset
+        # Seen from above it covers less than it showed hanging open: it lies folded, and is
+        # lifted again (not as the last attempt).
+        lies_folded = (
+            self.hung_area is not None
+            and self._seen_area is not None
+            and self._seen_area < self.config.relay_below * self.hung_area
+        )
+        if self.hung_area and self._seen_area is not None:
+            detail["seen_over_hung"] = self._seen_area / self.hung_area
         # A corner only inferred is folded under (or detected out of place), and a fold's
         # grasp there closes on nothing: lifted by the other short edge it hangs open. Once
         # (a lift for a misaligned towel does not count), and not as the last attempt, which
         # must leave the towel aligned.
-        opening = (
-            inferred is not None
-            and not self._opened
-            and self._alignments < self.max_alignments
-        )
-        if aligned and not opening:
+        last = self._alignments >= self.max_alignments
+        opening = inferred is not None and not self._opened and not last
+        if aligned and not opening and (not lies_folded or last):
             coverage = self.cell.coverage()
             if coverage < self.config.min_unfolded:
                 # Judged from the simulator's state, as a jury would see it: folding a towel
@@ -279,7 +291,9 @@ class Folding:
                 return Outcome(False, "other", coverage, detail={**detail, "reason": reason})
             self.corners, self._corners_inferred = corners, inferred
             return Outcome(True, coverage=coverage, detail=detail)
-        detail["relaid_for"] = "misaligned" if not aligned else "a corner folded under"
+        detail["relaid_for"] = (
+            "misaligned" if not aligned else "a corner folded under" if opening else "folded"
+        )
         self._opened = self._opened or (aligned and opening)
         if self._relaid:
             # A lay-down that ended off centre tends to do so again: the next one corrects.

@@ -69,14 +69,19 @@ def hanging_depth(cell: TowelCell) -> float:
 
 def lay_down(
     cell: TowelCell, span: float, height: float, shift=(0.0, 0.0), stretch: bool = False
-) -> None:
+) -> tuple[float, float]:
     """Brings grippers 1 (left) and 0 (right) level ``span`` [m] apart at ``height`` [m] and
     sweeps the hanging towel down onto the table at 45 degrees, grasps leading, so that it
     lies flat behind them, centred on the table's middle moved by ``shift`` [m] ``(x, y)``.
     With ``stretch`` the grasps are first pulled apart until the edge between them is taut
     (:func:`stretch_apart`). The sweep starts :data:`LAY_CLEARANCE` above where the towel
     hangs to, and as far back as half that depth (the side camera's lowest point, not the
-    towel's size: an oblong towel may hang by either edge)."""
+    towel's size: an oblong towel may hang by either edge).
+
+    Returns:
+        ``(span, depth)``: how far apart the grasps held the towel before the sweep and how
+        far it hung below them [m] (its size as the robot saw it).
+    """
     x, y = HANG_XY[0] + shift[0], HANG_XY[1] + shift[1]
 
     def level(apart: float, hang: float) -> np.ndarray:  # grippers 1 and 0, shape (2, 3)
@@ -96,6 +101,7 @@ def lay_down(
     cell.move([1, 0], grasps, 1.0 + 2.0 * lowered)  # 0.5 m/s down at most
     cell.settle(1.0)
     cell.move([1, 0], grasps + [0.0, -drop, 0.03 - hang], 2.5)
+    return apart, depth
 
 
 def grasp_distance(cell: TowelCell) -> float:

@@ -48,7 +48,7 @@ def run_trial(
     edge_detector: KeypointDetector | TrueCorners | None = None,
     unfold: UnfoldConfig | None = None,
     fold: FoldConfig | None = None,
-    max_alignments: int = 3,
+    max_alignments: int = 4,
     on_stage: Callable[[str], None] | None = None,
     on_frame: Callable[[TowelCell], None] | None = None,
 ) -> tuple[Trial, TowelCell]:
@@ -92,6 +92,14 @@ def run_trial(
     stages.update(
         {name: getattr(folding, name) for name in ("align", "fold_1", "reposition", "fold_2")}
     )
+    lift = stages["lift_unfold"]
+
+    def lift_unfold():  # alignment compares what it sees with the towel's size as lifted
+        outcome = lift()
+        folding.hung_area = unfolding.hung_area
+        return outcome
+
+    stages["lift_unfold"] = lift_unfold
     if on_stage is not None:
         stages = {name: _announced(name, step, on_stage) for name, step in stages.items()}
     corners = cell.sim.mesh.corner_indices

@@ -89,6 +89,7 @@ class Unfolding:
         self.laid_ends: np.ndarray | None = None  # world points of the traced edge's ends
         self.trace_status: str | None = None  # how the trace stopped
         self.edge_corners: np.ndarray | None = None  # detected corners to lift by
+        self.hung_area: float | None = None  # [m^2] the lifted towel's span times its depth
 
     def _failed(self, failure: str, reason: str, **detail) -> Outcome:
         return Outcome(False, failure, detail={"reason": reason, **detail})
@@ -341,7 +342,10 @@ class Unfolding:
         # pulled apart until the edge is taut: detected on a crumpled edge, the corners lie
         # closer than the edge is long, and a slack edge hangs folded.
         lay_height = min(height, hanging_depth(cell) + 0.25)
-        lay_down(cell, span, lay_height, stretch=True)
+        span, depth = lay_down(cell, span, lay_height, stretch=True)
+        # Hanging open by one edge, the towel showed about its flat area (a tenth less: the
+        # grasps hold it inside its corners, and it sags).
+        self.hung_area = span * depth
         release_both(cell)
         return self._diverged() or Outcome(True, coverage=self.cell.coverage())
 
