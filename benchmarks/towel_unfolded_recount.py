@@ -9,6 +9,9 @@ same either way, so this re-count of an older result is what the stricter pipeli
 
     python benchmarks/towel_unfolded_recount.py benchmarks/results/towel_pipeline.json ... \
         [--min-unfolded 0.8] [--json PATH]
+
+The JSON's ``git_revision`` is the commit the re-count ran at; each row keeps the revision of
+the result it re-counts.
 """
 
 from __future__ import annotations
@@ -54,9 +57,10 @@ def main() -> None:
             f"(at {row['git_revision'][:7]})"
         )
     if args.json:
-        args.json.write_text(
-            json.dumps({"min_unfolded": args.min_unfolded, "results": counts}, indent=1) + "\n"
-        )
+        from clothlab.serialization import git_revision
+
+        written = {"git_revision": git_revision(), "min_unfolded": args.min_unfolded}
+        args.json.write_text(json.dumps({**written, "results": counts}, indent=1) + "\n")
         print(f"wrote {args.json}")
 
 
