@@ -269,13 +269,10 @@ class Folding:
         aligned = turn <= self.config.max_turn and offset <= self.config.max_offset
         # Seen from above it covers less than it showed hanging open: it lies folded, and is
         # lifted again (not as the last attempt).
-        lies_folded = (
-            self.hung_area is not None
-            and self._seen_area is not None
-            and self._seen_area < self.config.relay_below * self.hung_area
-        )
+        seen_over_hung = None
         if self.hung_area and self._seen_area is not None:
-            detail["seen_over_hung"] = self._seen_area / self.hung_area
+            seen_over_hung = detail["seen_over_hung"] = self._seen_area / self.hung_area
+        lies_folded = seen_over_hung is not None and seen_over_hung < self.config.relay_below
         # A corner only inferred is folded under (or detected out of place), and a fold's
         # grasp there closes on nothing: lifted by the other short edge it hangs open. Once
         # (a lift for a misaligned towel does not count), and not as the last attempt, which
