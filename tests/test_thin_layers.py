@@ -205,3 +205,31 @@ def test_a_pinch_takes_the_top_layer_or_as_many_layers_as_asked():
     assert counts[2][0] > 0 and counts[2][1] > 0, "two layers: both halves of the fold"
     with pytest.raises(ValueError, match="layers"):
         ClothSim(square(0.4, 15), grippers=1).close_grippers(layers=0)
+
+
+@pytest.mark.parametrize("self_friction", [0.4, 5.0])
+def test_a_corner_folded_over_a_hanging_towel_falls_open(self_friction):
+    # Hanging vertically, nothing presses a folded-over flap onto the towel, so Coulomb
+    # friction between the layers cannot hold it, however high its coefficient (contact that
+    # glued layers would keep the flap folded; the pipeline's lifts rely on it falling open).
+    sim = ClothSim(square(0.3, 13, Material(self_friction=self_friction)), grippers=2)
+    rest = sim.mesh.rest_positions - sim.mesh.rest_positions.mean(axis=0)
+    x = np.column_stack([rest, np.full(len(rest), 0.0015)])
+    beyond = rest[:, 0] - rest[:, 1] - 0.15  # the flap: past the line x - y = 0.15 [m]
+    flap = beyond > 0
+    x[flap, :2] += beyond[flap, None] * [-1.0, 1.0]  # mirrored across that line, on top
+    x[flap, 2] = 0.0045
+    sim.reset(x[None])
+    corners = sim.mesh.corner_indices
+    tip = corners[np.argmax(rest[corners, 0] - rest[corners, 1])]
+    held = corners[np.argsort(-rest[corners, 1])[:2]]  # the edge opposite the flap's corner
+    assert np.linalg.norm(x[tip, :2]) < 0.01, "the corner starts folded onto the middle"
+    grasps = sim.positions[:, held].copy()
+    sim.teleport_grippers(grasps)
+    assert np.all(sim.close_grippers() > 0)
+    lift = np.linspace(0.0, 1.0, 90)[:, None, None, None] * [0.0, 0.0, 0.8]
+    follow(sim, grasps[None] + lift)
+    sim.step(60)
+    assert not sim.diverged[0]
+    below = sim.gripper_positions[0, 0, 2] - sim.positions[0, tip, 2]
+    assert below > 0.27, f"the corner hangs {below:.3f} m below the grasps, not the 0.3 m side"
