@@ -4,11 +4,13 @@ simulation, scored the seed's way (seed ``003_6657a2c65b0f0622.txt``, Tables 1-2
 Trial ``i`` takes towel ``i mod 12`` of :data:`clothlab.cloth.towels.TOWELS` from crumpled
 start ``i div 12`` of the set with seed ``--seed`` (60 trials: 5 per towel, as the seed).
 Each trial runs the state machine once (:func:`clothlab.pipeline.towel_trial.run_trial`).
-Reported: ``end_to_end_success``, ``substeps`` (Table 1: each row counts the trials that got
-through the row before it), ``coverage`` (Table 2: mean coverage at each row over the trials
-that reached it, with their number), ``failures`` (trials ended by each failure mode), the
-fold quality per towel (rectangularity and corner spread after the second fold), the
-outcomes by the corners visible at the start (``by_visible_corners``) and every trial's log.
+Reported: ``end_to_end_success`` (and ``end_to_end_ci95``, its share's 95 % bootstrap
+interval over the trials: one set of 60 pins the rate down to about +-12 points),
+``substeps`` (Table 1: each row counts the trials that got through the row before it),
+``coverage`` (Table 2: mean coverage at each row over the trials that reached it, with their
+number), ``failures`` (trials ended by each failure mode), the fold quality per towel
+(rectangularity and corner spread after the second fold), the outcomes by the corners
+visible at the start (``by_visible_corners``) and every trial's log.
 """
 
 from __future__ import annotations
@@ -17,6 +19,8 @@ import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from clothlab.bench import Suite, git_revision
 from clothlab.checks import CommandConfig, require_flag, require_writable
@@ -86,6 +90,7 @@ class TowelPipelineBench(CommandConfig):
 
 def run_towel_pipeline_bench(args: TowelPipelineBench) -> dict:
     """Runs the trials and tabulates them."""
+    from clothlab.bench.fling import bootstrap_ci
     from clothlab.perception.keypoints import DEFAULT_WEIGHTS, KeypointDetector
     from clothlab.pipeline.towel import coverage_table, failure_counts, substep_table
     from clothlab.pipeline.towel_trial import crumpled_starts, run_trial, trial_towels
@@ -122,9 +127,11 @@ def run_towel_pipeline_bench(args: TowelPipelineBench) -> dict:
                 }
             )
     substeps = substep_table(trials)
+    successes = np.array([trial.success for trial in trials], dtype=float)
     return {
         "by_visible_corners": visibility_table(logs),
         "end_to_end_success": substeps.pop("end_to_end_success"),
+        "end_to_end_ci95": bootstrap_ci(successes, np.mean),
         "substeps": substeps,
         "coverage": coverage_table(trials),
         "failures": failure_counts(trials),
