@@ -129,7 +129,7 @@ def test_each_repeated_alignment_moves_the_lay_down_by_how_far_off_the_last_one_
     monkeypatch.setattr(
         towel_folding,
         "lay_down",
-        lambda cell, span, height, shift, stretch: shifts.append(np.array(shift)),
+        lambda cell, span, height, shift, stretch, swing_amplitude: shifts.append(np.array(shift)),
     )
     monkeypatch.setattr(towel_folding, "release_both", lambda cell: None)
     cell = SimpleNamespace(
@@ -517,3 +517,30 @@ def test_an_aligned_towel_that_covers_less_than_it_showed_hanging_is_lifted_agai
             assert first.detail["relaid_for"] == "folded"
             last = folding.align()  # the last attempt folds the towel as it lies
             assert last.ok and last.done
+
+
+def test_the_swing_moves_both_grasps_across_the_line_between_them_and_back():
+    from types import SimpleNamespace
+
+    from clothlab.pipeline.towel_configs import FoldConfig, UnfoldConfig
+    from clothlab.pipeline.towel_motions import SWING_CYCLES, swing
+
+    grips = np.array([[[0.2, 0.1, 0.6], [-0.2, 0.1, 0.6]]])  # grippers 0 and 1
+    moves = []
+    cell = SimpleNamespace(
+        sim=SimpleNamespace(gripper_positions=grips),
+        move=lambda grippers, targets, seconds: moves.append((grippers, targets.copy())),
+        settle=lambda seconds: None,
+    )
+    swing(cell, 0.0)
+    assert moves == []
+    swing(cell, 0.1)
+    assert len(moves) == 3 * SWING_CYCLES and all(g == [1, 0] for g, _ in moves)
+    offsets = np.array([targets - grips[0, [1, 0]] for _, targets in moves])
+    assert np.allclose(offsets[:, 0], offsets[:, 1]), "both grasps move together"
+    assert np.allclose(np.abs(offsets[:3, 0, 1]), [0.1, 0.1, 0.0]), "across the x line, by 0.1"
+    assert np.allclose(offsets[..., [0, 2]], 0.0) and np.allclose(offsets[-1], 0.0)
+    with pytest.raises(ValueError, match="swing"):
+        FoldConfig(swing=-0.1)
+    with pytest.raises(ValueError, match="swing"):
+        UnfoldConfig(swing=float("nan"))

@@ -54,6 +54,10 @@ class UnfoldConfig:
         stretch_traced: Before the lay-down after tracing, pull the grasps apart until the
             traced edge between them is taut (a 1 N pull, as a wrist force sensor reads it);
             otherwise they are held 0.9 of the way apart they were after tracing.
+        swing: Before the lay-down after the lift by the exposed edge, the hanging towel is
+            swung this far to either side across its plane, twice, so that a part folded up
+            against it swings open (:func:`clothlab.pipeline.towel_motions.swing`) [m]; 0:
+            no swing.
         tracing: The tactile servo's gains and stopping rules.
         sensor: The fingertip sensor.
     """
@@ -77,6 +81,7 @@ class UnfoldConfig:
     outline_tolerance: float = 0.02
     outline_score: float = 0.1
     stretch_traced: bool = True
+    swing: float = 0.1
     # A towel's corners are right angles; on the pipeline's 2.5 cm mesh the readings of a
     # crumpled edge kink by 45-50 degrees well before a corner.
     tracing: TracingConfig = field(
@@ -94,7 +99,7 @@ class UnfoldConfig:
             require_above(f"pinch_half_extents[{axis}]", value, 0.0, "[m]")
         for name in ("pretrace_depth", "corner_reach", "min_edge", "held_reach"):
             require_above(name, getattr(self, name), 0.0, "[m]")
-        for name in ("min_trace", "edge_offset", "corner_advance", "slip_reach"):
+        for name in ("min_trace", "edge_offset", "corner_advance", "slip_reach", "swing"):
             require_at_least(name, getattr(self, name), 0.0, "[m]")
         require_above("max_trace", self.max_trace, self.min_trace, "[m] (above min_trace)")
         require_range("exposed_outline", self.exposed_outline, 0.0, 1.0, "[-]")
@@ -136,6 +141,8 @@ class FoldConfig:
         inferred_weight: A rectangle completed from three detections wins over four
             detected corners where its outline score (the outline evidence along its sides
             times its fill of the towel), weighted by this, is higher [-], in [0, 1].
+        swing: Before each lay-down that aligns the towel, it is swung this far to either
+            side across its plane, twice, hanging from its short edge [m]; 0: no swing.
         square_ratio: A towel whose detected short edges are at least this fraction of its
             long ones is aligned with either pair of edges along the table's y axis [-]
             (the square towels' ratio is 1, the others' 0.35-0.71).
@@ -152,12 +159,14 @@ class FoldConfig:
     corner_candidates: int = 8
     inferred_reach: float = 0.08
     inferred_weight: float = 0.9
+    swing: float = 0.1
     square_ratio: float = 0.8
 
     def __post_init__(self) -> None:
         require_range("max_turn", self.max_turn, 0.0, 0.5 * math.pi, "[rad]")
         require_at_least("max_offset", self.max_offset, 0.0, "[m]")
         require_at_least("grasp_inset", self.grasp_inset, 0.0, "[m]")
+        require_at_least("swing", self.swing, 0.0, "[m]")
         require_above("arc_speed", self.arc_speed, 0.0, "[m/s]")
         require_at_least("relay_below", self.relay_below, 0.0, "[-]")
         require_range("min_unfolded", self.min_unfolded, 0.0, 1.0, "[-]")

@@ -310,7 +310,9 @@ class Folding:
         length = max(float(np.linalg.norm(corners[k] - corners[k - 1])) for k in range(4))
         height = min(self.cell.hang_height, length + 0.25)
         span = 0.9 * float(np.linalg.norm(edge[0] - edge[1]))  # then stretched taut
-        lay_down(self.cell, span, height, shift=self._shift, stretch=True)
+        lay_down(
+            self.cell, span, height, self._shift, stretch=True, swing_amplitude=self.config.swing
+        )
         release_both(self.cell)
         detail["shift"] = self._shift.tolist()
         return Outcome(True, coverage=self.cell.coverage(), done=False, detail=detail)

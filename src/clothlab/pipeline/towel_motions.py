@@ -21,6 +21,9 @@ LAY_CLEARANCE = 0.2
 #: How far each grasp moves outward per stretching step [m], and the step's length [s].
 STRETCH_STEP = 0.002
 STRETCH_STEP_SECONDS = 0.04
+#: A swing of the hanging towel: this many back-and-forth cycles of this period [s].
+SWING_CYCLES = 2
+SWING_PERIOD = 1.0
 
 
 def edge_tension(cell: TowelCell) -> float:
@@ -67,13 +70,39 @@ def hanging_depth(cell: TowelCell) -> float:
     return top - float(seen[:, 2].min()) if len(seen) else 0.0
 
 
+def swing(cell: TowelCell, amplitude: float) -> None:
+    """Swings grippers 0 and 1 together ``amplitude`` [m] to either side of where they are,
+    horizontally across the line between them (:data:`SWING_CYCLES` cycles of
+    :data:`SWING_PERIOD`), and lets the towel settle: folds that still hang closed after a
+    lift, held where the cloth lies on itself, swing open more often.
+    """
+    grips = cell.sim.gripper_positions[0, [1, 0]].copy()
+    line = grips[1] - grips[0]
+    line[2] = 0.0
+    norm = float(np.linalg.norm(line))
+    if amplitude <= 0.0 or norm < 1e-9:
+        return
+    across = amplitude * np.array([-line[1], line[0], 0.0]) / norm
+    for _ in range(SWING_CYCLES):
+        cell.move([1, 0], grips + across, 0.25 * SWING_PERIOD)
+        cell.move([1, 0], grips - across, 0.5 * SWING_PERIOD)
+        cell.move([1, 0], grips, 0.25 * SWING_PERIOD)
+    cell.settle(1.0)
+
+
 def lay_down(
-    cell: TowelCell, span: float, height: float, shift=(0.0, 0.0), stretch: bool = False
+    cell: TowelCell,
+    span: float,
+    height: float,
+    shift=(0.0, 0.0),
+    stretch: bool = False,
+    swing_amplitude: float = 0.0,
 ) -> tuple[float, float]:
     """Brings grippers 1 (left) and 0 (right) level ``span`` [m] apart at ``height`` [m] and
     sweeps the hanging towel down onto the table at 45 degrees, grasps leading, so that it
     lies flat behind them, centred on the table's middle moved by ``shift`` [m] ``(x, y)``.
-    With ``stretch`` the grasps are first pulled apart until the edge between them is taut
+    With ``swing_amplitude`` [m] above 0 the hanging towel is first swung (:func:`swing`);
+    with ``stretch`` the grasps are then pulled apart until the edge between them is taut
     (:func:`stretch_apart`). The sweep starts :data:`LAY_CLEARANCE` above where the towel
     hangs to, and as far back as half that depth (the side camera's lowest point, not the
     towel's size: an oblong towel may hang by either edge).
@@ -90,6 +119,7 @@ def lay_down(
     hang = height - 0.05
     cell.move([1, 0], level(span, hang), 1.5)
     cell.settle(1.0)
+    swing(cell, swing_amplitude)
     apart = stretch_apart(cell) if stretch else span
     depth = hanging_depth(cell)
     lowered = max(0.0, hang - (depth + LAY_CLEARANCE))
@@ -131,4 +161,5 @@ __all__ = [
     "lay_down",
     "release_both",
     "stretch_apart",
+    "swing",
 ]

@@ -342,7 +342,9 @@ class Unfolding:
         # pulled apart until the edge is taut: detected on a crumpled edge, the corners lie
         # closer than the edge is long, and a slack edge hangs folded.
         lay_height = min(height, hanging_depth(cell) + 0.25)
-        span, depth = lay_down(cell, span, lay_height, stretch=True)
+        span, depth = lay_down(
+            cell, span, lay_height, stretch=True, swing_amplitude=self.config.swing
+        )
         # Hanging open by one edge, the towel showed about its flat area (a tenth less: the
         # grasps hold it inside its corners, and it sags).
         self.hung_area = span * depth
