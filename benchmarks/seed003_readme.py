@@ -8,6 +8,10 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+import numpy as np
+
+from clothlab.bench.fling import bootstrap_ci
+
 DETECTOR_NAMES = {
     "net": "keypoint network (shipped, RGB only)",
     "mask-polygon": "mask polygon (engineered, ideal cloth mask)",
@@ -118,4 +122,51 @@ def towel_pipeline(load: Callable[[str], dict], revision: Callable[..., str]) ->
             f"| {corners} | {row['trials']} | {row['edge_exposed']} | {row['end_to_end']} |"
         )
     lines += ["", f"Measured at commit {revision(result, perfect)}."]
+    return "\n".join(lines)
+
+
+#: The towel-pipeline results of start sets 0-3, with the network and with perfect corners.
+START_SETS = {
+    0: ("towel_pipeline", "towel_pipeline_true_corners"),
+    1: ("towel_pipeline_seed1", "towel_pipeline_true_corners_seed1"),
+    2: ("towel_pipeline_seed2", "towel_pipeline_true_corners_seed2"),
+    3: ("towel_pipeline_seed3", "towel_pipeline_true_corners_seed3"),
+}
+
+
+def _rate(trials: list[dict]) -> str:
+    """Successes of ``trials`` as ``k/n (p %)`` and the share's 95 % bootstrap interval."""
+    success = np.array([trial["success"] for trial in trials], dtype=float)
+    low, high = bootstrap_ci(success, np.mean)
+    return f"{_share(int(success.sum()), len(success))} | {100 * low:.0f}-{100 * high:.0f} %"
+
+
+def towel_pipeline_sets(load: Callable[[str], dict], revision: Callable[..., str]) -> str:
+    """End-to-end success on each start set and on all four together, with the keypoint
+    network and with perfect edge corners, each with its 95 % bootstrap interval."""
+    lines = [
+        "| start set (`--seed`) | end to end | 95 % CI | corners detected | alignment "
+        "| end to end, perfect edge corners | 95 % CI |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    pooled: dict[str, list] = {"net": [], "perfect": []}
+    counts = np.zeros((2, 2), dtype=int)
+    results = []
+    for seed, (net_name, perfect_name) in START_SETS.items():
+        net, perfect = load(net_name), load(perfect_name)
+        results += [net, perfect]
+        pooled["net"] += net["trials"]
+        pooled["perfect"] += perfect["trials"]
+        steps = net["substeps"]
+        detected, aligned = steps["corner_keypoints_detected"], steps["alignment"]
+        counts += [detected, aligned]
+        lines.append(
+            f"| {seed} | {_rate(net['trials'])} | {_share(*detected)} | {_share(*aligned)} "
+            f"| {_rate(perfect['trials'])} |"
+        )
+    lines.append(
+        f"| all {len(pooled['net'])} | {_rate(pooled['net'])} | {_share(*counts[0])} "
+        f"| {_share(*counts[1])} | {_rate(pooled['perfect'])} |"
+    )
+    lines += ["", f"Measured at commit {revision(*results)}."]
     return "\n".join(lines)
