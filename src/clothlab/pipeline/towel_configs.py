@@ -55,9 +55,9 @@ class UnfoldConfig:
             traced edge between them is taut (a 1 N pull, as a wrist force sensor reads it);
             otherwise they are held 0.9 of the way apart they were after tracing.
         swing: Before the lay-down after the lift by the exposed edge, the hanging towel is
-            swung this far to either side across its plane, twice, so that a part folded up
-            against it swings open (:func:`clothlab.pipeline.towel_motions.swing`) [m]; 0:
-            no swing.
+            swung this far to either side across its plane, twice, so that folds that still
+            hang closed open more often (:func:`clothlab.pipeline.towel_motions.swing`) [m];
+            0: no swing.
         tracing: The tactile servo's gains and stopping rules.
         sensor: The fingertip sensor.
     """
