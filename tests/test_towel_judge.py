@@ -185,7 +185,7 @@ def test_the_outline_runs_straight_along_an_edge_but_not_across_the_towel():
 def test_a_square_towel_turned_a_quarter_is_aligned_and_an_oblong_one_is_not(
     width, length, degrees, expected
 ):
-    from clothlab.pipeline.towel_folding import order_corners, towel_turn
+    from clothlab.pipeline.towel_corners import order_corners, towel_turn
 
     half = 0.5 * np.array([[-width, -length], [width, -length], [width, length], [-width, length]])
     angle = np.radians(degrees)
@@ -195,7 +195,7 @@ def test_a_square_towel_turned_a_quarter_is_aligned_and_an_oblong_one_is_not(
 
 
 def test_the_four_corners_are_the_detections_the_outline_follows_not_the_strongest():
-    from clothlab.pipeline.towel_folding import outlined_quadrilateral
+    from clothlab.pipeline.towel_corners import outlined_quadrilateral
     from clothlab.pipeline.towel_views import CornerDetections
 
     cloth = np.zeros((100, 100), dtype=bool)
@@ -211,7 +211,7 @@ def test_the_four_corners_are_the_detections_the_outline_follows_not_the_stronge
 
 @pytest.mark.parametrize("missing", range(4))
 def test_three_corners_of_a_turned_rectangle_give_the_fourth(missing):
-    from clothlab.pipeline.towel_folding import completed_rectangle
+    from clothlab.pipeline.towel_corners import completed_rectangle
 
     turn = np.radians(25.0)
     rotation = np.array([[np.cos(turn), -np.sin(turn)], [np.sin(turn), np.cos(turn)]])
@@ -304,7 +304,8 @@ def test_the_corners_say_which_one_completes_a_rectangle_of_three(monkeypatch):
 
 def test_no_fold_arc_takes_a_gripper_below_its_lowest_grasp(monkeypatch):
     from clothlab.pipeline import towel_folding
-    from clothlab.pipeline.towel_folding import Folding, halving_fold, order_corners
+    from clothlab.pipeline.towel_corners import halving_fold, order_corners
+    from clothlab.pipeline.towel_folding import Folding
 
     cell = _flat_cell("napkin-40x40")
     corners = order_corners(cell.positions[cell.sim.mesh.corner_indices, :2])
@@ -378,7 +379,7 @@ def _towel_mask() -> tuple[np.ndarray, np.ndarray]:
 
 
 def test_four_detections_along_one_edge_are_a_sliver_not_the_towel():
-    from clothlab.pipeline.towel_folding import outlined_quadrilateral, quadrilateral_fill
+    from clothlab.pipeline.towel_corners import outlined_quadrilateral, quadrilateral_fill
 
     cloth, corners = _towel_mask()
     assert quadrilateral_fill(cloth, corners) == pytest.approx(1.0, abs=0.05)
@@ -392,7 +393,7 @@ def test_four_detections_along_one_edge_are_a_sliver_not_the_towel():
 
 
 def test_a_crease_detected_where_a_corner_is_folded_under_gives_way_to_the_completed_one():
-    from clothlab.pipeline.towel_folding import framed_rectangle
+    from clothlab.pipeline.towel_corners import framed_rectangle
 
     cloth, corners = _towel_mask()
     crease = np.array([[50.0, 60.0]])  # inside the towel, not its bottom-right corner
@@ -414,7 +415,8 @@ def test_an_aligned_towel_with_a_corner_folded_under_is_lifted_once_by_its_other
     from types import SimpleNamespace
 
     from clothlab.pipeline import towel_folding
-    from clothlab.pipeline.towel_folding import Folding, order_corners
+    from clothlab.pipeline.towel_corners import order_corners
+    from clothlab.pipeline.towel_folding import Folding
 
     rectangle = order_corners(
         np.array([[-0.15, -0.25], [0.15, -0.25], [0.15, 0.25], [-0.15, 0.25]])
@@ -446,7 +448,8 @@ def test_an_aligned_towel_that_still_lies_folded_is_not_folded_but_fails(monkeyp
     from types import SimpleNamespace
 
     from clothlab.pipeline.towel_configs import FoldConfig
-    from clothlab.pipeline.towel_folding import Folding, order_corners
+    from clothlab.pipeline.towel_corners import order_corners
+    from clothlab.pipeline.towel_folding import Folding
 
     rectangle = order_corners(
         np.array([[-0.15, -0.25], [0.15, -0.25], [0.15, 0.25], [-0.15, 0.25]])
@@ -468,7 +471,8 @@ def test_a_lift_for_a_misaligned_towel_does_not_use_up_opening_a_folded_corner(m
     from types import SimpleNamespace
 
     from clothlab.pipeline import towel_folding
-    from clothlab.pipeline.towel_folding import Folding, order_corners
+    from clothlab.pipeline.towel_corners import order_corners
+    from clothlab.pipeline.towel_folding import Folding
 
     rectangle = order_corners(
         np.array([[-0.15, -0.25], [0.15, -0.25], [0.15, 0.25], [-0.15, 0.25]])
@@ -491,7 +495,8 @@ def test_an_aligned_towel_that_covers_less_than_it_showed_hanging_is_lifted_agai
     from types import SimpleNamespace
 
     from clothlab.pipeline import towel_folding
-    from clothlab.pipeline.towel_folding import Folding, order_corners
+    from clothlab.pipeline.towel_corners import order_corners
+    from clothlab.pipeline.towel_folding import Folding
 
     rectangle = order_corners(
         np.array([[-0.15, -0.25], [0.15, -0.25], [0.15, 0.25], [-0.15, 0.25]])

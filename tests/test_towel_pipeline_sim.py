@@ -11,7 +11,7 @@ import pytest
 
 from clothlab.cloth.towels import towel
 from clothlab.perception.keypoints import KeypointDetector
-from clothlab.pipeline.towel_folding import halving_fold, order_corners
+from clothlab.pipeline.towel_corners import halving_fold, order_corners
 from clothlab.pipeline.towel_scene import TowelCell
 from clothlab.pipeline.towel_trial import PIPELINE_SPACING, crumpled_starts, run_trial
 from clothlab.pipeline.towel_views import plane_normal, silhouette_edge
