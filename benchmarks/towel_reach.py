@@ -10,8 +10,8 @@ so it is optimistic: a position it cannot reach is out of the arm's reach whatev
 does. Positions are pooled on a 2 cm grid per arm and stage.
 
 Reported per stage: the grid cells visited, the share of them the arm reaches, the highest
-point visited and the highest point reached [m]; per trial, the first stage that leaves the
-arms' reach; and how high above the hang point (the table's centre) each arm reaches at all.
+point visited [m]; per trial, the stages that leave the arms' reach (and per stage, in how many
+trials); and how high above the hang point (the table's centre) each arm reaches at all.
 
     python benchmarks/towel_reach.py --trials 12 --json benchmarks/results/towel_reach.json
 """
@@ -109,7 +109,7 @@ def visited_cells(towel, start, detector) -> tuple[dict, list[str]]:
 def _check_trial(towel, start, detector, reach: Reach, per_stage: dict) -> dict:
     """One trial's positions against the arms' reach, added to ``per_stage``."""
     cells, stages = visited_cells(towel, start, detector)
-    first_out = None
+    out_of_reach: list[str] = []
     for name in STAGES:
         for gripper, arm in ARM_OF_GRIPPER.items():
             visited = cells.get((name, gripper), set())
@@ -119,9 +119,9 @@ def _check_trial(towel, start, detector, reach: Reach, per_stage: dict) -> dict:
             row["reached"] += len(reached)
             if visited:
                 row["top"] = max(row["top"], max(c[2] for c in visited) * GRID)
-            if len(reached) < len(visited) and first_out is None:
-                first_out = name
-    return {"towel": towel.name, "stages": stages, "first_out_of_reach": first_out}
+            if len(reached) < len(visited) and name not in out_of_reach:
+                out_of_reach.append(name)
+    return {"towel": towel.name, "stages": stages, "out_of_reach": out_of_reach}
 
 
 def main(args: Args) -> dict:
@@ -160,7 +160,10 @@ def main(args: Args) -> dict:
             arm: reach.highest_above(arm, HANG_XY) for arm in reach.solvers
         },
         "stages": stages_out,
-        "trials_within_reach": sum(t["first_out_of_reach"] is None for t in trials),
+        "trials_within_reach": sum(not t["out_of_reach"] for t in trials),
+        "trials_out_of_reach_in": {
+            name: sum(name in t["out_of_reach"] for t in trials) for name in STAGES
+        },
         "trials": trials,
         "git_revision": revision,
         "machine": machine(),
@@ -170,6 +173,7 @@ def main(args: Args) -> dict:
             f"{name:16s} {row['cells']:5d} cells  {100 * row['share_reached']:5.1f} % reached  "
             f"highest {row['highest_visited']:.2f} m"
         )
+    print(f"trials that leave the arms' reach in each stage: {report['trials_out_of_reach_in']}")
     print(
         f"trials whose every position both arms reach: {report['trials_within_reach']} of "
         f"{len(trials)}; highest reach above the hang point: "
