@@ -14,6 +14,8 @@ point visited [m]; per trial, the stages that leave the arms' reach (and per sta
 trials); and how high above the hang point (the table's centre) each arm reaches at all.
 
     python benchmarks/towel_reach.py --trials 12 --json benchmarks/results/towel_reach.json
+    python benchmarks/towel_reach.py --trials 12 --hang-height 1.0 \
+        --json benchmarks/results/towel_reach_hang_1.0.json
 """
 
 from __future__ import annotations
@@ -49,6 +51,9 @@ class Args:
     """Start set, as for ``clothlab bench towel-pipeline --seed``."""
     rig: str = "dual_ur5"
     """Robot rig of :data:`clothlab.robots.ROBOTS`."""
+    hang_height: float = HANG_HEIGHT
+    """Height at which the grippers hold the towel up [m], as ``clothlab bench towel-pipeline
+    --hang-height``."""
     json: str | None = None
     """Also write the results as JSON to this file."""
 
@@ -87,7 +92,7 @@ class Reach:
         return round(low, 3)
 
 
-def visited_cells(towel, start, detector) -> tuple[dict, list[str]]:
+def visited_cells(towel, start, detector, hang_height: float) -> tuple[dict, list[str]]:
     """Runs one trial; the grid cells each gripper visited in each stage, and the stages."""
     cells: dict[tuple[str, int], set] = defaultdict(set)
     stage = {"name": STAGES[0]}
@@ -102,13 +107,15 @@ def visited_cells(towel, start, detector) -> tuple[dict, list[str]]:
     def on_stage(name: str) -> None:
         stage["name"] = name
 
-    trial, _ = run_trial(towel, start, detector, on_stage=on_stage, on_frame=on_frame)
+    trial, _ = run_trial(
+        towel, start, detector, on_stage=on_stage, on_frame=on_frame, hang_height=hang_height
+    )
     return cells, [name for name, _ in trial.stages]
 
 
-def _check_trial(towel, start, detector, reach: Reach, per_stage: dict) -> dict:
+def _check_trial(towel, start, detector, reach: Reach, per_stage: dict, hang_height) -> dict:
     """One trial's positions against the arms' reach, added to ``per_stage``."""
-    cells, stages = visited_cells(towel, start, detector)
+    cells, stages = visited_cells(towel, start, detector, hang_height)
     out_of_reach: list[str] = []
     for name in STAGES:
         for gripper, arm in ARM_OF_GRIPPER.items():
@@ -140,7 +147,9 @@ def main(args: Args) -> dict:
     with progress_bar(True, "trials", len(plan)) as advance:
         for towel, index in plan:
             trials.append(
-                _check_trial(towel, starts[towel.name][index], detector, reach, per_stage)
+                _check_trial(
+                    towel, starts[towel.name][index], detector, reach, per_stage, args.hang_height
+                )
             )
             advance(1)
     stages_out = {
@@ -154,8 +163,13 @@ def main(args: Args) -> dict:
         if row["cells"]
     }
     report = {
-        "config": {"trials": args.trials, "seed": args.seed, "rig": args.rig, "grid": GRID},
-        "hang_height": HANG_HEIGHT,
+        "config": {
+            "trials": args.trials,
+            "seed": args.seed,
+            "rig": args.rig,
+            "grid": GRID,
+            "hang_height": args.hang_height,
+        },
         "highest_reach_above_hang_point": {
             arm: reach.highest_above(arm, HANG_XY) for arm in reach.solvers
         },
@@ -177,7 +191,7 @@ def main(args: Args) -> dict:
     print(
         f"trials whose every position both arms reach: {report['trials_within_reach']} of "
         f"{len(trials)}; highest reach above the hang point: "
-        f"{report['highest_reach_above_hang_point']} m (the towel hangs at {HANG_HEIGHT} m)"
+        f"{report['highest_reach_above_hang_point']} m (the towel hangs at {args.hang_height} m)"
     )
     if args.json:
         with open(args.json, "w") as handle:

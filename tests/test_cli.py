@@ -96,6 +96,8 @@ def test_starts_command_prints_coverage(tmp_path, capsys):
         (["bench", "towel-pipeline", "--seed", "-1"], "--seed"),
         (["bench", "towel-pipeline", "--weights", "missing.npz"], "--weights"),
         (["bench", "towel-pipeline", "--edge-detector", "oracle"], "--edge-detector"),
+        (["bench", "towel-pipeline", "--hang-height", "0.3"], "--hang-height"),
+        (["bench", "towel-pipeline", "--hang-height", "nan"], "--hang-height"),
     ],
 )
 def test_bad_arguments_end_in_one_line_naming_the_flag(capsys, argv, flag):

@@ -244,3 +244,17 @@ def test_with_true_corners_the_exposed_edge_ends_at_a_corner(tmp_path):
     # The second corner is always one the oracle saw: a towel corner (the network's second
     # detection on the napkin of trial 1 lies 4 cm or more from every corner).
     assert all(second >= 0 for _, second in chosen)
+
+
+def test_the_hang_height_is_the_cells_and_checked():
+    from clothlab.bench.towel_pipeline import DEFAULT_HANG_HEIGHT
+    from clothlab.cloth.towels import TOWELS
+    from clothlab.pipeline.towel_scene import HANG_HEIGHT, TowelCell
+    from clothlab.pipeline.towel_trial import PIPELINE_SPACING, crumpled_starts
+
+    assert DEFAULT_HANG_HEIGHT == HANG_HEIGHT
+    towel = TOWELS[0]
+    start = crumpled_starts(towel, 1, 0)[0]
+    assert TowelCell.create(towel, start, PIPELINE_SPACING, 1.0).hang_height == 1.0
+    with pytest.raises(ValueError, match="hang_height"):
+        TowelCell.create(towel, start, PIPELINE_SPACING, 0.2)

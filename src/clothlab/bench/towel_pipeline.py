@@ -47,6 +47,9 @@ SEED_COVERAGE = {
 #: How ``--edge-detector`` may find the corners of the edge the unfolding exposed.
 EDGE_DETECTORS = ("net", "true-corners")
 SEED_FAILURES = {"grip_lost": 9, "failed_release": 6, "edge_not_exposed": 16}
+#: Default of ``--hang-height`` [m]: :data:`clothlab.pipeline.towel_scene.HANG_HEIGHT`
+#: (not imported here, which would load the simulator to parse a command line).
+DEFAULT_HANG_HEIGHT = 1.4
 
 
 @dataclass
@@ -64,6 +67,11 @@ class TowelPipelineBench(CommandConfig):
     folding use the network either way."""
     weights: Path | None = None
     """A `clothlab train keypoints` file to use instead of the shipped detector."""
+    hang_height: float = DEFAULT_HANG_HEIGHT
+    """Height at which the grippers hold the towel up [m], 0.5-2: 1.4, the largest towel's
+    diagonal and 15 cm to spare; floating grippers reach it, but the seed's two arms reach
+    about 1.0 m above the table's centre (benchmarks/towel_reach.py), where the long towels
+    touch the table while they hang."""
     json: str | None = None
     """Write the results as JSON to this path, or '-' for standard output."""
     progress: bool = True
@@ -85,6 +93,12 @@ class TowelPipelineBench(CommandConfig):
                 "must be a file written by `clothlab train keypoints`",
                 self.weights,
             )
+        require_flag(
+            "hang-height",
+            isinstance(self.hang_height, int | float) and 0.5 <= self.hang_height <= 2.0,
+            "must lie in [0.5, 2] m",
+            self.hang_height,
+        )
         require_writable("json", self.json)
 
 
@@ -111,7 +125,9 @@ def run_towel_pipeline_bench(args: TowelPipelineBench) -> dict:
     with progress_bar(args.progress, "towel pipeline", len(plan)) as advance:
         for n, (towel, index) in enumerate(plan):
             start = starts[towel.name][index]
-            trial, cell = run_trial(towel, start, detector, edge_detector=edge_detector)
+            trial, cell = run_trial(
+                towel, start, detector, edge_detector=edge_detector, hang_height=args.hang_height
+            )
             trials.append(trial)
             logs.append({"trial": n, "start": index, **trial.to_json()})
             advance(1)

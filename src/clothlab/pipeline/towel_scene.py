@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from clothlab.checks import require_range
 from clothlab.cloth.towels import Towel
 from clothlab.metrics import corner_visibility, exact_coverage
 from clothlab.primitives.execute import follow
@@ -81,13 +82,20 @@ class TowelCell:
     _renderers: dict = field(default_factory=dict)
 
     @classmethod
-    def create(cls, towel: Towel, positions: np.ndarray, spacing: float) -> TowelCell:
+    def create(
+        cls,
+        towel: Towel,
+        positions: np.ndarray,
+        spacing: float,
+        hang_height: float = HANG_HEIGHT,
+    ) -> TowelCell:
         """A cell with the towel at ``positions`` [m], shape (P, 3), on a mesh of
-        ``spacing`` [m]."""
+        ``spacing`` [m], held up at ``hang_height`` [m] (0.5-2 m above the table)."""
+        require_range("hang_height", hang_height, 0.5, 2.0, "[m]")
         grippers = [GripperSpec(radius=GRIP_RADIUS), GripperSpec(radius=GRIP_RADIUS)]
         sim = ClothSim(towel.spec(spacing), grippers=grippers)
         sim.reset(np.asarray(positions, dtype=float)[None])
-        cell = cls(towel, sim, HANG_HEIGHT)
+        cell = cls(towel, sim, float(hang_height))
         cell.park(0)
         cell.park(1)
         return cell

@@ -15,7 +15,7 @@ from clothlab.perception.keypoints import KeypointDetector
 from clothlab.pipeline.towel import Trial, run_pipeline
 from clothlab.pipeline.towel_folding import FoldConfig, Folding
 from clothlab.pipeline.towel_motions import release_both
-from clothlab.pipeline.towel_scene import TowelCell
+from clothlab.pipeline.towel_scene import HANG_HEIGHT, TowelCell
 from clothlab.pipeline.towel_views import TrueCorners
 from clothlab.pipeline.unfold_ir import UnfoldConfig, Unfolding
 
@@ -51,6 +51,7 @@ def run_trial(
     max_alignments: int = 4,
     on_stage: Callable[[str], None] | None = None,
     on_frame: Callable[[TowelCell], None] | None = None,
+    hang_height: float = HANG_HEIGHT,
 ) -> tuple[Trial, TowelCell]:
     """Runs the pipeline once on a towel lying at ``positions`` [m], shape (P, 3).
 
@@ -67,12 +68,15 @@ def run_trial(
         max_alignments: Most alignment attempts.
         on_stage: Called with each stage's name as it starts (a video's caption).
         on_frame: Called with the cell after every simulated frame (recording).
+        hang_height: Height at which a gripper holds the towel up [m]
+            (:data:`~clothlab.pipeline.towel_scene.HANG_HEIGHT`; the seed's arms reach
+            about 1.0 m above the table's centre, ``benchmarks/towel_reach.py``).
 
     Returns:
         ``(trial, cell)``: the logged trial (its stages' outcomes, coverage, timing in
         ``trial.extra``) and the cell in its final state.
     """
-    cell = TowelCell.create(towel, positions, PIPELINE_SPACING)
+    cell = TowelCell.create(towel, positions, PIPELINE_SPACING, hang_height)
     if on_frame is not None:
         cell.on_frame = lambda: on_frame(cell)
     unfolding = Unfolding(cell, detector if edge_detector is None else edge_detector, unfold)
