@@ -30,7 +30,12 @@ from seed000_readme import fling_v1  # noqa: E402
 from seed000_unfold_readme import unfold_air  # noqa: E402
 from seed001_readme import fold_table1, tiago_fold  # noqa: E402
 from seed002_tables import SEED_NAMES, SEED_TABLE1, SEED_TABLE2  # noqa: E402
-from seed003_readme import keypoints, towel_pipeline, towel_pipeline_sets  # noqa: E402
+from seed003_readme import (  # noqa: E402
+    keypoints,
+    towel_pipeline,
+    towel_pipeline_sets,
+    towel_reach,
+)
 from seed004_readme import pick  # noqa: E402
 
 SUCCESS_COVERAGE = 0.95  # FlattenConfig.success_coverage of the runs
@@ -312,6 +317,7 @@ TABLES: dict[str, Callable[[], str]] = {
     "keypoints": lambda: keypoints(load, _revision),
     "towel-pipeline": lambda: towel_pipeline(load, _revision),
     "towel-pipeline-sets": lambda: towel_pipeline_sets(load, _revision),
+    "towel-reach": lambda: towel_reach(load, _revision),
 }
 
 

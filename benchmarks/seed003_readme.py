@@ -1,7 +1,10 @@
-"""README table of seed 003's parts: the towel-corner keypoint detector on held-out images.
+"""README tables of seed 003's parts: the towel-corner keypoint detector on held-out images,
+the towel pipeline on each start set, and the pipeline's positions against the seed's arms'
+reach.
 
 Rendered by ``benchmarks/readme_tables.py`` from ``benchmarks/results/keypoints_<D>.json``
-(``clothlab bench keypoints --detector D --json ...``).
+(``clothlab bench keypoints --detector D --json ...``), ``towel_pipeline*.json``
+(``clothlab bench towel-pipeline``) and ``towel_reach*.json`` (``benchmarks/towel_reach.py``).
 """
 
 from __future__ import annotations
@@ -168,5 +171,70 @@ def towel_pipeline_sets(load: Callable[[str], dict], revision: Callable[..., str
         f"| all {len(pooled['net'])} | {_rate(pooled['net'])} | {_share(*counts[0])} "
         f"| {_share(*counts[1])} | {_rate(pooled['perfect'])} |"
     )
+    lines += ["", f"Measured at commit {revision(*results)}."]
+    return "\n".join(lines)
+
+
+#: Hang heights [m] of the reach comparison and their result files' suffix.
+HANG_RUNS = {1.4: "", 1.0: "_hang_1.0"}
+#: The pipeline's stages in the reach table, in order.
+REACH_STAGES = (
+    "grasp_highest",
+    "grasp_lowest",
+    "trace",
+    "lay_down_traced",
+    "grasp_edge",
+    "lift_unfold",
+    "align",
+    "fold_1",
+    "fold_2",
+)
+
+
+def towel_reach(load: Callable[[str], dict], revision: Callable[..., str]) -> str:
+    """Per stage, the share of the positions the floating grippers took that seed 003's two
+    arms reach and the trials that leave their reach, with the towel held up at 1.4 and at
+    1.0 m; then the end-to-end success on each start set at both heights."""
+    reach = {height: load(f"towel_reach{suffix}") for height, suffix in HANG_RUNS.items()}
+    heights = list(HANG_RUNS)
+    lines = [
+        "| stage | "
+        + " | ".join(f"reached, {h} m | trials out of reach, {h} m" for h in heights)
+        + " |",
+        "|---|" + "---|---|" * len(heights),
+    ]
+    for stage in REACH_STAGES:
+        cells = []
+        for height in heights:
+            result = reach[height]
+            row = result["stages"].get(stage)
+            share = "-" if row is None else f"{100 * row['share_reached']:.0f} %"
+            out = result["trials_out_of_reach_in"][stage]
+            cells += [share, f"{out}/{len(result['trials'])}"]
+        lines.append(f"| {stage} | " + " | ".join(cells) + " |")
+    within = [
+        f"- | {reach[h]['trials_within_reach']}/{len(reach[h]['trials'])} within" for h in heights
+    ]
+    lines.append("| whole trial | " + " | ".join(within) + " |")
+    lines += [
+        "",
+        "| start set (`--seed`) | "
+        + " | ".join(f"end to end, {h} m | 95 % CI" for h in heights)
+        + " |",
+        "|---|" + "---|---|" * len(heights),
+    ]
+    results = list(reach.values())
+    pooled: dict[float, list] = {h: [] for h in heights}
+    for seed, (net_name, _) in START_SETS.items():
+        cells = []
+        for height in heights:
+            suffix = HANG_RUNS[height]
+            run = load(f"towel_pipeline{suffix}_seed{seed}" if suffix else net_name)
+            results.append(run)
+            pooled[height] += run["trials"]
+            cells.append(_rate(run["trials"]))
+        lines.append(f"| {seed} | " + " | ".join(cells) + " |")
+    total = len(pooled[heights[0]])
+    lines.append(f"| all {total} | " + " | ".join(_rate(pooled[h]) for h in heights) + " |")
     lines += ["", f"Measured at commit {revision(*results)}."]
     return "\n".join(lines)
