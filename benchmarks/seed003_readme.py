@@ -177,18 +177,6 @@ def towel_pipeline_sets(load: Callable[[str], dict], revision: Callable[..., str
 
 #: Hang heights [m] of the reach comparison and their result files' suffix.
 HANG_RUNS = {1.4: "", 1.0: "_hang_1.0"}
-#: The pipeline's stages in the reach table, in order.
-REACH_STAGES = (
-    "grasp_highest",
-    "grasp_lowest",
-    "trace",
-    "lay_down_traced",
-    "grasp_edge",
-    "lift_unfold",
-    "align",
-    "fold_1",
-    "fold_2",
-)
 
 
 def towel_reach(load: Callable[[str], dict], revision: Callable[..., str]) -> str:
@@ -203,7 +191,13 @@ def towel_reach(load: Callable[[str], dict], revision: Callable[..., str]) -> st
         + " |",
         "|---|" + "---|---|" * len(heights),
     ]
-    for stage in REACH_STAGES:
+    # The stages in the pipeline's order (the JSON's per-trial counts) in which a gripper moved.
+    stages = [
+        stage
+        for stage in reach[heights[0]]["trials_out_of_reach_in"]
+        if any(stage in reach[h]["stages"] for h in heights)
+    ]
+    for stage in stages:
         cells = []
         for height in heights:
             result = reach[height]

@@ -30,7 +30,7 @@ import tyro
 from clothlab.perception.keypoints import KeypointDetector
 from clothlab.pipeline.towel import STAGES
 from clothlab.pipeline.towel_scene import HANG_HEIGHT, HANG_XY, PARKED, TowelCell
-from clothlab.pipeline.towel_trial import crumpled_starts, run_trial, trial_towels
+from clothlab.pipeline.towel_trial import run_trial, trial_starts
 from clothlab.progress import progress_bar
 from clothlab.robots.ik import IKConfig, IKSolver, PoseTarget
 from clothlab.robots.scene import RobotScene
@@ -68,13 +68,16 @@ class Reach:
         }
         self.cache: dict[tuple[str, tuple[int, int, int]], bool] = {}
 
+    def _solves(self, arm: str, point: np.ndarray) -> bool:
+        """Whether the arm's TCP reaches ``point`` [m] (the same restarts for every point)."""
+        solver = self.solvers[arm]
+        solver.reseed(0)
+        return bool(solver.solve([PoseTarget(arm, point)]).success)
+
     def reaches(self, arm: str, cell: tuple[int, int, int]) -> bool:
         key = (arm, cell)
         if key not in self.cache:
-            solver = self.solvers[arm]
-            solver.reseed(0)
-            point = np.asarray(cell, dtype=float) * GRID
-            self.cache[key] = bool(solver.solve([PoseTarget(arm, point)]).success)
+            self.cache[key] = self._solves(arm, np.asarray(cell, dtype=float) * GRID)
         return self.cache[key]
 
     def highest_above(self, arm: str, xy, top: float = 2.0) -> float:
@@ -82,10 +85,7 @@ class Reach:
         low, high = 0.0, top
         while high - low > 0.01:
             middle = 0.5 * (low + high)
-            solver = self.solvers[arm]
-            solver.reseed(0)
-            target = PoseTarget(arm, np.array([xy[0], xy[1], middle]))
-            if solver.solve([target]).success:
+            if self._solves(arm, np.array([xy[0], xy[1], middle])):
                 low = middle
             else:
                 high = middle
@@ -136,21 +136,12 @@ def main(args: Args) -> dict:
 
     revision = git_revision()
     reach, detector = Reach(args.rig), KeypointDetector.load()
-    plan = trial_towels(args.trials)
-    starts: dict[str, np.ndarray] = {}
-    for towel, _ in plan:
-        if towel.name not in starts:
-            count = sum(t.name == towel.name for t, _ in plan)
-            starts[towel.name] = crumpled_starts(towel, count, args.seed)
+    plan = trial_starts(args.trials, args.seed)
     per_stage: dict[str, dict] = defaultdict(lambda: {"cells": 0, "reached": 0, "top": 0.0})
     trials = []
     with progress_bar(True, "trials", len(plan)) as advance:
-        for towel, index in plan:
-            trials.append(
-                _check_trial(
-                    towel, starts[towel.name][index], detector, reach, per_stage, args.hang_height
-                )
-            )
+        for towel, _, start in plan:
+            trials.append(_check_trial(towel, start, detector, reach, per_stage, args.hang_height))
             advance(1)
     stages_out = {
         name: {

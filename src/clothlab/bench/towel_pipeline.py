@@ -107,24 +107,18 @@ def run_towel_pipeline_bench(args: TowelPipelineBench) -> dict:
     from clothlab.bench.fling import bootstrap_ci
     from clothlab.perception.keypoints import DEFAULT_WEIGHTS, KeypointDetector
     from clothlab.pipeline.towel import coverage_table, failure_counts, substep_table
-    from clothlab.pipeline.towel_trial import crumpled_starts, run_trial, trial_towels
+    from clothlab.pipeline.towel_trial import run_trial, trial_starts
     from clothlab.pipeline.towel_views import TrueCorners
     from clothlab.progress import progress_bar
 
     revision = git_revision()
     detector = KeypointDetector.load(args.weights or DEFAULT_WEIGHTS)
     edge_detector = TrueCorners() if args.edge_detector == "true-corners" else None
-    plan = trial_towels(args.trials)
-    starts: dict[str, Any] = {}
-    for towel, _ in plan:
-        if towel.name not in starts:
-            count = sum(t.name == towel.name for t, _ in plan)
-            starts[towel.name] = crumpled_starts(towel, count, args.seed)
+    plan = trial_starts(args.trials, args.seed)
     trials, logs = [], []
     began = time.perf_counter()
     with progress_bar(args.progress, "towel pipeline", len(plan)) as advance:
-        for n, (towel, index) in enumerate(plan):
-            start = starts[towel.name][index]
+        for n, (towel, index, start) in enumerate(plan):
             trial, cell = run_trial(
                 towel, start, detector, edge_detector=edge_detector, hang_height=args.hang_height
             )

@@ -40,6 +40,18 @@ def trial_towels(trials: int) -> list[tuple[Towel, int]]:
     return [(TOWELS[i % len(TOWELS)], i // len(TOWELS)) for i in range(trials)]
 
 
+def trial_starts(trials: int, seed: int) -> list[tuple[Towel, int, np.ndarray]]:
+    """Each trial's towel, start index and crumpled start [m], shape (P, 3), from the start
+    set with ``seed`` (:func:`trial_towels`, :func:`crumpled_starts`)."""
+    plan = trial_towels(trials)
+    starts: dict[str, np.ndarray] = {}
+    for towel, _ in plan:
+        if towel.name not in starts:
+            count = sum(t.name == towel.name for t, _ in plan)
+            starts[towel.name] = crumpled_starts(towel, count, seed)
+    return [(towel, index, starts[towel.name][index]) for towel, index in plan]
+
+
 def run_trial(
     towel: Towel,
     positions: np.ndarray,
