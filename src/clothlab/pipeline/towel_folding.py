@@ -49,7 +49,6 @@ from clothlab.pipeline.towel_corners import (
 from clothlab.pipeline.towel_motions import lay_down, release_both
 from clothlab.pipeline.towel_scene import HANG_XY, REGRASP_REACH, TowelCell
 from clothlab.pipeline.towel_views import corner_detections
-from clothlab.primitives.execute import follow
 from clothlab.primitives.fold_arcs import arc_duration, fold_arc, fold_retreat
 from clothlab.render import Camera, Renderer
 
@@ -168,21 +167,56 @@ class Folding:
         detail["shift"] = self._shift.tolist()
         return Outcome(True, coverage=self.cell.coverage(), done=False, detail=detail)
 
+    def _inset(self, grasps: np.ndarray, line: tuple) -> np.ndarray:
+        """Grasp points inside the corners ``grasps`` (2, 2) [m], towards the fold line's
+        middle."""
+        middle = 0.5 * (line[0] + line[1])
+        toward = middle - grasps
+        toward /= np.linalg.norm(toward, axis=1, keepdims=True)
+        return grasps + self.config.grasp_inset * toward
+
+    def _halving(self, corners: np.ndarray, axes: list[np.ndarray]) -> tuple[np.ndarray, tuple]:
+        """The fold that halves ``corners`` along the first of ``axes``
+        (:func:`halving_fold`), unless the grippers reach more of the arc of another: along
+        an axis the other way, or along the next axis either way (the arms: a far edge can
+        lie out of their reach where the near one lies within). Floating grippers reach
+        every arc, so they take the first."""
+        best, best_share = None, -1.0
+        for axis in axes:
+            for sign in (1.0, -1.0):
+                plan = halving_fold(corners, sign * np.asarray(axis, dtype=float))
+                share = self.cell.reach_share(self._planned_arc(*plan))
+                if share >= 1.0:
+                    return plan
+                if share > best_share:
+                    best, best_share = plan, share
+        return best
+
+    def _planned_arc(self, grasps: np.ndarray, line: tuple, frames: int = 24) -> np.ndarray:
+        """The fold arc of grippers 1 and 0 [m], shape (frames, 2, 3), as planned before
+        the grasps: from the grasp points on the cloth's surface."""
+        points = self._inset(grasps, line)
+        surface = self.cell.sim.surface_height(points[None], 0.02)[0]
+        middle = 0.5 * (line[0] + line[1])
+        height = float(self.cell.sim.surface_height(middle[None, None], 0.05)[0, 0])
+        held = np.column_stack([points, surface])
+        direction = np.append(line[1] - line[0], 0.0)
+        path = fold_arc(held, np.array([*line[0], height]), direction, frames)
+        path[..., 2] = np.maximum(path[..., 2], held[:, 2].min())
+        return path
+
     def _fold(
         self, grasps: np.ndarray, line: tuple, layers: int, inferred: np.ndarray | None = None
     ) -> Outcome:
         cell = self.cell
         before = cell.coverage()
-        # Grasp inside the corners, towards the fold line's middle.
         middle = 0.5 * (line[0] + line[1])
-        toward = middle - grasps
-        toward /= np.linalg.norm(toward, axis=1, keepdims=True)
-        points = grasps + self.config.grasp_inset * toward
+        points = self._inset(grasps, line)
         reaches = self._reaches(grasps, inferred)
         counts = self.cell.grasp_pair(points, self.config.grasp_inset, layers, reaches)
         if min(counts) == 0:
             return Outcome(False, "grip_lost", detail={"grasped": counts})
-        held = cell.sim.gripper_positions[0][[1, 0]]
+        held = cell.gripper_positions()[[1, 0]]
         height = float(cell.sim.surface_height(middle[None, None], 0.05)[0, 0])
         point = np.array([line[0][0], line[0][1], height])
         direction = np.append(line[1] - line[0], 0.0)
@@ -199,10 +233,10 @@ class Folding:
         # below it, under the table, and drags the towel through it: no gripper goes lower
         # than the lowest grasp.
         path[..., 2] = np.maximum(path[..., 2], held[:, 2].min())
-        follow(cell.sim, path[:, None], [1, 0], on_frame=cell._count)
+        cell.follow(path, [1, 0])
         lower = max(float(path[-1, :, 2].mean() - height) - 0.005, 0.0)
         retreat = fold_retreat(path[-1], point, direction, 0.0, 30, lower=lower)
-        follow(cell.sim, retreat[:, None], [1, 0], on_frame=cell._count)
+        cell.follow(retreat, [1, 0])
         cell.park(0)
         cell.park(1)
         cell.settle(1.0)
@@ -222,8 +256,12 @@ class Folding:
         corners = self.corners
         if corners is None:
             return Outcome(False, "keypoint_miss", detail={"reason": "fewer than 4 corners"})
-        _, b, c, _ = corners
-        grasps, line = halving_fold(corners, c - b)
+        a, b, c, d = corners
+        axes = [c - b]
+        short = np.linalg.norm(b - a) + np.linalg.norm(d - c)
+        if short >= self.config.square_ratio * (np.linalg.norm(c - b) + np.linalg.norm(a - d)):
+            axes.append(b - a)  # a square's fold 1 may halve either pair of edges
+        grasps, line = self._halving(corners, axes)
         return self._fold(grasps, line, layers=1, inferred=self._corners_inferred)
 
     def reposition(self) -> Outcome:
@@ -235,7 +273,7 @@ class Folding:
 
     def fold_2(self) -> Outcome:
         a, b, _, _ = self.corners
-        grasps, line = halving_fold(self.stack, b - a)
+        grasps, line = self._halving(self.stack, [b - a])
         outcome = self._fold(grasps, line, layers=2, inferred=self._stack_inferred)
         detail = {**outcome.detail, **self.quality()}
         return Outcome(outcome.ok, outcome.failure, outcome.coverage, detail=detail)

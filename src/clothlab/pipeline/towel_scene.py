@@ -158,11 +158,25 @@ class TowelCell:
         """Frames of ``seconds`` [s], at least 1."""
         return max(1, int(round(seconds / self.sim.config.frame_dt)))
 
+    def gripper_positions(self) -> np.ndarray:
+        """Where grippers 0 and 1 are [m], shape (2, 3)."""
+        return self.sim.gripper_positions[0].copy()
+
     def move(self, grippers: list[int], targets: np.ndarray, seconds: float) -> None:
         """Minimum-jerk moves of ``grippers`` to ``targets`` [m], shape (len(grippers), 3)."""
         start = self.sim.gripper_positions[:, grippers]
         path = minimum_jerk(start, np.asarray(targets, dtype=float)[None], self.frames_for(seconds))
         follow(self.sim, path, grippers, on_frame=self._count)
+
+    def reach_share(self, path: np.ndarray, grippers: tuple[int, int] = (1, 0)) -> float:
+        """The share of the waypoints [m], shape (frames, 2, 3), of ``grippers`` they can
+        reach: 1 for floating grippers."""
+        return 1.0
+
+    def follow(self, path: np.ndarray, grippers: list[int]) -> None:
+        """Moves ``grippers`` through one waypoint per frame [m], shape
+        (frames, len(grippers), 3)."""
+        follow(self.sim, np.asarray(path, dtype=float)[:, None], grippers, on_frame=self._count)
 
     def _count(self) -> None:
         self.frames += 1
@@ -175,9 +189,13 @@ class TowelCell:
         positions[0, gripper] = position
         self.sim.teleport_grippers(positions)
 
+    def open(self, gripper: int) -> None:
+        """Opens a gripper where it is (it lets go of what it holds)."""
+        self.sim.open_grippers([gripper])
+
     def park(self, gripper: int) -> None:
         """Opens a gripper and puts it out of the way."""
-        self.sim.open_grippers([gripper])
+        self.open(gripper)
         self.teleport(gripper, PARKED[gripper])
 
     def grasp(
