@@ -29,14 +29,13 @@ import tyro
 
 from clothlab.perception.keypoints import KeypointDetector
 from clothlab.pipeline.towel import STAGES
+from clothlab.pipeline.towel_arms import ARM_OF_GRIPPER
 from clothlab.pipeline.towel_scene import HANG_HEIGHT, HANG_XY, PARKED, TowelCell
 from clothlab.pipeline.towel_trial import run_trial, trial_starts
 from clothlab.progress import progress_bar
 from clothlab.robots.ik import IKConfig, IKSolver, PoseTarget
 from clothlab.robots.scene import RobotScene
 
-#: The pipeline's grippers and the rig's arms that would carry them.
-ARM_OF_GRIPPER = {0: "right", 1: "left"}
 #: Grid on which visited positions are pooled [m].
 GRID = 0.02
 

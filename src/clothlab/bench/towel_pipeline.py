@@ -72,6 +72,10 @@ class TowelPipelineBench(CommandConfig):
     diagonal and 15 cm to spare; floating grippers reach it, but the seed's two arms reach
     about 1.0 m above the table's centre (benchmarks/towel_reach.py), where the long towels
     touch the table while they hang."""
+    fold_arms: bool = False
+    """Hand the aligned towel to the robot layer's two UR5 arms (seed 003's rig, dual_ur5)
+    for the two folds: grasps planned and arcs tracked with IK, the arms' fingers colliding
+    with the cloth. The stages before run on floating grippers as without the flag."""
     json: str | None = None
     """Write the results as JSON to this path, or '-' for standard output."""
     progress: bool = True
@@ -120,7 +124,12 @@ def run_towel_pipeline_bench(args: TowelPipelineBench) -> dict:
     with progress_bar(args.progress, "towel pipeline", len(plan)) as advance:
         for n, (towel, index, start) in enumerate(plan):
             trial, cell = run_trial(
-                towel, start, detector, edge_detector=edge_detector, hang_height=args.hang_height
+                towel,
+                start,
+                detector,
+                edge_detector=edge_detector,
+                hang_height=args.hang_height,
+                fold_arms=args.fold_arms,
             )
             trials.append(trial)
             logs.append({"trial": n, "start": index, **trial.to_json()})

@@ -64,6 +64,7 @@ def run_trial(
     on_stage: Callable[[str], None] | None = None,
     on_frame: Callable[[TowelCell], None] | None = None,
     hang_height: float = HANG_HEIGHT,
+    fold_arms: bool = False,
 ) -> tuple[Trial, TowelCell]:
     """Runs the pipeline once on a towel lying at ``positions`` [m], shape (P, 3).
 
@@ -83,10 +84,15 @@ def run_trial(
         hang_height: Height at which a gripper holds the towel up [m]
             (:data:`~clothlab.pipeline.towel_scene.HANG_HEIGHT`; the seed's arms reach
             about 1.0 m above the table's centre, ``benchmarks/towel_reach.py``).
+        fold_arms: Hand the aligned towel to the robot layer's two arms for the folds
+            (stages ``fold_1`` to ``fold_2``; :class:`~clothlab.pipeline.towel_arms.ArmTowelCell`):
+            the stages on the table, which the arms reach. What they could not do is
+            logged in ``trial.extra["arms"]``.
 
     Returns:
         ``(trial, cell)``: the logged trial (its stages' outcomes, coverage, timing in
-        ``trial.extra``) and the cell in its final state.
+        ``trial.extra``) and the cell in its final state (the arms' cell once the folds
+        began on them).
     """
     cell = TowelCell.create(towel, positions, PIPELINE_SPACING, hang_height)
     if on_frame is not None:
@@ -116,6 +122,9 @@ def run_trial(
         return outcome
 
     stages["lift_unfold"] = lift_unfold
+    cells = [cell]
+    if fold_arms:
+        stages["fold_1"] = _on_arms(stages["fold_1"], folding, cells, on_frame)
     if on_stage is not None:
         stages = {name: _announced(name, step, on_stage) for name, step in stages.items()}
     corners = cell.sim.mesh.corner_indices
@@ -125,10 +134,32 @@ def run_trial(
     trial.extra = {
         "towel": towel.name,
         "visible_corners_initially": visible,
-        "frames": cell.frames,
+        "frames": cells[-1].frames,
         "seconds": time.perf_counter() - began,
     }
-    return trial, cell
+    if fold_arms:
+        stats = getattr(cells[-1], "stats", None)
+        trial.extra["arms"] = None if stats is None else stats.to_json()
+    return trial, cells[-1]
+
+
+def _on_arms(fold_1, folding: Folding, cells: list, on_frame):
+    """``fold_1`` after the towel is handed, as it lies, to the arms' cell (appended to
+    ``cells``), on which the later stages run too."""
+
+    def run():
+        from clothlab.pipeline.towel_arms import ArmTowelCell
+
+        if isinstance(cells[-1], ArmTowelCell):
+            return fold_1()
+        arms = ArmTowelCell.from_cell(cells[-1])
+        if on_frame is not None:
+            arms.on_frame = lambda: on_frame(arms)
+        folding.cell = arms
+        cells.append(arms)
+        return fold_1()
+
+    return run
 
 
 def _announced(name: str, step, on_stage):
