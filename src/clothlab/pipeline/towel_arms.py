@@ -174,10 +174,17 @@ class ArmTowelCell(TowelCell):
 
     def follow(self, path: np.ndarray, grippers: list[int]) -> None:
         """Tracks fingertip waypoints [m], shape (frames, len(grippers), 3), with IK every
-        frame; the fingertips keep their rotation, or, where no pose with it is found, only
-        their position (the wrist turns; :attr:`ArmStats.turned`)."""
+        frame, never lower than :data:`CLEARANCE` above the table; the fingertips keep their
+        rotation, or, where no pose with it is found, only their position (the wrist turns;
+        :attr:`ArmStats.turned`)."""
         controller, scene = self.controller, self.scene
-        for waypoint in np.asarray(path, dtype=float):
+        path = np.array(path, dtype=float)
+        # Fingertips driven into the table would press the cloth under them through it (a
+        # retreat lowers two grippers by their mean height above the stack: the lower one
+        # reached the table in a trial of start set 0).
+        floor = float(self.sim.table_heights[0]) + CLEARANCE
+        path[..., 2] = np.maximum(path[..., 2], floor)
+        for waypoint in path:
             targets = scene.q_target.copy()
             for gripper, point in zip(grippers, waypoint, strict=True):
                 arm = ARM_OF_GRIPPER[gripper]
