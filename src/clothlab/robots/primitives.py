@@ -28,7 +28,7 @@ from clothlab.robots.ik import (
     relax_rotation,
     relaxation_offsets,
 )
-from clothlab.robots.planning import MotionPlanner
+from clothlab.robots.planning import MotionPlanner, PlanConfig
 
 #: Seed 001: pre-pick and pre-place poses are 0.15 m above the points.
 APPROACH_HEIGHT = 0.15
@@ -130,6 +130,11 @@ class ArmController:
             from the last solution without restarts, as a jump to another IK branch would
             swing the arm through the workspace.
         on_frame: Called after every simulated frame (recording).
+        plan_config: Settings of the free-space planners (default: :class:`PlanConfig`'s).
+        plan_seed: Where set, OMPL's generator is reseeded before each plan (``plan_seed``,
+            then ``plan_seed + 1``, ...), so that the plans do not depend on the plans made
+            before in the process (with a ``max_checks`` budget in ``plan_config``, nor on
+            the machine's speed).
     """
 
     def __init__(
@@ -137,6 +142,8 @@ class ArmController:
         scene: ArmClothScene,
         ik_config: IKConfig | None = None,
         on_frame: Callable[[], None] | None = None,
+        plan_config: PlanConfig | None = None,
+        plan_seed: int | None = None,
     ) -> None:
         self.scene = scene
         config = ik_config or IKConfig(
@@ -161,6 +168,9 @@ class ArmController:
         #: the environments they act in, so that the others do not advance meanwhile.
         self.running: np.ndarray | None = None
         self.planners: dict[str, MotionPlanner] = {}
+        self.plan_config = plan_config
+        self.plan_seed = plan_seed
+        self._plans = 0
 
     def solve(
         self,
@@ -254,7 +264,7 @@ class ArmController:
         """Per-frame configurations from ``start`` to ``goal`` (shape (F, nq)) avoiding the
         table and the robot itself, or ``None``."""
         if arm not in self.planners:
-            self.planners[arm] = MotionPlanner(self.scene.robot, [arm])
+            self.planners[arm] = MotionPlanner(self.scene.robot, [arm], self.plan_config)
         planner = self.planners[arm]
         planner.hold(start)  # the other arms where they are now
         joints = planner.joints
@@ -266,7 +276,9 @@ class ArmController:
             fastest = float(np.max(np.abs(goal - start) / self.scene.max_speed))
             frames = max(1, int(np.ceil(max(seconds, 1.875 * fastest) / dt)))
             return minimum_jerk(start, goal, frames)
-        result = planner.plan(start, goal[joints])
+        seed = None if self.plan_seed is None else self.plan_seed + self._plans
+        self._plans += 1
+        result = planner.plan(start, goal[joints], seed=seed)
         if not result.success:
             return None
         samples = result.trajectory.sample(dt)
