@@ -100,3 +100,27 @@ def test_the_benchmark_can_fold_on_the_arms(tmp_path):
         assert set(trial["arms"]) >= {"unreached", "ik_failures", "turned", "tilted"}
     else:
         assert trial["arms"] is None
+
+
+def test_a_fold_on_the_arms_repeats_exactly():
+    runs = []
+    for _ in range(2):
+        arms = ArmTowelCell.from_cell(_flat("washcloth-30x30"))
+        folding = Folding(arms, detector=None)
+        folding.corners = _corners(arms)
+        assert folding.fold_1().ok
+        runs.append(arms.positions.copy())
+    assert np.array_equal(*runs), "seeded plans and IK: the same fold twice"
+
+
+def test_a_drag_and_turn_keeps_the_grasps_apart_and_ends_turned_at_its_target():
+    from clothlab.pipeline.towel_motions import turn_path
+
+    held = np.array([[-0.2, -0.3, 0.01], [0.2, -0.3, 0.01]])
+    path = turn_path(held, np.array([0.0, -0.2]), np.pi / 2, np.array([0.0, 0.0]), 50)
+    assert path.shape == (50, 2, 3) and np.allclose(path[0], held, atol=1e-3), "starts there"
+    spans = np.linalg.norm(path[:, 0] - path[:, 1], axis=1)
+    assert np.allclose(spans, 0.4), "the stack is carried, not stretched"
+    # A quarter turn about the centre, which ends at the target: (-0.2, -0.1) -> (0.1, -0.2).
+    assert np.allclose(path[-1, :, :2], [[0.1, -0.2], [0.1, 0.2]])
+    assert np.allclose(path[..., 2], 0.01), "on the table, at the grasps' height"

@@ -29,6 +29,7 @@ from clothlab.pipeline.towel_scene import GRIP_RADIUS, REGRASP_REACH, TowelCell
 from clothlab.primitives.trajectory import minimum_jerk
 from clothlab.robots.coupling import ArmClothScene
 from clothlab.robots.ik import PoseTarget
+from clothlab.robots.planning import PlanConfig
 from clothlab.robots.primitives import ArmController, grasp_rotation
 from clothlab.sim import GripperSpec
 
@@ -120,7 +121,15 @@ class ArmTowelCell(TowelCell):
         scene.sim.teleport_grippers(scene.tcp_positions())
         arm_cell = cls(cell.towel, scene.sim, cell.hang_height, cell.on_frame, cell.frames)
         arm_cell.scene = scene
-        arm_cell.controller = ArmController(scene, on_frame=arm_cell._count)
+        # Planned with a budget of checks, reseeded before each plan and without time-boxed
+        # smoothing: a trial's plans depend neither on the trials before it in the process
+        # nor on the machine's speed.
+        arm_cell.controller = ArmController(
+            scene,
+            on_frame=arm_cell._count,
+            plan_config=PlanConfig(time_limit=30.0, max_checks=20_000, simplify=False),
+            plan_seed=0,
+        )
         return arm_cell
 
     # ------------------------------------------------------------------ grippers and arms

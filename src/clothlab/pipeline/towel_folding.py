@@ -46,7 +46,7 @@ from clothlab.pipeline.towel_corners import (
     order_corners,
     towel_turn,
 )
-from clothlab.pipeline.towel_motions import lay_down, release_both
+from clothlab.pipeline.towel_motions import lay_down, release_both, turn_path
 from clothlab.pipeline.towel_scene import HANG_XY, REGRASP_REACH, TowelCell
 from clothlab.pipeline.towel_views import corner_detections
 from clothlab.primitives.fold_arcs import arc_duration, fold_arc, fold_retreat
@@ -55,6 +55,8 @@ from clothlab.render import Camera, Renderer
 #: Largest correction of the alignment's lay-down [m] (per axis): corners detected far out of
 #: place must not throw the towel off the table.
 MAX_SHIFT = 0.2
+#: Duration of the drag and turn of a folded stack between the folds [s].
+TURN_SECONDS = 4.0
 
 
 class Folding:
@@ -79,6 +81,7 @@ class Folding:
         self._seen_area: float | None = None  # [m^2] the cloth the top camera saw last
         self.corners: np.ndarray | None = None  # the flat towel's, before fold 1
         self.stack: np.ndarray | None = None  # the stack's, before fold 2
+        self._fold_2_axis: np.ndarray | None = None  # fold 2 halves the stack along it
         self._relaid = False  # whether the towel lies as an alignment laid it down
         self._shift = np.zeros(2)  # of the alignment's lay-down [m]
         # The corner of self.corners / self.stack that completes a rectangle of three.
@@ -269,11 +272,50 @@ class Folding:
         if stack is None:
             return Outcome(False, "keypoint_miss", detail={"reason": "fewer than 4 stack corners"})
         self.stack = stack
-        return Outcome(True)
+        a, b, _, _ = self.corners
+        self._fold_2_axis = b - a
+        arc = self._planned_arc(*self._halving(stack, [self._fold_2_axis]))
+        if self.cell.reach_share(arc) >= 1.0:
+            return Outcome(True)
+        return self._turn(stack)
+
+    def _turn(self, stack: np.ndarray) -> Outcome:
+        """The seed's drag and turn between the folds, where the grippers reach no arc of
+        fold 2 (the arms: its grasps lie on one side of the table): the stack's two corners
+        nearest the arms grasped through both layers, the stack turned a quarter about its
+        centre, whichever way they reach more of, while it is dragged to the table's centre;
+        then its corners are detected again."""
+        cell, config = self.cell, self.config
+        centre, target = stack.mean(axis=0), np.asarray(HANG_XY, dtype=float)
+        near = stack[np.argsort(stack[:, 1])[:2]]
+        points = near + config.grasp_inset * (centre - near) / np.linalg.norm(
+            centre - near, axis=1, keepdims=True
+        )
+        planned = np.column_stack([points, cell.sim.surface_height(points[None], 0.02)[0]])
+        frames = cell.frames_for(TURN_SECONDS)
+        shares = {
+            angle: cell.reach_share(turn_path(planned, centre, angle, target, frames))
+            for angle in (0.5 * math.pi, -0.5 * math.pi)
+        }
+        angle = max(shares, key=shares.get)
+        counts = cell.grasp_pair(near, config.grasp_inset, layers=2)
+        if min(counts) == 0:
+            return Outcome(False, "grip_lost", detail={"grasped": counts, "turn": True})
+        held = cell.gripper_positions()[[1, 0]]
+        cell.follow(turn_path(held, centre, angle, target, frames), [1, 0])
+        release_both(cell)
+        cos, sin = math.cos(angle), math.sin(angle)
+        self._fold_2_axis = np.array([[cos, -sin], [sin, cos]]) @ self._fold_2_axis
+        stack, self._stack_inferred = self._corners()
+        if stack is None:
+            reason = "fewer than 4 stack corners after the turn"
+            return Outcome(False, "keypoint_miss", detail={"reason": reason})
+        self.stack = stack
+        detail = {"turned": round(math.degrees(angle)), "grasped": counts}
+        return Outcome(True, coverage=cell.coverage(), detail=detail)
 
     def fold_2(self) -> Outcome:
-        a, b, _, _ = self.corners
-        grasps, line = self._halving(self.stack, [b - a])
+        grasps, line = self._halving(self.stack, [self._fold_2_axis])
         outcome = self._fold(grasps, line, layers=2, inferred=self._stack_inferred)
         detail = {**outcome.detail, **self.quality()}
         return Outcome(outcome.ok, outcome.failure, outcome.coverage, detail=detail)

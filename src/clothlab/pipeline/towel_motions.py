@@ -1,6 +1,7 @@
 """Two-gripper motions the stages of seed 003's towel pipeline share: laying a held towel down
-onto the table, stretching the edge between the grasps taut, letting go (seed
-``003_6657a2c65b0f0622.txt``, Figure 1.5, 1.7-1.8 and 1.9-1.10).
+onto the table, stretching the edge between the grasps taut, letting go, dragging and turning
+a folded stack (seed ``003_6657a2c65b0f0622.txt``, Figure 1.5, 1.7-1.8, 1.9-1.10 and the
+turns between the folds).
 """
 
 from __future__ import annotations
@@ -8,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from clothlab.pipeline.towel_scene import GRIP_RADIUS, HANG_XY, TowelCell
+from clothlab.primitives.trajectory import minimum_jerk
 
 #: Pull of the cloth on the two grasps along the line between them at which the edge
 #: between them is taut [N]. A 40 cm napkin held 1 cm inside two corners reads under 0.1 N
@@ -145,8 +147,9 @@ def release_both(cell: TowelCell) -> list[np.ndarray]:
     """Opens both grippers, lifts them clear and parks them; the particles gripper 1 and
     gripper 0 held."""
     ends = [cell.held(1), cell.held(0)]
-    cell.sim.open_grippers()
-    up = cell.sim.gripper_positions[0] + [0.0, 0.0, 0.15]
+    cell.open(0)
+    cell.open(1)
+    up = cell.gripper_positions() + [0.0, 0.0, 0.15]
     cell.move([0, 1], up, 0.5)
     cell.park(0)
     cell.park(1)
@@ -154,7 +157,26 @@ def release_both(cell: TowelCell) -> list[np.ndarray]:
     return ends
 
 
+def turn_path(
+    held: np.ndarray, centre: np.ndarray, angle: float, target: np.ndarray, frames: int
+) -> np.ndarray:
+    """A drag and turn on the table: grasps at ``held`` [m], shape (2, 3), carried about
+    ``centre`` [m] ``(x, y)`` by ``angle`` [rad] while that centre moves to ``target`` [m]
+    ``(x, y)``, at their heights; one waypoint per frame, shape (frames, 2, 3)."""
+    held = np.asarray(held, dtype=float)
+    centre, target = np.asarray(centre, dtype=float), np.asarray(target, dtype=float)
+    progress = minimum_jerk(np.zeros(1), np.ones(1), int(frames))[:, 0]
+    path = np.repeat(held[None], len(progress), axis=0)
+    for frame, share in enumerate(progress):
+        cos, sin = np.cos(angle * share), np.sin(angle * share)
+        rotation = np.array([[cos, -sin], [sin, cos]])
+        moved = centre + share * (target - centre)
+        path[frame, :, :2] = moved + (held[:, :2] - centre) @ rotation.T
+    return path
+
+
 __all__ = [
+    "turn_path",
     "edge_tension",
     "grasp_distance",
     "hanging_depth",

@@ -5,8 +5,10 @@ RGB-D camera 1.2 m above the table and a side depth camera (seed ``003_6657a2c65
 Gripper 0 carries the tactile fingertips (:mod:`clothlab.render.tactile`): it makes the
 highest-point grasp and the tracing. Gripper 1 makes the lowest-point grasp and holds the
 corner while gripper 0 traces. Both are the simulator's floating grippers: the seed's arms are
-90 cm apart and its motions are shaped by their reach, which floating grippers do not have, so
-the robot layer's arms are not in this loop (a miss against the issue, said in its note).
+90 cm apart and its motions are shaped by their reach, which floating grippers do not have.
+The robot layer's arms can take over for the stages on the table
+(:class:`clothlab.pipeline.towel_arms.ArmTowelCell`, the same methods); in the air the
+pipeline's motions leave their reach.
 """
 
 from __future__ import annotations
