@@ -32,6 +32,7 @@ from seed001_readme import fold_table1, tiago_fold  # noqa: E402
 from seed002_tables import SEED_NAMES, SEED_TABLE1, SEED_TABLE2  # noqa: E402
 from seed003_readme import (  # noqa: E402
     keypoints,
+    towel_fold_arms,
     towel_pipeline,
     towel_pipeline_sets,
     towel_reach,
@@ -318,6 +319,7 @@ TABLES: dict[str, Callable[[], str]] = {
     "towel-pipeline": lambda: towel_pipeline(load, _revision),
     "towel-pipeline-sets": lambda: towel_pipeline_sets(load, _revision),
     "towel-reach": lambda: towel_reach(load, _revision),
+    "towel-fold-arms": lambda: towel_fold_arms(load, _revision),
 }
 
 

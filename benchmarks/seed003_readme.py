@@ -1,6 +1,6 @@
 """README tables of seed 003's parts: the towel-corner keypoint detector on held-out images,
-the towel pipeline on each start set, and the pipeline's positions against the seed's arms'
-reach.
+the towel pipeline on each start set, the pipeline's positions against the seed's arms'
+reach, and its folds on those arms.
 
 Rendered by ``benchmarks/readme_tables.py`` from ``benchmarks/results/keypoints_<D>.json``
 (``clothlab bench keypoints --detector D --json ...``), ``towel_pipeline*.json``
@@ -231,4 +231,75 @@ def towel_reach(load: Callable[[str], dict], revision: Callable[..., str]) -> st
     total = len(pooled[heights[0]])
     lines.append(f"| all {total} | " + " | ".join(_rate(pooled[h]) for h in heights) + " |")
     lines += ["", f"Measured at commit {revision(*results)}."]
+    return "\n".join(lines)
+
+
+def _arm_counts(trials: list[dict]) -> dict[str, int]:
+    """Of the trials the arms folded in, how many needed a tilted grasp, had a grasp out of
+    reach, turned the wrist off its rotation, or lost the IK (position too) in some frame."""
+    stats = [t["arms"] for t in trials if t.get("arms")]
+    return {
+        "tilted": sum(s["tilted"] > 0 for s in stats),
+        "unreached": sum(s["unreached"] > 0 for s in stats),
+        "turned": sum(s["turned"] > 0 for s in stats),
+        "ik_failures": sum(s["ik_failures"] > 0 for s in stats),
+    }
+
+
+def towel_fold_arms(load: Callable[[str], dict], revision: Callable[..., str]) -> str:
+    """The two folds on the floating grippers and on seed 003's two arms
+    (``towel_pipeline_fold_arms_seed<S>.json``, ``--fold-arms``), trial by trial from the same
+    aligned towels: per start set, then per towel over the four sets."""
+    lines = [
+        "| start set (`--seed`) | trials reaching fold 1 | folded twice, floating grippers "
+        "| folded twice, arms | end to end, arms | 95 % CI |",
+        "|---|---|---|---|---|---|",
+    ]
+    results, pooled, by_towel = [], {"floating": [], "arms": []}, {}
+    for seed, (net_name, _) in START_SETS.items():
+        floating, arms = load(net_name), load(f"towel_pipeline_fold_arms_seed{seed}")
+        results += [floating, arms]
+        pairs = [
+            (f, a)
+            for f, a in zip(floating["trials"], arms["trials"], strict=True)
+            if "fold_1" in a["states"]
+        ]
+        pooled["floating"] += [f for f, _ in pairs]
+        pooled["arms"] += [a for _, a in pairs]
+        for f, a in pairs:
+            row = by_towel.setdefault(a["towel"], [0, 0, 0])
+            row[0] += 1
+            row[1] += bool(f["success"])
+            row[2] += bool(a["success"])
+        folded = [
+            sum(bool(f["success"]) for f, _ in pairs),
+            sum(bool(a["success"]) for _, a in pairs),
+        ]
+        lines.append(
+            f"| {seed} | {len(pairs)} | {_share(folded[0], len(pairs))} "
+            f"| {_share(folded[1], len(pairs))} | {_rate(arms['trials'])} |"
+        )
+    reached = len(pooled["arms"])
+    lines.append(
+        f"| all | {reached} | {_share(sum(t['success'] for t in pooled['floating']), reached)} "
+        f"| {_share(sum(t['success'] for t in pooled['arms']), reached)} "
+        f"| {_rate([t for r in results[1::2] for t in r['trials']])} |"
+    )
+    lines += [
+        "",
+        "| towel | trials reaching fold 1 | folded twice, floating | folded twice, arms |",
+    ]
+    lines.append("|---|---|---|---|")
+    for name, (count, floating_ok, arms_ok) in by_towel.items():
+        lines.append(f"| {name} | {count} | {floating_ok} | {arms_ok} |")
+    counts = _arm_counts(pooled["arms"])
+    lines += [
+        "",
+        f"Of the {reached} trials the arms folded in: a grasp tilted to reach "
+        f"{counts['tilted']}, a grasp out of reach even so {counts['unreached']}, the wrist "
+        f"turned off its rotation on an arc {counts['turned']}, the IK lost in some frame "
+        f"{counts['ik_failures']}.",
+        "",
+        f"Measured at commit {revision(*results)}.",
+    ]
     return "\n".join(lines)
