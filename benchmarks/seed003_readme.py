@@ -235,10 +235,18 @@ def towel_reach(load: Callable[[str], dict], revision: Callable[..., str]) -> st
 
 
 def _arm_counts(trials: list[dict]) -> dict[str, int]:
-    """Of the trials the arms folded in, how many needed a tilted grasp, had a grasp out of
-    reach, turned the wrist off its rotation, or lost the IK (position too) in some frame."""
+    """Of the trials the arms folded in, how many turned the stack between the folds (and
+    how many of those folded twice), needed a tilted grasp, had a grasp out of reach, turned
+    the wrist off its rotation, or lost the IK (position too) in some frame."""
     stats = [t["arms"] for t in trials if t.get("arms")]
+    turned = [
+        t
+        for t in trials
+        if any(o["stage"] == "reposition" and "turned" in o for o in t["outcomes"])
+    ]
     return {
+        "turns": len(turned),
+        "turns_folded": sum(bool(t["success"]) for t in turned),
         "tilted": sum(s["tilted"] > 0 for s in stats),
         "unreached": sum(s["unreached"] > 0 for s in stats),
         "turned": sum(s["turned"] > 0 for s in stats),
@@ -295,9 +303,11 @@ def towel_fold_arms(load: Callable[[str], dict], revision: Callable[..., str]) -
     counts = _arm_counts(pooled["arms"])
     lines += [
         "",
-        f"Of the {reached} trials the arms folded in: a grasp tilted to reach "
-        f"{counts['tilted']}, a grasp out of reach even so {counts['unreached']}, the wrist "
-        f"turned off its rotation on an arc {counts['turned']}, the IK lost in some frame "
+        f"Of the {reached} trials the arms folded in: the stack turned between the folds "
+        f"{counts['turns']} ({counts['turns_folded']} of them folded twice), a grasp tilted "
+        f"to reach {counts['tilted']}, a grasp out of reach even so {counts['unreached']}, "
+        f"the wrist turned off its rotation on an arc {counts['turned']}, the IK lost in some "
+        f"frame "
         f"{counts['ik_failures']}.",
         "",
         f"Measured at commit {revision(*results)}.",
