@@ -318,17 +318,17 @@ def test_no_fold_arc_takes_a_gripper_below_its_lowest_grasp(monkeypatch):
         return path
 
     followed = []
-    real_follow = towel_folding.follow
+    real_follow = cell.follow
 
-    def recording_follow(sim, path, grippers, on_frame=None):
-        followed.append((np.array(path), sim.gripper_positions[0][[1, 0], 2].copy()))
-        return real_follow(sim, path, grippers, on_frame=on_frame)
+    def recording_follow(path, grippers):
+        followed.append((np.array(path), cell.gripper_positions()[[1, 0], 2].copy()))
+        return real_follow(path, grippers)
 
     monkeypatch.setattr(towel_folding, "fold_arc", dipping_arc)
-    monkeypatch.setattr(towel_folding, "follow", recording_follow)
+    monkeypatch.setattr(cell, "follow", recording_follow)
     outcome = Folding(cell, None)._fold(grasps, line, layers=1)
     arc, grasp_heights = followed[0]
-    assert arc[:, 0, :, 2].min() >= grasp_heights.min() - 1e-12
+    assert arc[:, :, 2].min() >= grasp_heights.min() - 1e-12
     assert not cell.diverged and outcome.failure != "grip_lost"
 
 
