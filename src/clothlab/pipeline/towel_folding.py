@@ -21,7 +21,10 @@
 - ``reposition``: the corners of the folded stack are detected again. The seed drags the
   towel to the centre and turns it by 60 and 30 degrees here to keep its arms in reach;
   floating grippers need none of that, but fold 1 drags the lower layer a few centimetres,
-  so fold 2 is planned on the stack as it lies.
+  so fold 2 is planned on the stack as it lies. Grippers that do not reach all of fold 2's
+  arc (the arms, :mod:`clothlab.pipeline.towel_arms`) turn the stack a quarter about its
+  centre while dragging it to the table's centre, and fold 2 is planned on it turned. Each
+  fold halves the towel the way the grippers reach (:meth:`Folding._halving`).
 - ``fold_2``: orthogonal to the first, both layers grasped.
 
 An aligned towel that still lies folded (coverage below :attr:`FoldConfig.min_unfolded`,
@@ -280,11 +283,11 @@ class Folding:
         return self._turn(stack)
 
     def _turn(self, stack: np.ndarray) -> Outcome:
-        """The seed's drag and turn between the folds, where the grippers reach no arc of
-        fold 2 (the arms: its grasps lie on one side of the table): the stack's two corners
-        nearest the arms grasped through both layers, the stack turned a quarter about its
-        centre, whichever way they reach more of, while it is dragged to the table's centre;
-        then its corners are detected again."""
+        """The seed's drag and turn between the folds, where the grippers do not reach all
+        of fold 2's arc (the arms: its grasps lie on one side of the table): the stack's two
+        corners nearest the arms grasped through both layers, the stack turned a quarter
+        about its centre, whichever way they reach more of, while it is dragged to the
+        table's centre; then its corners are detected again."""
         cell, config = self.cell, self.config
         centre, target = stack.mean(axis=0), np.asarray(HANG_XY, dtype=float)
         near = stack[np.argsort(stack[:, 1])[:2]]
