@@ -198,34 +198,43 @@ class Folding:
                     best, best_share = plan, share
         return best
 
+    def _fold_line(self, line: tuple) -> tuple[np.ndarray, np.ndarray]:
+        """A point of the fold ``line`` at the height of the cloth's surface at its middle
+        [m], shape (3,), and the line's direction, shape (3,)."""
+        middle = 0.5 * (line[0] + line[1])
+        height = float(self.cell.sim.surface_height(middle[None, None], 0.05)[0, 0])
+        return np.array([line[0][0], line[0][1], height]), np.append(line[1] - line[0], 0.0)
+
+    @staticmethod
+    def _arc(held: np.ndarray, point: np.ndarray, direction: np.ndarray, frames: int):
+        """The fold arc from grasps ``held`` (2, 3) [m] over the line through ``point`` along
+        ``direction``, shape (frames, 2, 3)."""
+        path = fold_arc(held, point, direction, frames)
+        # A grasp on cloth that stands above the fold line (a curled corner) is rotated to
+        # below it, under the table, and drags the towel through it: no gripper goes lower
+        # than the lowest grasp.
+        path[..., 2] = np.maximum(path[..., 2], held[:, 2].min())
+        return path
+
     def _planned_arc(self, grasps: np.ndarray, line: tuple, frames: int = 24) -> np.ndarray:
         """The fold arc of grippers 1 and 0 [m], shape (frames, 2, 3), as planned before
         the grasps: from the grasp points on the cloth's surface."""
         points = self._inset(grasps, line)
-        surface = self.cell.sim.surface_height(points[None], 0.02)[0]
-        middle = 0.5 * (line[0] + line[1])
-        height = float(self.cell.sim.surface_height(middle[None, None], 0.05)[0, 0])
-        held = np.column_stack([points, surface])
-        direction = np.append(line[1] - line[0], 0.0)
-        path = fold_arc(held, np.array([*line[0], height]), direction, frames)
-        path[..., 2] = np.maximum(path[..., 2], held[:, 2].min())
-        return path
+        held = np.column_stack([points, self.cell.sim.surface_height(points[None], 0.02)[0]])
+        return self._arc(held, *self._fold_line(line), frames)
 
     def _fold(
         self, grasps: np.ndarray, line: tuple, layers: int, inferred: np.ndarray | None = None
     ) -> Outcome:
         cell = self.cell
         before = cell.coverage()
-        middle = 0.5 * (line[0] + line[1])
         points = self._inset(grasps, line)
         reaches = self._reaches(grasps, inferred)
         counts = self.cell.grasp_pair(points, self.config.grasp_inset, layers, reaches)
         if min(counts) == 0:
             return Outcome(False, "grip_lost", detail={"grasped": counts})
         held = cell.gripper_positions()[[1, 0]]
-        height = float(cell.sim.surface_height(middle[None, None], 0.05)[0, 0])
-        point = np.array([line[0][0], line[0][1], height])
-        direction = np.append(line[1] - line[0], 0.0)
+        point, direction = self._fold_line(line)
         side = np.cross(direction, held - point)[:, 2]
         if not (np.all(side > 0) or np.all(side < 0)):
             # Corners detected out of place planned a line between the grasps, not beside.
@@ -234,13 +243,9 @@ class Folding:
             reason = "the grasps do not lie on one side of the fold line the corners gave"
             return Outcome(False, "keypoint_miss", detail={"reason": reason, "grasped": counts})
         seconds = arc_duration(held, point, direction, speed=self.config.arc_speed)
-        path = fold_arc(held, point, direction, cell.frames_for(seconds))
-        # A grasp on cloth that stands above the fold line (a curled corner) is rotated to
-        # below it, under the table, and drags the towel through it: no gripper goes lower
-        # than the lowest grasp.
-        path[..., 2] = np.maximum(path[..., 2], held[:, 2].min())
+        path = self._arc(held, point, direction, cell.frames_for(seconds))
         cell.follow(path, [1, 0])
-        lower = max(float(path[-1, :, 2].mean() - height) - 0.005, 0.0)
+        lower = max(float(path[-1, :, 2].mean() - point[2]) - 0.005, 0.0)
         retreat = fold_retreat(path[-1], point, direction, 0.0, 30, lower=lower)
         cell.follow(retreat, [1, 0])
         cell.park(0)
