@@ -106,13 +106,40 @@ def test_the_tables_count_like_the_seed():
     )
     trials = [run_pipeline(scripted(stage, mode)[0], initial_coverage=0.28) for stage, mode in plan]
     # The seed's Table 1, as the benchmark prints it beside the simulated one.
-    assert substep_table(trials) == SEED_SUBSTEPS
+    table = substep_table(trials)
+    assert table.pop("end_to_end_flawless") == table["end_to_end_success"]
+    assert table == SEED_SUBSTEPS
     coverage = coverage_table(trials)
     assert coverage["initial"]["trials"] == 60
     assert coverage["tracing_result"] == {"mean": pytest.approx(0.62), "trials": 53}
     assert coverage["lift_result"]["trials"] == 23 and coverage["second_fold"]["trials"] == 17
     counts = failure_counts(trials)
     assert counts["edge_not_exposed"] == 26 and sum(counts.values()) == 43
+
+
+def test_a_judged_failure_is_counted_where_it_happened_while_the_trial_carries_on():
+    """A verdict the robot cannot see (judged from the simulator's state) fails its Table 1
+    row, and the trial goes on; it is the cause when the trial fails later."""
+    steps, called = scripted()
+    steps["detect_edge"] = lambda: Outcome(True, judged="keypoint_miss")
+    folded = run_pipeline(steps, initial_coverage=0.3)
+    assert called == [s for s in STAGES if s != "detect_edge"], "every stage runs after it"
+    assert folded.success and not folded.flawless and folded.failure is None
+    log = folded.to_json()
+    assert log["flawless"] is False and log["outcomes"][4]["judged"] == "keypoint_miss"
+
+    steps, _ = scripted(fail_at="fold_1", mode="grip_lost")
+    steps["lay_down_traced"] = lambda: Outcome(True, coverage=0.5, judged="edge_not_exposed")
+    lost = run_pipeline(steps, initial_coverage=0.3)
+    assert not lost.success and lost.failure == "edge_not_exposed"
+
+    clean = run_pipeline(scripted()[0], initial_coverage=0.3)
+    assert clean.success and clean.flawless and "flawless" not in clean.to_json()
+    table = substep_table([folded, lost, clean])
+    assert table["edge_visible_after_tracing"] == [2, 3]
+    assert table["corner_keypoints_detected"] == [1, 2]
+    assert table["end_to_end_success"] == [2, 3] and table["end_to_end_flawless"] == [1, 3]
+    assert failure_counts([folded, lost, clean])["edge_not_exposed"] == 1
 
 
 def test_bad_steps_and_outcomes_are_refused():
@@ -127,5 +154,9 @@ def test_bad_steps_and_outcomes_are_refused():
         Outcome(True, "grip_lost")
     with pytest.raises(ValueError, match="coverage"):
         Outcome(True, coverage=float("nan"))
+    with pytest.raises(ValueError, match="judged"):
+        Outcome(False, "grip_lost", judged="keypoint_miss")
+    with pytest.raises(ValueError, match="judged"):
+        Outcome(True, judged="slipped on a banana")
     with pytest.raises(ValueError, match="max_alignments"):
         run_pipeline(steps, max_alignments=0)

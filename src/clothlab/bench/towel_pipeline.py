@@ -6,9 +6,11 @@ start ``i div 12`` of the set with seed ``--seed`` (60 trials: 5 per towel, as t
 Each trial runs the state machine once (:func:`clothlab.pipeline.towel_trial.run_trial`).
 Reported: ``end_to_end_success`` (and ``end_to_end_ci95``, its share's 95 % bootstrap
 interval over the trials: one set of 60 pins the rate down to about +-12 points),
+``end_to_end_flawless`` (every stage judged right on the way: the same count unless
+``--carry-on`` lets the robot go on past the verdicts judged from the simulator's state),
 ``substeps`` (Table 1: each row counts the trials that got through the row before it),
 ``coverage`` (Table 2: mean coverage at each row over the trials that reached it, with their
-number), ``failures`` (trials ended by each failure mode), the fold quality per towel
+number), ``failures`` (failed trials by their first failure mode), the fold quality per towel
 (rectangularity and corner spread after the second fold), the outcomes by the corners
 visible at the start (``by_visible_corners``) and every trial's log.
 """
@@ -76,6 +78,12 @@ class TowelPipelineBench(CommandConfig):
     """Hand the aligned towel to the robot layer's two UR5 arms (seed 003's rig, dual_ur5)
     for the two folds: grasps planned and arcs tracked with IK, the arms' fingers colliding
     with the cloth. The stages before run on floating grippers as without the flag."""
+    carry_on: bool = False
+    """The stages judged from the simulator's state (an edge exposed after tracing, the
+    chosen corners one edge's) log their verdict instead of ending the trial, and the robot
+    carries on, as it would not knowing: end_to_end_success then counts the towels that end
+    folded twice, end_to_end_flawless those with every stage judged right (the seed's
+    count), and a failed trial's mode is its first judged failure."""
     json: str | None = None
     """Write the results as JSON to this path, or '-' for standard output."""
     progress: bool = True
@@ -111,6 +119,7 @@ def run_towel_pipeline_bench(args: TowelPipelineBench) -> dict:
     from clothlab.bench.fling import bootstrap_ci
     from clothlab.perception.keypoints import DEFAULT_WEIGHTS, KeypointDetector
     from clothlab.pipeline.towel import coverage_table, failure_counts, substep_table
+    from clothlab.pipeline.towel_configs import UnfoldConfig
     from clothlab.pipeline.towel_trial import run_trial, trial_starts
     from clothlab.pipeline.towel_views import TrueCorners
     from clothlab.progress import progress_bar
@@ -118,6 +127,7 @@ def run_towel_pipeline_bench(args: TowelPipelineBench) -> dict:
     revision = git_revision()
     detector = KeypointDetector.load(args.weights or DEFAULT_WEIGHTS)
     edge_detector = TrueCorners() if args.edge_detector == "true-corners" else None
+    unfold = UnfoldConfig(stop_on_judged=not args.carry_on)
     plan = trial_starts(args.trials, args.seed)
     trials, logs = [], []
     began = time.perf_counter()
@@ -128,6 +138,7 @@ def run_towel_pipeline_bench(args: TowelPipelineBench) -> dict:
                 start,
                 detector,
                 edge_detector=edge_detector,
+                unfold=unfold,
                 hang_height=args.hang_height,
                 fold_arms=args.fold_arms,
             )
@@ -151,6 +162,7 @@ def run_towel_pipeline_bench(args: TowelPipelineBench) -> dict:
         "by_visible_corners": visibility_table(logs),
         "end_to_end_success": substeps.pop("end_to_end_success"),
         "end_to_end_ci95": bootstrap_ci(successes, np.mean),
+        "end_to_end_flawless": substeps.pop("end_to_end_flawless"),
         "substeps": substeps,
         "coverage": coverage_table(trials),
         "failures": failure_counts(trials),
@@ -177,7 +189,8 @@ def visibility_table(logs: list[dict]) -> dict[str, dict[str, int]]:
         row = table[str(log["visible_corners_initially"])]
         row["trials"] += 1
         row["edge_exposed"] += any(
-            o["stage"] == "lay_down_traced" and o["ok"] for o in log["outcomes"]
+            o["stage"] == "lay_down_traced" and o["ok"] and "judged" not in o
+            for o in log["outcomes"]
         )
         row["end_to_end"] += bool(log["success"])
     return table
@@ -195,6 +208,9 @@ def towel_pipeline_table(args: TowelPipelineBench, results: dict) -> Any:
         seed = SEED_SUBSTEPS[name]
         share = f" ({done / counted:.0%})" if counted else ""
         table.add_row(name, f"{done}/{counted}{share}", f"{seed[0]}/{seed[1]}")
+    if args.carry_on:
+        done, counted = results["end_to_end_flawless"]
+        table.add_row("end_to_end_flawless", f"{done}/{counted} ({done / counted:.0%})", "17/60")
     for name, row in results["coverage"].items():
         mean = "-" if row["mean"] is None else f"{row['mean']:.0%}"
         seed = SEED_COVERAGE[name]

@@ -9,6 +9,14 @@ slip, and either way the cloth is laid down), no recovery loops. Alignment is th
 stage: while the towel is misaligned or off-centre it is lifted by a short edge and laid down
 again, up to ``max_alignments`` times.
 
+Some verdicts no robot could reach: whether tracing left an edge exposed and whether the
+chosen corners are one edge's are judged from the simulator's state, as the seed's authors
+judged them by eye. A stage may report such a verdict as ``Outcome.judged`` and succeed, so
+that the trial carries on as the robot would, not knowing: the seed's Table 1 counts the
+verdict (:func:`passed`), and the trial's end says whether the towel ended folded twice
+(:attr:`Trial.success`) and whether every stage was judged right on the way
+(:attr:`Trial.flawless`).
+
 The stages are given as callables, so the same machine runs the simulated pipeline and tests
 that inject failures. Every trial logs its stage sequence, each stage's outcome and the
 coverage measured along the way; :func:`substep_table` and :func:`coverage_table` turn trials
@@ -64,6 +72,8 @@ class Outcome:
             that failed after laying the towel down, as the seed's Table 2 counts it).
         done: ``align`` only: False while the towel still needs another alignment.
         detail: Anything else worth logging (JSON-ready).
+        judged: The failure mode the simulator's judge found in a stage that succeeded as
+            far as the robot can tell (it carries on), or ``None``.
     """
 
     ok: bool
@@ -71,6 +81,7 @@ class Outcome:
     coverage: float | None = None
     done: bool = True
     detail: dict = field(default_factory=dict)
+    judged: str | None = None
 
     def __post_init__(self) -> None:
         if self.ok and self.failure is not None:
@@ -78,6 +89,11 @@ class Outcome:
         if not self.ok and self.failure not in FAILURE_MODES:
             raise ValueError(
                 f"a failed stage needs a failure mode of {FAILURE_MODES}, got {self.failure!r}"
+            )
+        if self.judged is not None and (not self.ok or self.judged not in FAILURE_MODES):
+            raise ValueError(
+                f"a judged failure belongs to a stage that succeeded and is one of "
+                f"{FAILURE_MODES}, got ok={self.ok}, judged={self.judged!r}"
             )
         if self.coverage is not None and not (math.isfinite(self.coverage) and self.coverage >= 0):
             raise ValueError(f"coverage must be a finite number >= 0, got {self.coverage}")
@@ -99,13 +115,27 @@ class Trial:
 
     @property
     def success(self) -> bool:
-        """Whether every stage through the second fold succeeded."""
+        """Whether every stage through the second fold succeeded: the towel ends folded twice."""
         return bool(self.stages) and self.stages[-1][0] == "fold_2" and self.stages[-1][1].ok
 
     @property
+    def flawless(self) -> bool:
+        """Whether the trial succeeded with no stage judged failed on the way (the seed's
+        end-to-end success); the same as :attr:`success` when judged failures end trials."""
+        return self.success and self.first_judged is None
+
+    @property
+    def first_judged(self) -> str | None:
+        """The first judged failure mode (:attr:`Outcome.judged`), or ``None``."""
+        return next((o.judged for _, o in self.stages if o.judged is not None), None)
+
+    @property
     def failure(self) -> str | None:
-        """The failure mode that ended the trial, or ``None``."""
-        return None if not self.stages or self.stages[-1][1].ok else self.stages[-1][1].failure
+        """Why the trial failed, or ``None`` if it succeeded: the first judged failure if a
+        stage carried on past one (the cause), else the failure mode that ended it."""
+        if self.success or not self.stages:
+            return None
+        return self.first_judged or self.stages[-1][1].failure
 
     def outcome(self, stage: str) -> Outcome | None:
         """The last outcome of ``stage``, or ``None`` if the trial did not reach it."""
@@ -124,10 +154,18 @@ class Trial:
         return {
             "states": [s for s, _ in self.stages],
             "outcomes": [
-                {"stage": s, "ok": o.ok, "failure": o.failure, "coverage": o.coverage, **o.detail}
+                {
+                    "stage": s,
+                    "ok": o.ok,
+                    "failure": o.failure,
+                    "coverage": o.coverage,
+                    **({"judged": o.judged} if o.judged is not None else {}),
+                    **o.detail,
+                }
                 for s, o in self.stages
             ],
             "success": self.success,
+            **({"flawless": self.flawless} if self.first_judged is not None else {}),
             "failure": self.failure,
             "coverage": {row: self.coverage(row) for row in COVERAGE_STAGES},
             **self.extra,
@@ -184,15 +222,17 @@ SUBSTEP_ROWS = (
 
 
 def passed(trial: Trial, stage: str) -> bool:
-    """Whether the trial got through ``stage`` (the machine stops at the first failure)."""
+    """Whether the trial got through ``stage``, judged right (the machine stops at the first
+    failure the robot sees; a judged one it carries on past)."""
     outcome = trial.outcome(stage)
-    return outcome is not None and outcome.ok
+    return outcome is not None and outcome.ok and outcome.judged is None
 
 
 def substep_table(trials: Sequence[Trial]) -> dict:
     """The seed's Table 1 as ``[successes, trials counted]`` per row, plus
-    ``edge_tracing_and_unfolding`` (through the lift, of all trials) and
-    ``end_to_end_success``."""
+    ``edge_tracing_and_unfolding`` (through the lift, of all trials), ``end_to_end_success``
+    (folded twice) and ``end_to_end_flawless`` (folded twice with every stage judged right;
+    the same count unless stages carried on past judged failures)."""
     table = {}
     counted = list(trials)
     for name, stage in SUBSTEP_ROWS:
@@ -204,6 +244,7 @@ def substep_table(trials: Sequence[Trial]) -> dict:
         len(trials),
     ]
     table["end_to_end_success"] = [sum(t.success for t in trials), len(trials)]
+    table["end_to_end_flawless"] = [sum(t.flawless for t in trials), len(trials)]
     return table
 
 

@@ -58,6 +58,10 @@ class UnfoldConfig:
             swung this far to either side across its plane, twice, so that folds that still
             hang closed open more often (:func:`clothlab.pipeline.towel_motions.swing`) [m];
             0: no swing.
+        stop_on_judged: A verdict judged from the simulator's state (no edge exposed after
+            tracing, the chosen corners not one edge's) ends the trial, as the seed's Table 1
+            counts it; False: it is logged and the robot, which cannot know it, carries on
+            and grasps and lifts the points it chose.
         tracing: The tactile servo's gains and stopping rules.
         sensor: The fingertip sensor.
     """
@@ -82,6 +86,7 @@ class UnfoldConfig:
     outline_score: float = 0.1
     stretch_traced: bool = True
     swing: float = 0.1
+    stop_on_judged: bool = True
     # A towel's corners are right angles; on the pipeline's 2.5 cm mesh the readings of a
     # crumpled edge kink by 45-50 degrees well before a corner.
     tracing: TracingConfig = field(
@@ -108,8 +113,9 @@ class UnfoldConfig:
         require_range("outline_angle", self.outline_angle, 0.0, 180.0, "[deg]")
         require_above("outline_tolerance", self.outline_tolerance, 0.0, "[m]")
         require_range("outline_score", self.outline_score, 0.0, 1.0, "[-]")
-        if not isinstance(self.stretch_traced, bool):
-            raise ValueError(f"stretch_traced must be True or False, got {self.stretch_traced!r}")
+        for name in ("stretch_traced", "stop_on_judged"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")
 
 
 @dataclass(frozen=True)

@@ -27,6 +27,10 @@ The stages, each returning a :class:`clothlab.pipeline.towel.Outcome`:
    lowest-point grasp (a corner) was laid down, and the one the towel's outline runs
    straight to from there in the top image (cloth on one side, table on the other). Fails
    with ``keypoint_miss`` unless they are the two corners of one edge (judged, as above).
+
+The two judged verdicts (stages 4 and 5) end the trial, as the seed's Table 1 counts them;
+with :attr:`UnfoldConfig.stop_on_judged` off they are logged (``Outcome.judged``) and the
+robot goes on with what it saw: it grasps and lifts the two points it chose.
 6. ``grasp_edge``: both corners grasped from above.
 7. ``lift_unfold``: lifted by that edge so the towel hangs open, laid down flat.
 """
@@ -93,6 +97,16 @@ class Unfolding:
 
     def _failed(self, failure: str, reason: str, **detail) -> Outcome:
         return Outcome(False, failure, detail={"reason": reason, **detail})
+
+    def _judged(
+        self, failure: str, reason: str, coverage: float | None = None, **detail
+    ) -> Outcome:
+        """A failure judged from the simulator's state: it ends the trial, or, with
+        ``config.stop_on_judged`` off, is logged while the robot carries on."""
+        detail = {"reason": reason, **detail}
+        if self.config.stop_on_judged:
+            return Outcome(False, failure, coverage, detail=detail)
+        return Outcome(True, coverage=coverage, detail=detail, judged=failure)
 
     def _diverged(self) -> Outcome | None:
         if self.cell.diverged:
@@ -253,15 +267,15 @@ class Unfolding:
             "held_corners": [int(c) for c in corners if c >= 0],
             "exposed_edges": [[int(a), int(b)] for a, b in exposed],
         }
-        if not exposed:
-            return Outcome(
-                False,
-                "edge_not_exposed",
-                coverage,
-                detail={"reason": "no edge lies exposed after tracing", **detail},
-            )
         # Where the two grasps were laid down: the exposed edge is looked for there.
         self.laid_ends = np.array([cell.positions[held].mean(axis=0) for held in ends])
+        if not exposed:
+            return self._judged(
+                "edge_not_exposed",
+                "no edge lies exposed after tracing",
+                coverage=coverage,
+                **detail,
+            )
         return Outcome(True, coverage=coverage, detail=detail)
 
     # ------------------------------------------------------------------ 1.5 (detector)
@@ -299,11 +313,11 @@ class Unfolding:
             "corners": corners,
             "outline_evidence": evidence,
         }
-        if min(corners) < 0:
-            return self._failed("keypoint_miss", "a chosen detection is no corner", **detail)
-        if not adjacent(cell.sim.mesh, *corners):
-            return self._failed("keypoint_miss", "the chosen corners are not one edge's", **detail)
         self.edge_corners = chosen
+        if min(corners) < 0:
+            return self._judged("keypoint_miss", "a chosen detection is no corner", **detail)
+        if not adjacent(cell.sim.mesh, *corners):
+            return self._judged("keypoint_miss", "the chosen corners are not one edge's", **detail)
         return Outcome(True, detail=detail)
 
     # ------------------------------------------------------------------ 1.6
