@@ -549,3 +549,35 @@ def test_the_swing_moves_both_grasps_across_the_line_between_them_and_back():
         FoldConfig(swing=-0.1)
     with pytest.raises(ValueError, match="swing"):
         UnfoldConfig(swing=float("nan"))
+
+
+class _FixedDetector:
+    """Reports the top-camera pixels of given table points, each with score 1."""
+
+    def __init__(self, pixels: np.ndarray):
+        self.pixels = pixels
+
+    def detect(self, rgb, threshold, max_corners, mask=None):
+        return np.column_stack([self.pixels, np.ones(len(self.pixels))])
+
+
+@pytest.mark.parametrize("stop_on_judged", [True, False])
+def test_a_detection_that_is_no_corner_ends_the_trial_or_is_grasped_as_seen(stop_on_judged):
+    from clothlab.pipeline.towel_configs import UnfoldConfig
+    from clothlab.pipeline.unfold_ir import Unfolding
+
+    cell = _flat_cell()
+    corner = cell.positions[cell.sim.mesh.corner_indices[0]]
+    centre = cell.positions.mean(axis=0)
+    pixels = cell.renderer("top").camera.project(np.stack([corner, centre]))[0]
+    config = UnfoldConfig(outline_angle=0.0, stop_on_judged=stop_on_judged)
+    unfolding = Unfolding(cell, _FixedDetector(pixels), config)
+    unfolding.laid_ends = np.stack([corner, centre])
+    unfolding.trace_status = "corner"
+    outcome = unfolding.detect_edge()
+    assert outcome.detail["reason"] == "a chosen detection is no corner"
+    if stop_on_judged:
+        assert not outcome.ok and outcome.failure == "keypoint_miss" and outcome.judged is None
+    else:  # the robot cannot tell: it goes on to grasp the two points it chose
+        assert outcome.ok and outcome.judged == "keypoint_miss"
+        np.testing.assert_allclose(unfolding.edge_corners[1], centre[:2], atol=0.02)

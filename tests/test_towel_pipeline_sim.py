@@ -191,6 +191,7 @@ def test_the_benchmark_writes_the_seeds_tables_as_json(tmp_path):
     main(["bench", "towel-pipeline", "--trials", "2", "--json", str(out), "--no-progress"])
     results = json.loads(out.read_text())
     assert results["end_to_end_success"][1] == 2 and len(results["trials"]) == 2
+    assert results["end_to_end_flawless"] == results["end_to_end_success"], "judged stops"
     low, high = results["end_to_end_ci95"]
     share = results["end_to_end_success"][0] / 2
     assert 0.0 <= low <= share <= high <= 1.0
