@@ -32,6 +32,7 @@ from seed001_readme import fold_table1, tiago_fold  # noqa: E402
 from seed002_tables import SEED_NAMES, SEED_TABLE1, SEED_TABLE2  # noqa: E402
 from seed003_readme import (  # noqa: E402
     keypoints,
+    towel_carry_on,
     towel_fold_arms,
     towel_pipeline,
     towel_pipeline_sets,
@@ -320,6 +321,7 @@ TABLES: dict[str, Callable[[], str]] = {
     "towel-pipeline-sets": lambda: towel_pipeline_sets(load, _revision),
     "towel-reach": lambda: towel_reach(load, _revision),
     "towel-fold-arms": lambda: towel_fold_arms(load, _revision),
+    "towel-carry-on": lambda: towel_carry_on(load, _revision),
 }
 
 

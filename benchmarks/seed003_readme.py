@@ -1,6 +1,6 @@
 """README tables of seed 003's parts: the towel-corner keypoint detector on held-out images,
 the towel pipeline on each start set, the pipeline's positions against the seed's arms'
-reach, and its folds on those arms.
+reach, its folds on those arms, and the trials carried on past the judged verdicts.
 
 Rendered by ``benchmarks/readme_tables.py`` from ``benchmarks/results/keypoints_<D>.json``
 (``clothlab bench keypoints --detector D --json ...``), ``towel_pipeline*.json``
@@ -313,3 +313,55 @@ def towel_fold_arms(load: Callable[[str], dict], revision: Callable[..., str]) -
         f"Measured at commit {revision(*results)}.",
     ]
     return "\n".join(lines)
+
+
+#: Start sets run with ``--carry-on`` (``towel_pipeline_carry_on_seed<S>.json``).
+CARRY_ON_SETS = (0, 1, 2, 3)
+#: The verdicts judged from the simulator's state that ``--carry-on`` goes on past.
+JUDGED = ("edge_not_exposed", "keypoint_miss")
+
+
+def _first_judged(trial: dict) -> str | None:
+    return next((o["judged"] for o in trial["outcomes"] if "judged" in o), None)
+
+
+def towel_carry_on(load: Callable[[str], dict], revision: Callable[..., str]) -> str:
+    """End to end with the judged verdicts ending trials (the default) and with the robot
+    carrying on past them (``--carry-on``), per start set: towels folded twice, those with
+    every stage judged right (flawless), and what became of the trials judged failed."""
+    lines = [
+        "| start set (`--seed`) | judged verdicts end the trial | carried on: folded twice "
+        "| 95 % CI | carried on: flawless | judged failed, carried on | of those, folded twice |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    results, pooled_default, pooled = [], [], []
+    for seed in CARRY_ON_SETS:
+        default, carried = load(START_SETS[seed][0]), load(f"towel_pipeline_carry_on_seed{seed}")
+        results += [default, carried]
+        pooled_default += default["trials"]
+        pooled += carried["trials"]
+        lines.append(f"| {seed} | " + _carry_on_cells(default["trials"], carried["trials"]))
+    lines.append(f"| all {len(pooled)} | " + _carry_on_cells(pooled_default, pooled))
+    lines += [
+        "",
+        "| judged failure (the first in a trial) | trials | folded twice |",
+        "|---|---|---|",
+    ]
+    for mode in JUDGED:
+        judged = [t for t in pooled if _first_judged(t) == mode]
+        lines.append(
+            f"| {mode.replace('_', ' ')} | {len(judged)} | "
+            f"{_share(sum(bool(t['success']) for t in judged), len(judged))} |"
+        )
+    lines += ["", f"Measured at commit {revision(*results)}."]
+    return "\n".join(lines)
+
+
+def _carry_on_cells(default: list[dict], carried: list[dict]) -> str:
+    judged = [t for t in carried if _first_judged(t) is not None]
+    flawless = sum(bool(t["success"]) and _first_judged(t) is None for t in carried)
+    return (
+        f"{_share(sum(bool(t['success']) for t in default), len(default))} | {_rate(carried)} "
+        f"| {_share(flawless, len(carried))} | {len(judged)} "
+        f"| {_share(sum(bool(t['success']) for t in judged), len(judged))} |"
+    )
