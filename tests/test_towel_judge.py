@@ -129,13 +129,16 @@ def test_each_repeated_alignment_moves_the_lay_down_by_how_far_off_the_last_one_
     monkeypatch.setattr(
         towel_folding,
         "lay_down",
-        lambda cell, span, height, shift, stretch, swing_amplitude: shifts.append(np.array(shift)),
+        lambda cell, span, height, shift, stretch, swing_amplitude: (
+            shifts.append(np.array(shift)) or (0.3, 0.5)
+        ),
     )
-    monkeypatch.setattr(towel_folding, "release_both", lambda cell: None)
+    monkeypatch.setattr(towel_folding, "release_both", lambda cell: [[], []])
     cell = SimpleNamespace(
         grasp_pair=lambda points, inset, reaches: [5, 5],
         coverage=lambda: 1.0,
         hang_height=0.73,
+        diverged=False,
     )
     folding = Folding(cell, None)
     folding._corners = lambda: (next(seen), None)  # all four detected
@@ -421,15 +424,17 @@ def test_an_aligned_towel_with_a_corner_folded_under_is_lifted_once_by_its_other
     rectangle = order_corners(
         np.array([[-0.15, -0.25], [0.15, -0.25], [0.15, 0.25], [-0.15, 0.25]])
     )
-    monkeypatch.setattr(towel_folding, "lay_down", lambda *args, **kwargs: None)
-    monkeypatch.setattr(towel_folding, "release_both", lambda cell: None)
+    monkeypatch.setattr(towel_folding, "lay_down", lambda *args, **kwargs: (0.3, 0.5))
+    monkeypatch.setattr(towel_folding, "release_both", lambda cell: [[], []])
     grasped = []
 
     def grasp_pair(points, inset, reaches):
         grasped.append(np.array(points))
         return [5, 5]
 
-    cell = SimpleNamespace(grasp_pair=grasp_pair, coverage=lambda: 1.0, hang_height=0.73)
+    cell = SimpleNamespace(
+        grasp_pair=grasp_pair, coverage=lambda: 1.0, hang_height=0.73, diverged=False
+    )
     folding = Folding(cell, None, max_alignments=3)
     folding._corners = lambda: (rectangle, rectangle[1].copy())  # corner 1 only inferred
     first = folding.align()
@@ -477,10 +482,13 @@ def test_a_lift_for_a_misaligned_towel_does_not_use_up_opening_a_folded_corner(m
     rectangle = order_corners(
         np.array([[-0.15, -0.25], [0.15, -0.25], [0.15, 0.25], [-0.15, 0.25]])
     )
-    monkeypatch.setattr(towel_folding, "lay_down", lambda *args, **kwargs: None)
-    monkeypatch.setattr(towel_folding, "release_both", lambda cell: None)
+    monkeypatch.setattr(towel_folding, "lay_down", lambda *args, **kwargs: (0.3, 0.5))
+    monkeypatch.setattr(towel_folding, "release_both", lambda cell: [[], []])
     cell = SimpleNamespace(
-        grasp_pair=lambda points, inset, reaches: [5, 5], coverage=lambda: 1.0, hang_height=0.73
+        grasp_pair=lambda points, inset, reaches: [5, 5],
+        coverage=lambda: 1.0,
+        hang_height=0.73,
+        diverged=False,
     )
     folding = Folding(cell, None, max_alignments=3)
     seen = iter([rectangle + [0.0, 0.3], rectangle, rectangle])  # off centre, then centred
@@ -502,9 +510,12 @@ def test_an_aligned_towel_that_covers_less_than_it_showed_hanging_is_lifted_agai
         np.array([[-0.15, -0.25], [0.15, -0.25], [0.15, 0.25], [-0.15, 0.25]])
     )
     monkeypatch.setattr(towel_folding, "lay_down", lambda *args, **kwargs: (0.3, 0.5))
-    monkeypatch.setattr(towel_folding, "release_both", lambda cell: None)
+    monkeypatch.setattr(towel_folding, "release_both", lambda cell: [[], []])
     cell = SimpleNamespace(
-        grasp_pair=lambda points, inset, reaches: [5, 5], coverage=lambda: 0.9, hang_height=0.73
+        grasp_pair=lambda points, inset, reaches: [5, 5],
+        coverage=lambda: 0.9,
+        hang_height=0.73,
+        diverged=False,
     )
     for seen, relaid in ((0.10, True), (0.14, False)):  # hung open: 0.15 m^2
         folding = Folding(cell, None, max_alignments=2)
@@ -522,6 +533,80 @@ def test_an_aligned_towel_that_covers_less_than_it_showed_hanging_is_lifted_agai
             assert first.detail["relaid_for"] == "folded"
             last = folding.align()  # the last attempt folds the towel as it lies
             assert last.ok and last.done
+
+
+def test_a_towel_still_folded_after_a_lift_is_lifted_by_its_other_short_edge(monkeypatch):
+    """And each lift's hanging size updates the towel's area the robot compares with."""
+    from types import SimpleNamespace
+
+    from clothlab.pipeline import towel_folding
+    from clothlab.pipeline.towel_corners import order_corners
+    from clothlab.pipeline.towel_folding import Folding
+
+    rectangle = order_corners(
+        np.array([[-0.15, -0.25], [0.15, -0.25], [0.15, 0.25], [-0.15, 0.25]])
+    )
+    grasped = []
+
+    def grasp_pair(points, inset, reaches):
+        grasped.append(np.array(points))
+        return [5, 5]
+
+    positions = np.zeros((1, 3))
+
+    def release_both(cell):  # they let go of particle 0, where the lifted edge now lies
+        positions[0, :2] = grasped[-1].mean(axis=0)
+        return [np.array([0]), np.array([0])]
+
+    monkeypatch.setattr(towel_folding, "lay_down", lambda *args, **kwargs: (0.4, 0.5))
+    monkeypatch.setattr(towel_folding, "release_both", release_both)
+    cell = SimpleNamespace(
+        grasp_pair=grasp_pair,
+        coverage=lambda: 0.9,
+        hang_height=0.73,
+        diverged=False,
+        positions=positions,
+    )
+    folding = Folding(cell, None, max_alignments=4)
+    folding.hung_area = 0.15
+
+    def corners():
+        folding._seen_area = 0.1  # it lies folded: less than it showed hanging
+        return rectangle, None
+
+    folding._corners = corners
+    lifted = []
+    for _ in range(3):
+        outcome = folding.align()
+        assert outcome.ok and not outcome.done and outcome.detail["relaid_for"] == "folded"
+        lifted.append(grasped[-1].mean(axis=0))
+    assert folding.hung_area == pytest.approx(0.2), "the largest hanging size seen"
+    assert np.linalg.norm(lifted[1] - lifted[0]) > 0.4, "the other short edge"
+    np.testing.assert_allclose(lifted[2], lifted[0])
+
+
+def test_a_simulation_that_diverges_in_an_alignment_lift_ends_the_trial(monkeypatch):
+    from types import SimpleNamespace
+
+    from clothlab.pipeline import towel_folding
+    from clothlab.pipeline.towel_corners import order_corners
+    from clothlab.pipeline.towel_folding import Folding
+
+    rectangle = order_corners(np.array([[-0.15, 0.05], [0.15, 0.05], [0.15, 0.55], [-0.15, 0.55]]))
+    monkeypatch.setattr(towel_folding, "lay_down", lambda *args, **kwargs: (0.3, 0.5))
+    monkeypatch.setattr(towel_folding, "release_both", lambda cell: [[], []])
+    cell = SimpleNamespace(
+        grasp_pair=lambda points, inset, reaches: [5, 5],
+        coverage=lambda: 0.9,
+        hang_height=0.73,
+        diverged=True,
+        sim=SimpleNamespace(divergence_reasons=["an edge exceeded max strain"]),
+    )
+    folding = Folding(cell, None, max_alignments=3)
+    folding._corners = lambda: (rectangle, None)  # off centre: lifted again
+    outcome = folding.align()
+    assert not outcome.ok and outcome.failure == "other"
+    assert outcome.detail["reason"].startswith("simulation diverged")
 
 
 def test_the_swing_moves_both_grasps_across_the_line_between_them_and_back():

@@ -87,6 +87,7 @@ class Folding:
         self._fold_2_axis: np.ndarray | None = None  # fold 2 halves the stack along it
         self._relaid = False  # whether the towel lies as an alignment laid it down
         self._shift = np.zeros(2)  # of the alignment's lay-down [m]
+        self._last_lifted: np.ndarray | None = None  # [m] (x, y) where the last lift's edge lies
         # The corner of self.corners / self.stack that completes a rectangle of three.
         self._corners_inferred: np.ndarray | None = None
         self._stack_inferred: np.ndarray | None = None
@@ -153,10 +154,18 @@ class Folding:
             self._shift = np.clip(self._shift - off_centre, -MAX_SHIFT, MAX_SHIFT)
         self._relaid = True
         # Lift by a short edge and lay the towel down again, centred and straight: the one
-        # without the inferred corner, if one is.
+        # without the inferred corner, if one is; a towel that lies folded after a lift, by
+        # the other short edge than that lift's (lifted by the same edge, it tends to land
+        # folded the same way again).
         edge = corners[:2]
         if inferred is not None and np.min(np.linalg.norm(edge - inferred, axis=1)) < 1e-9:
             edge = corners[2:]
+        elif detail["relaid_for"] == "folded" and self._last_lifted is not None:
+            apart = [
+                np.linalg.norm(e.mean(axis=0) - self._last_lifted)
+                for e in (corners[:2], corners[2:])
+            ]
+            edge = corners[:2] if apart[0] >= apart[1] else corners[2:]
         reaches = self._reaches(edge, inferred)
         grasped = self.cell.grasp_pair(edge, self.config.grasp_inset, reaches=reaches)
         if min(grasped) == 0:
@@ -166,10 +175,19 @@ class Folding:
         length = max(float(np.linalg.norm(corners[k] - corners[k - 1])) for k in range(4))
         height = min(self.cell.hang_height, length + 0.25)
         span = 0.9 * float(np.linalg.norm(edge[0] - edge[1]))  # then stretched taut
-        lay_down(
+        hung = lay_down(
             self.cell, span, height, self._shift, stretch=True, swing_amplitude=self.config.swing
         )
-        release_both(self.cell)
+        # Each lift shows the towel hanging open by an edge: the largest of these is the
+        # best guess of its area (a lift by points that are not one edge's corners hangs it
+        # folded, and showed too little).
+        self.hung_area = max(self.hung_area or 0.0, hung[0] * hung[1])
+        ends = release_both(self.cell)
+        if self.cell.diverged:
+            reason = f"simulation diverged: {self.cell.sim.divergence_reasons[0]}"
+            return Outcome(False, "other", detail={**detail, "reason": reason})
+        held = [self.cell.positions[e, :2].mean(axis=0) for e in ends if len(e)]
+        self._last_lifted = np.mean(held, axis=0) if held else None
         detail["shift"] = self._shift.tolist()
         return Outcome(True, coverage=self.cell.coverage(), done=False, detail=detail)
 
@@ -312,6 +330,9 @@ class Folding:
         held = cell.gripper_positions()[[1, 0]]
         cell.follow(turn_path(held, centre, angle, target, frames), [1, 0])
         release_both(cell)
+        if cell.diverged:
+            reason = f"simulation diverged: {cell.sim.divergence_reasons[0]}"
+            return Outcome(False, "other", detail={"reason": reason, "turn": True})
         cos, sin = math.cos(angle), math.sin(angle)
         self._fold_2_axis = np.array([[cos, -sin], [sin, cos]]) @ self._fold_2_axis
         stack, self._stack_inferred = self._corners()
