@@ -536,7 +536,6 @@ def test_an_aligned_towel_that_covers_less_than_it_showed_hanging_is_lifted_agai
 
 
 def test_a_towel_still_folded_after_a_lift_is_lifted_by_its_other_short_edge(monkeypatch):
-    """And each lift's hanging size updates the towel's area the robot compares with."""
     from types import SimpleNamespace
 
     from clothlab.pipeline import towel_folding
@@ -580,7 +579,7 @@ def test_a_towel_still_folded_after_a_lift_is_lifted_by_its_other_short_edge(mon
         outcome = folding.align()
         assert outcome.ok and not outcome.done and outcome.detail["relaid_for"] == "folded"
         lifted.append(grasped[-1].mean(axis=0))
-    assert folding.hung_area == pytest.approx(0.2), "the largest hanging size seen"
+    assert folding.hung_area == pytest.approx(0.15), "compared with the towel hung by an edge"
     assert np.linalg.norm(lifted[1] - lifted[0]) > 0.4, "the other short edge"
     np.testing.assert_allclose(lifted[2], lifted[0])
 

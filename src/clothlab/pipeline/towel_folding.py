@@ -175,13 +175,9 @@ class Folding:
         length = max(float(np.linalg.norm(corners[k] - corners[k - 1])) for k in range(4))
         height = min(self.cell.hang_height, length + 0.25)
         span = 0.9 * float(np.linalg.norm(edge[0] - edge[1]))  # then stretched taut
-        hung = lay_down(
+        lay_down(
             self.cell, span, height, self._shift, stretch=True, swing_amplitude=self.config.swing
         )
-        # Each lift shows the towel hanging open by an edge: the largest of these is the
-        # best guess of its area (a lift by points that are not one edge's corners hangs it
-        # folded, and showed too little).
-        self.hung_area = max(self.hung_area or 0.0, hung[0] * hung[1])
         ends = release_both(self.cell)
         if self.cell.diverged:
             reason = f"simulation diverged: {self.cell.sim.divergence_reasons[0]}"
