@@ -138,6 +138,7 @@ def test_a_judged_failure_is_counted_where_it_happened_while_the_trial_carries_o
     table = substep_table([folded, lost, clean])
     assert table["edge_visible_after_tracing"] == [2, 3]
     assert table["corner_keypoints_detected"] == [1, 2]
+    assert table["edge_tracing_and_unfolding"] == [1, 3], "only the unfolding judged right"
     assert table["end_to_end_success"] == [2, 3] and table["end_to_end_flawless"] == [1, 3]
     assert failure_counts([folded, lost, clean])["edge_not_exposed"] == 1
 

@@ -221,6 +221,10 @@ SUBSTEP_ROWS = (
 )
 
 
+#: The stages of the seed's unfolding (Figure 1.1-1.8), Table 1's first row.
+UNFOLDING = STAGES[: STAGES.index("lift_unfold") + 1]
+
+
 def passed(trial: Trial, stage: str) -> bool:
     """Whether the trial got through ``stage``, judged right (the machine stops at the first
     failure the robot sees; a judged one it carries on past)."""
@@ -230,7 +234,8 @@ def passed(trial: Trial, stage: str) -> bool:
 
 def substep_table(trials: Sequence[Trial]) -> dict:
     """The seed's Table 1 as ``[successes, trials counted]`` per row, plus
-    ``edge_tracing_and_unfolding`` (through the lift, of all trials), ``end_to_end_success``
+    ``edge_tracing_and_unfolding`` (every stage through the lift judged right, of all
+    trials), ``end_to_end_success``
     (folded twice) and ``end_to_end_flawless`` (folded twice with every stage judged right;
     the same count unless stages carried on past judged failures)."""
     table = {}
@@ -240,7 +245,7 @@ def substep_table(trials: Sequence[Trial]) -> dict:
         table[name] = [len(through), len(counted)]
         counted = through
     table["edge_tracing_and_unfolding"] = [
-        sum(passed(t, "lift_unfold") for t in trials),
+        sum(all(passed(t, stage) for stage in UNFOLDING) for t in trials),
         len(trials),
     ]
     table["end_to_end_success"] = [sum(t.success for t in trials), len(trials)]
