@@ -14,8 +14,9 @@ import argparse
 import json
 from pathlib import Path
 
-from clothlab.bench import git_revision, write_json
+from clothlab.bench import git_revision
 from clothlab.pipeline.towel import Outcome, Trial, failure_counts, substep_table
+from clothlab.serialization import write_results
 
 
 def trial_from_log(log: dict) -> Trial:
@@ -51,7 +52,7 @@ def main() -> None:
     parser.add_argument("results", nargs="+", type=Path, help="towel-pipeline results files")
     for path in parser.parse_args().results:
         result = retabulate(json.loads(path.read_text()))
-        write_json(result, path)
+        write_results(result, str(path))
         print(f"{path}: end to end {result['end_to_end_success']}, substeps {result['substeps']}")
 
 
