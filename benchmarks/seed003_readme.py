@@ -137,6 +137,11 @@ START_SETS = {
 }
 
 
+#: The default runs before the alignment's change at 228f578 (at 6d27f23): the floating
+#: twins of the runs held up at 1.0 m and of the folds on the arms, which ran that code.
+BEFORE_ALIGN_CHANGE = {seed: f"towel_pipeline_6d27f23_seed{seed}" for seed in START_SETS}
+
+
 def _rate(trials: list[dict]) -> str:
     """Successes of ``trials`` as ``k/n (p %)`` and the share's 95 % bootstrap interval."""
     success = np.array([trial["success"] for trial in trials], dtype=float)
@@ -219,7 +224,7 @@ def towel_reach(load: Callable[[str], dict], revision: Callable[..., str]) -> st
     ]
     results = list(reach.values())
     pooled: dict[float, list] = {h: [] for h in heights}
-    for seed, (net_name, _) in START_SETS.items():
+    for seed, net_name in BEFORE_ALIGN_CHANGE.items():
         cells = []
         for height in heights:
             suffix = HANG_RUNS[height]
@@ -264,7 +269,7 @@ def towel_fold_arms(load: Callable[[str], dict], revision: Callable[..., str]) -
         "|---|---|---|---|---|---|",
     ]
     results, pooled, by_towel = [], {"floating": [], "arms": []}, {}
-    for seed, (net_name, _) in START_SETS.items():
+    for seed, net_name in BEFORE_ALIGN_CHANGE.items():
         floating, arms = load(net_name), load(f"towel_pipeline_fold_arms_seed{seed}")
         results += [floating, arms]
         pairs = [
