@@ -235,9 +235,9 @@ def passed(trial: Trial, stage: str) -> bool:
 def substep_table(trials: Sequence[Trial]) -> dict:
     """The seed's Table 1 as ``[successes, trials counted]`` per row, plus
     ``edge_tracing_and_unfolding`` (every stage through the lift judged right, of all
-    trials), ``end_to_end_success``
-    (folded twice) and ``end_to_end_flawless`` (folded twice with every stage judged right;
-    the same count unless stages carried on past judged failures)."""
+    trials), ``end_to_end_success`` (folded twice) and ``end_to_end_flawless`` (folded twice
+    with every stage judged right; the same count unless stages carried on past judged
+    failures)."""
     table = {}
     counted = list(trials)
     for name, stage in SUBSTEP_ROWS:

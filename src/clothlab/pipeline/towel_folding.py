@@ -12,7 +12,9 @@
   length), so each repeat moves the lay-down by how far off the last one ended. A towel
   whose fourth corner is only inferred (folded under) is lifted once by its other short
   edge, so that the corner hangs open; one whose cloth the top camera sees covers less than
-  it showed hanging open from the lift (:attr:`FoldConfig.relay_below`) is lifted again too.
+  it showed hanging open from the lift (:attr:`FoldConfig.relay_below`) is lifted again too,
+  by the other short edge than the last lift's. A simulation that diverges in a lift ends
+  the trial (``other``).
 - ``fold_1``: orthogonal to the long edges. The corners of one short edge are grasped 1 cm
   inside (the seed slides its grasps under the edges) and carried over the line halfway
   along the long edges by a dual-arm fold arc (:func:`clothlab.primitives.fold_arc`: the

@@ -27,12 +27,12 @@ The stages, each returning a :class:`clothlab.pipeline.towel.Outcome`:
    lowest-point grasp (a corner) was laid down, and the one the towel's outline runs
    straight to from there in the top image (cloth on one side, table on the other). Fails
    with ``keypoint_miss`` unless they are the two corners of one edge (judged, as above).
+6. ``grasp_edge``: both corners grasped from above.
+7. ``lift_unfold``: lifted by that edge so the towel hangs open, laid down flat.
 
 The two judged verdicts (stages 4 and 5) end the trial, as the seed's Table 1 counts them;
 with :attr:`UnfoldConfig.stop_on_judged` off they are logged (``Outcome.judged``) and the
 robot goes on with what it saw: it grasps and lifts the two points it chose.
-6. ``grasp_edge``: both corners grasped from above.
-7. ``lift_unfold``: lifted by that edge so the towel hangs open, laid down flat.
 """
 
 from __future__ import annotations
