@@ -38,6 +38,24 @@ def _particles(item) -> int:
     return ClothSim(item.spec(PIPELINE_SPACING)).num_particles
 
 
+def _lifting_cell(monkeypatch, coverage: float, **fields):
+    """A stand-in cell for the alignment's lifts: grasps hold, the lay-down reports a
+    0.3 x 0.5 m hanging towel and the release no held particles."""
+    from types import SimpleNamespace
+
+    from clothlab.pipeline import towel_folding
+
+    monkeypatch.setattr(towel_folding, "lay_down", lambda *args, **kwargs: (0.3, 0.5))
+    monkeypatch.setattr(towel_folding, "release_both", lambda cell: [[], []])
+    defaults = {
+        "grasp_pair": lambda points, inset, reaches: [5, 5],
+        "coverage": lambda: coverage,
+        "hang_height": 0.73,
+        "diverged": False,
+    }
+    return SimpleNamespace(**{**defaults, **fields})
+
+
 def test_a_towel_has_four_edges_along_its_outline():
     cell = _flat_cell()
     mesh = cell.sim.mesh
@@ -473,23 +491,14 @@ def test_an_aligned_towel_that_still_lies_folded_is_not_folded_but_fails(monkeyp
 
 
 def test_a_lift_for_a_misaligned_towel_does_not_use_up_opening_a_folded_corner(monkeypatch):
-    from types import SimpleNamespace
 
-    from clothlab.pipeline import towel_folding
     from clothlab.pipeline.towel_corners import order_corners
     from clothlab.pipeline.towel_folding import Folding
 
     rectangle = order_corners(
         np.array([[-0.15, -0.25], [0.15, -0.25], [0.15, 0.25], [-0.15, 0.25]])
     )
-    monkeypatch.setattr(towel_folding, "lay_down", lambda *args, **kwargs: (0.3, 0.5))
-    monkeypatch.setattr(towel_folding, "release_both", lambda cell: [[], []])
-    cell = SimpleNamespace(
-        grasp_pair=lambda points, inset, reaches: [5, 5],
-        coverage=lambda: 1.0,
-        hang_height=0.73,
-        diverged=False,
-    )
+    cell = _lifting_cell(monkeypatch, coverage=1.0)
     folding = Folding(cell, None, max_alignments=3)
     seen = iter([rectangle + [0.0, 0.3], rectangle, rectangle])  # off centre, then centred
     folding._corners = lambda: (corners := next(seen), corners[1].copy())
@@ -500,23 +509,14 @@ def test_a_lift_for_a_misaligned_towel_does_not_use_up_opening_a_folded_corner(m
 def test_an_aligned_towel_that_covers_less_than_it_showed_hanging_is_lifted_again(
     monkeypatch,
 ):
-    from types import SimpleNamespace
 
-    from clothlab.pipeline import towel_folding
     from clothlab.pipeline.towel_corners import order_corners
     from clothlab.pipeline.towel_folding import Folding
 
     rectangle = order_corners(
         np.array([[-0.15, -0.25], [0.15, -0.25], [0.15, 0.25], [-0.15, 0.25]])
     )
-    monkeypatch.setattr(towel_folding, "lay_down", lambda *args, **kwargs: (0.3, 0.5))
-    monkeypatch.setattr(towel_folding, "release_both", lambda cell: [[], []])
-    cell = SimpleNamespace(
-        grasp_pair=lambda points, inset, reaches: [5, 5],
-        coverage=lambda: 0.9,
-        hang_height=0.73,
-        diverged=False,
-    )
+    cell = _lifting_cell(monkeypatch, coverage=0.9)
     for seen, relaid in ((0.10, True), (0.14, False)):  # hung open: 0.15 m^2
         folding = Folding(cell, None, max_alignments=2)
         folding.hung_area = 0.15
@@ -587,17 +587,13 @@ def test_a_towel_still_folded_after_a_lift_is_lifted_by_its_other_short_edge(mon
 def test_a_simulation_that_diverges_in_an_alignment_lift_ends_the_trial(monkeypatch):
     from types import SimpleNamespace
 
-    from clothlab.pipeline import towel_folding
     from clothlab.pipeline.towel_corners import order_corners
     from clothlab.pipeline.towel_folding import Folding
 
     rectangle = order_corners(np.array([[-0.15, 0.05], [0.15, 0.05], [0.15, 0.55], [-0.15, 0.55]]))
-    monkeypatch.setattr(towel_folding, "lay_down", lambda *args, **kwargs: (0.3, 0.5))
-    monkeypatch.setattr(towel_folding, "release_both", lambda cell: [[], []])
-    cell = SimpleNamespace(
-        grasp_pair=lambda points, inset, reaches: [5, 5],
-        coverage=lambda: 0.9,
-        hang_height=0.73,
+    cell = _lifting_cell(
+        monkeypatch,
+        coverage=0.9,
         diverged=True,
         sim=SimpleNamespace(divergence_reasons=["an edge exceeded max strain"]),
     )
